@@ -1,0 +1,47 @@
+"""Where compiled kernels live: a per-user cache that works when the package is read-only.
+
+numba writes its cache beside the source unless NUMBA_CACHE_DIR is set, and checks only each
+jitted function's own file for changes. We point it at a folder named after a hash of
+termphong's own sources, so an upgrade never loads machine code built from older helpers.
+This must run before numba is first imported.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _base() -> Path:
+    if os.environ.get("TERMPHONG_CACHE_DIR"):
+        return Path(os.environ["TERMPHONG_CACHE_DIR"])
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "termphong"
+
+
+def _sources_digest() -> str:
+    h = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def configure() -> Path:
+    """Set NUMBA_CACHE_DIR (unless the user did) to a writable folder and return it."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    for base in (_base(), Path(tempfile.gettempdir()) / f"termphong-{os.getuid()}"):
+        folder = base / f"numba-{_sources_digest()}"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            probe = folder / ".write-test"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError:
+            continue
+        os.environ["NUMBA_CACHE_DIR"] = str(folder)
+        return folder
+    return Path(tempfile.gettempdir())

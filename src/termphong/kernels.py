@@ -1,0 +1,98 @@
+"""Compiled shading passes per plugin, cached by numba across runs.
+
+`shade_kernels.py` is copied once per plugin into the cache directory with its import line
+pointing at the plugin's `illuminate`; numba then caches that copy like any module. The copy's
+name carries a hash of the template, the plugin's source and numba's version, so an edited
+plugin gets a fresh copy instead of stale machine code.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+import types
+from pathlib import Path
+
+import numba
+
+from termphong.shading import ShadingModel
+
+TEMPLATE = Path(__file__).with_name("shade_kernels.py")
+MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
+
+_loaded: dict[int, types.ModuleType] = {}
+
+
+def kernel_dir() -> Path:
+    return Path(os.environ["NUMBA_CACHE_DIR"]) / "kernels"
+
+
+def _import_path(func) -> tuple[str, str] | None:
+    """(module, name) by which `func` can be imported again, or None."""
+    py = getattr(func, "py_func", func)
+    module, name = getattr(py, "__module__", None), getattr(py, "__name__", None)
+    if not module or not name or module == "__main__":
+        return None
+    try:
+        mod = sys.modules.get(module) or importlib.import_module(module)
+    except Exception:
+        return None
+    return (module, name) if getattr(mod, name, None) is func else None
+
+
+def _source_digest(func) -> str:
+    py = getattr(func, "py_func", func)
+    try:
+        src = inspect.getsource(inspect.getmodule(py))
+    except (OSError, TypeError):
+        src = repr(py)
+    return src
+
+
+def module_for(model: ShadingModel) -> types.ModuleType:
+    """The shading-pass module compiled against `model.illuminate` (lazily, once per process)."""
+    key = id(model.illuminate)
+    if key in _loaded:
+        return _loaded[key]
+    template = TEMPLATE.read_text(encoding="utf-8")
+    where = _import_path(model.illuminate)
+    if where is None:  # defined somewhere we cannot import again: compile uncached
+        source = template.replace(MARKER, "").replace("cache=True", "cache=False")
+        mod = types.ModuleType(f"termphong_shade_{model.name}")
+        mod.__dict__["illuminate"] = model.illuminate
+        exec(compile(source, f"<termphong shade kernels for {model.name}>", "exec"), mod.__dict__)
+    else:
+        source = template.replace(MARKER, f"from {where[0]} import {where[1]} as illuminate")
+        digest = hashlib.sha256(
+            "\0".join([source, _source_digest(model.illuminate), numba.__version__]).encode()
+        ).hexdigest()[:16]
+        name = f"termphong_shade_{_safe(where[0] + '_' + where[1])}_{digest}"
+        path = _write_once(name, source)
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    _loaded[key] = mod
+    return mod
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name)[-60:]
+
+
+def _write_once(name: str, source: str) -> Path:
+    """Write the generated module atomically; concurrent starts write identical bytes."""
+    folder = kernel_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.py"
+    if path.exists() and path.read_text(encoding="utf-8") == source:
+        return path
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(source)
+    os.replace(tmp, path)
+    return path

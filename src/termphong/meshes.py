@@ -1,0 +1,191 @@
+"""Meshes: the original demo's procedural cube, pyramid and UV sphere, and files via trimesh.
+
+Every mesh is a `Mesh` of contiguous float64 object-space arrays, built once and cached by
+the pipeline; per frame only the model matrix changes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+PROCEDURAL = ("cube", "pyramid", "sphere")
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+
+
+class MeshError(ValueError):
+    """A mesh file that cannot be used; the message names the file and the reason."""
+
+
+@dataclass(frozen=True)
+class Mesh:
+    positions: np.ndarray  # (n, 3) float64
+    normals: np.ndarray  # (n, 3) float64, unit
+    faces: np.ndarray  # (m, 3) int32
+
+    @property
+    def triangles(self) -> int:
+        return int(self.faces.shape[0])
+
+
+def _make(positions, normals, faces) -> Mesh:
+    p = np.ascontiguousarray(positions, dtype=np.float64)
+    n = np.ascontiguousarray(normals, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int32)
+    for a in (p, n, f):
+        a.setflags(write=False)
+    return Mesh(p, n, f)
+
+
+def _faceted(corners: list[list[tuple[float, float, float]]]) -> Mesh:
+    """Polygons given by their corners (counter-clockwise from outside), one normal per face."""
+    positions, normals, faces = [], [], []
+    for poly in corners:
+        p = np.array(poly, dtype=np.float64)
+        n = np.cross(p[1] - p[0], p[2] - p[0])
+        n /= np.linalg.norm(n)
+        base = len(positions)
+        positions.extend(p)
+        normals.extend([n] * len(p))
+        faces.extend([base, base + i, base + i + 1] for i in range(1, len(p) - 1))
+    return _make(positions, normals, faces)
+
+
+@lru_cache(maxsize=1)
+def cube() -> Mesh:
+    """Edge 1, centred at the origin: 24 vertices, 12 triangles, one normal per face."""
+    h = 0.5
+    return _faceted([
+        [(h, -h, -h), (h, h, -h), (h, h, h), (h, -h, h)],  # +x
+        [(-h, -h, -h), (-h, -h, h), (-h, h, h), (-h, h, -h)],  # -x
+        [(-h, h, -h), (-h, h, h), (h, h, h), (h, h, -h)],  # +y
+        [(-h, -h, -h), (h, -h, -h), (h, -h, h), (-h, -h, h)],  # -y
+        [(-h, -h, h), (h, -h, h), (h, h, h), (-h, h, h)],  # +z
+        [(-h, -h, -h), (-h, h, -h), (h, h, -h), (h, -h, -h)],  # -z
+    ])
+
+
+@lru_cache(maxsize=1)
+def pyramid() -> Mesh:
+    """A 1 x 1 square base at z = -0.5 and the apex at (0, 0, 0.5), as in the original."""
+    h = 0.5
+    apex = (0.0, 0.0, h)
+    a, b, c, d = (-h, -h, -h), (h, -h, -h), (h, h, -h), (-h, h, -h)
+    return _faceted([[a, b, apex], [b, c, apex], [c, d, apex], [d, a, apex], [a, d, c, b]])
+
+
+@lru_cache(maxsize=64)
+def sphere(rings: int, sectors: int) -> Mesh:
+    """UV sphere of diameter 1, poles on y, smooth normals; 2 * sectors * (rings - 1) triangles."""
+    theta = np.linspace(0.0, math.pi, rings + 1)  # from the north pole down
+    phi = np.linspace(0.0, 2.0 * math.pi, sectors + 1)
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    sp, cp = np.sin(phi)[None, :], np.cos(phi)[None, :]
+    normals = np.stack(np.broadcast_arrays(st * sp, ct + 0 * sp, st * cp), axis=-1).reshape(-1, 3)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    faces = []
+    row = sectors + 1
+    for i in range(rings):
+        for j in range(sectors):
+            a, b = i * row + j, (i + 1) * row + j  # a above b
+            if i != 0:
+                faces.append((a, b, a + 1))
+            if i != rings - 1:
+                faces.append((a + 1, b, b + 1))
+    return _make(normals * 0.5, normals, faces)
+
+
+def load_file(path: Path, smooth: bool = True) -> Mesh:
+    """Load OBJ/STL/PLY/GLB/OFF with trimesh; file normals where present, else smooth ones."""
+    import trimesh  # imported here: it is slow to import and only mesh files need it
+
+    path = Path(path)
+    if not path.is_file():
+        raise MeshError(f"{path}: no such mesh file")
+    file_normals = None
+    try:
+        if path.suffix.lower() == ".obj":
+            positions, faces, file_normals = _load_obj(path)
+        else:
+            tm = trimesh.load(path, force="mesh", process=False)
+            positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
+            if "vertex_normals" in tm._cache.cache:  # the file carried normals
+                file_normals = np.asarray(tm.vertex_normals)
+    except MeshError:
+        raise
+    except Exception as exc:  # trimesh raises many types for corrupt files
+        raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
+    return build(path, positions, faces, file_normals, smooth)
+
+
+def _load_obj(path: Path):
+    """OBJ via trimesh's parser, keeping the file's vertex normals (trimesh.load drops them)."""
+    from trimesh.exchange.obj import load_obj
+
+    with open(path, "rb") as f:
+        kwargs = load_obj(f)
+    geometries = kwargs.get("geometry", {kwargs.get("metadata", {}).get("name", "obj"): kwargs})
+    positions, faces, normals = [], [], []
+    offset = 0
+    has_normals = True
+    for geom in geometries.values():
+        v = np.asarray(geom.get("vertices", np.zeros((0, 3))), dtype=np.float64)
+        f = np.asarray(geom.get("faces", np.zeros((0, 3))), dtype=np.int64)
+        if v.size == 0 or f.size == 0:
+            continue
+        n = geom.get("vertex_normals")
+        if n is None or len(n) != len(v):
+            has_normals = False
+        else:
+            normals.append(np.asarray(n, dtype=np.float64))
+        positions.append(v)
+        faces.append(f.reshape(-1, 3) + offset)
+        offset += len(v)
+    if not positions:
+        raise MeshError(f"{path}: the file has no triangles")
+    return (np.concatenate(positions), np.concatenate(faces),
+            np.concatenate(normals) if has_normals and normals else None)
+
+
+def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
+    """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals."""
+    import trimesh
+
+    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    bad = int(np.count_nonzero(~np.isfinite(positions).all(axis=1)))
+    if bad:
+        raise MeshError(f"{source}: {bad} vertices have NaN or infinite coordinates")
+    if faces.size == 0:
+        raise MeshError(f"{source}: the mesh has no triangles")
+    if faces.min() < 0 or faces.max() >= len(positions):
+        raise MeshError(f"{source}: faces refer to vertices that do not exist")
+    tri = positions[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    scale = max(float(np.ptp(positions, axis=0).max()), 1e-300)
+    keep = area2 > (scale * 1e-12) ** 2
+    faces = faces[keep]
+    if faces.size == 0:
+        raise MeshError(f"{source}: every triangle is degenerate (zero area)")
+    face_normals = np.cross(tri[keep, 1] - tri[keep, 0], tri[keep, 2] - tri[keep, 0])
+    face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
+    if not smooth:  # unshare vertices: three per face, each with the face normal
+        return _make(positions[faces].reshape(-1, 3), np.repeat(face_normals, 3, axis=0),
+                     np.arange(faces.size).reshape(-1, 3))
+    if normals is None or not np.isfinite(normals).all():
+        tm = trimesh.Trimesh(positions, faces, face_normals=face_normals, process=False)
+        normals = np.asarray(tm.vertex_normals, dtype=np.float64)
+    normals = np.array(normals, dtype=np.float64)
+    length = np.linalg.norm(normals, axis=1)
+    zero = length < 1e-12
+    if zero.any():  # unused or cancelling vertices: borrow an adjacent face's normal
+        owner = np.zeros((len(positions), 3))
+        owner[faces.ravel()] = np.repeat(face_normals, 3, axis=0)
+        normals[zero] = owner[zero]
+        length = np.linalg.norm(normals, axis=1)
+        length[length < 1e-12] = 1.0
+    return _make(positions, normals / length[:, None], faces)

@@ -1,0 +1,208 @@
+"""From a Scene to a float32 linear frame: transform, clip, rasterize, shade.
+
+`prepare` places every object in world space (the same triangles an OpenGL oracle can
+draw), `render` rasterizes them into a visibility buffer and lets the shading model colour
+it at the stage it asks for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from termphong import camera, kernels, meshes, raster
+from termphong.plugins import get_shader
+from termphong.scene import Scene, SceneObject
+from termphong.shading import ShadingModel, Stage
+from termphong.tessellation import auto_segments
+
+LAMP_SPIN = 55.0  # degrees per second about z, as the original demo's lamp cube
+TOP_LEFT_RULE = True  # the fill-rule orientation that matches llvmpipe (see tests)
+
+
+@dataclass
+class DrawItem:
+    """One object in world space: the unit the pipeline and the GL oracle both draw."""
+
+    positions: np.ndarray  # (n, 3) float64
+    normals: np.ndarray  # (n, 3) float64, unit
+    faces: np.ndarray  # (m, 3) int32
+    material: np.ndarray  # (10,) float64
+    unlit: tuple[float, float, float] | None = None
+    name: str = ""
+
+
+@dataclass
+class FrameSetup:
+    items: list[DrawItem]
+    view: np.ndarray
+    proj: np.ndarray
+    eye: np.ndarray
+    lights: np.ndarray  # (k, 12)
+    background: np.ndarray  # (3,)
+    width: int
+    height: int
+
+    @property
+    def triangles(self) -> int:
+        return sum(int(i.faces.shape[0]) for i in self.items)
+
+
+def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int) -> meshes.Mesh:
+    if obj.mesh == "cube":
+        return meshes.cube()
+    if obj.mesh == "pyramid":
+        return meshes.pyramid()
+    if obj.mesh == "sphere":
+        seg = obj.segments
+        if isinstance(seg, str):
+            seg = auto_segments(scene, obj, width, height)
+        return meshes.sphere(int(seg[0]), int(seg[1]))
+    return _file_mesh(str(obj.mesh_path), obj.smooth)
+
+
+_file_cache: dict[tuple[str, bool, int], meshes.Mesh] = {}
+
+
+def _file_mesh(path: str, smooth: bool) -> meshes.Mesh:
+    import os
+
+    key = (path, smooth, os.stat(path).st_mtime_ns)
+    if key not in _file_cache:
+        _file_cache[key] = meshes.load_file(path, smooth)
+    return _file_cache[key]
+
+
+def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Object space to world space: positions by `model`, normals by its inverse transpose."""
+    positions = mesh.positions @ model[:3, :3].T + model[:3, 3]
+    normals = mesh.normals @ camera.normal_matrix(model).T
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals /= np.where(length > 0.0, length, 1.0)
+    return positions, normals
+
+
+def camera_matrices(scene: Scene, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    cam = scene.camera
+    view = camera.view_matrix(cam.position, cam.target, camera.safe_up(cam.position, cam.target,
+                                                                        cam.up))
+    proj = camera.projection_matrix(cam.fov, width / max(height, 1), cam.near, cam.far)
+    return view, proj
+
+
+def prepare(scene: Scene, width: int, height: int, time: float = 0.0) -> FrameSetup:
+    """Every object (and lamp) of `scene` at scene time `time`, in world space."""
+    items = []
+    for obj in scene.objects:
+        mesh = object_mesh(scene, obj, width, height)
+        model = camera.model_matrix(obj.position, obj.scale, obj.axis,
+                                    obj.angle + obj.spin * time)
+        p, n = _place(mesh, model)
+        items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
+    for i, light in enumerate(scene.lights):
+        if light.lamp > 0.0:
+            model = camera.model_matrix(light.position, (light.lamp,) * 3, (0.0, 0.0, 1.0),
+                                        LAMP_SPIN * time)
+            p, n = _place(meshes.cube(), model)
+            colour = tuple(float(min(max(c, 0.0), 1.0)) for c in light.diffuse)
+            items.append(DrawItem(p, n, meshes.cube().faces, np.zeros(10), colour, f"lamp {i}"))
+    view, proj = camera_matrices(scene, width, height)
+    return FrameSetup(items, view, proj, np.asarray(scene.camera.position, dtype=np.float64),
+                      scene.lights_array(), np.asarray(scene.background, dtype=np.float64),
+                      width, height)
+
+
+@dataclass
+class Packed:
+    """All items concatenated into one set of arrays, as the kernels take them."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    face_obj: np.ndarray
+    vertex_obj: np.ndarray
+    face_normals: np.ndarray
+    materials: np.ndarray
+    unlit: np.ndarray  # (k, 4): flag, r, g, b
+
+
+def pack(items: list[DrawItem]) -> Packed:
+    k = len(items)
+    if k == 0:
+        z3 = np.zeros((0, 3))
+        return Packed(z3, z3, np.zeros((0, 3), np.int32), np.zeros(0, np.int32),
+                      np.zeros(0, np.int32), z3, np.zeros((1, 10)), np.zeros((1, 4)))
+    offsets = np.cumsum([0] + [len(i.positions) for i in items])
+    positions = np.concatenate([i.positions for i in items])
+    normals = np.concatenate([i.normals for i in items])
+    faces = np.concatenate([i.faces + offsets[j] for j, i in enumerate(items)]).astype(np.int32)
+    face_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.faces) for i in items])
+    vertex_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.positions) for i in items])
+    materials = np.stack([i.material for i in items]).astype(np.float64)
+    unlit = np.zeros((k, 4))
+    for j, i in enumerate(items):
+        if i.unlit is not None:
+            unlit[j] = (1.0, *i.unlit)
+    return Packed(positions, normals, faces, face_obj, vertex_obj,
+                  face_normals(positions, normals, faces), materials, unlit)
+
+
+def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Geometric normals, flipped to agree with the triangle's vertex normals."""
+    tri = positions[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n /= np.where(length > 0.0, length, 1.0)
+    agree = np.einsum("ij,ij->i", n, normals[faces].sum(axis=1))
+    n[agree < 0.0] *= -1.0
+    return np.ascontiguousarray(n)
+
+
+def rasterize(setup: FrameSetup, packed: Packed):
+    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles."""
+    depth, tri_id, bary = raster.new_buffers(setup.width, setup.height)
+    if packed.faces.shape[0]:
+        homo = np.empty((len(packed.positions), 4))
+        homo[:, :3] = packed.positions
+        homo[:, 3] = 1.0
+        clip = np.ascontiguousarray(homo @ (setup.proj @ setup.view).T)
+        raster.rasterize(clip, packed.faces, setup.width, setup.height, TOP_LEFT_RULE,
+                         depth, tri_id, bary)
+    return depth, tri_id, bary
+
+
+def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) -> np.ndarray:
+    """Colour the visibility buffer with `model` at the stage it asks for."""
+    k = kernels.module_for(model)
+    out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
+    lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+    if model.stage is Stage.PIXEL:
+        k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
+                       packed.face_obj, packed.face_normals, setup.eye, packed.materials,
+                       packed.unlit, lights, setup.background, out)
+    elif model.stage is Stage.VERTEX:
+        colours = np.empty((len(packed.positions), 3))
+        k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
+                         packed.materials, packed.unlit, lights, colours)
+        raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
+    else:
+        colours = np.empty((len(packed.faces), 3))
+        k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
+                      setup.eye, packed.materials, packed.unlit, lights, colours)
+        raster.resolve_faces(tri_id, colours, setup.background, out)
+    return out
+
+
+def render_setup(setup: FrameSetup, shader: str | ShadingModel = "phong") -> np.ndarray:
+    packed = pack(setup.items)
+    _, tri_id, bary = rasterize(setup, packed)
+    return shade(setup, packed, tri_id, bary, get_shader(shader))
+
+
+def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | None = None,
+           time: float = 0.0) -> np.ndarray:
+    """The frame as float32 (height, width, 3), linear and unclamped."""
+    if width < 1 or height < 1:
+        raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
+    return render_setup(prepare(scene, width, height, time), shader or scene.shader)

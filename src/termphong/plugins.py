@@ -1,0 +1,81 @@
+"""Shading plugins are found through the `termphong.shading` entry point group, built-ins too.
+
+The core holds no list of shading models. A plugin that fails to import (or is not a
+ShadingModel) is reported by name with its error, and the others still load.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+
+from termphong.shading import ShadingModel, Stage
+
+GROUP = "termphong.shading"
+
+
+@dataclass(frozen=True)
+class PluginError:
+    name: str
+    distribution: str
+    error: str
+
+    def __str__(self) -> str:
+        return f"shading plugin {self.name!r} ({self.distribution}) failed to load: {self.error}"
+
+
+class UnknownShader(LookupError):
+    pass
+
+
+_cache: tuple[dict[str, ShadingModel], list[PluginError]] | None = None
+
+
+def discover(refresh: bool = False) -> tuple[dict[str, ShadingModel], list[PluginError]]:
+    """Load every entry point once; models ordered by (order, name)."""
+    global _cache
+    if _cache is not None and not refresh:
+        return _cache
+    found: list[ShadingModel] = []
+    errors: list[PluginError] = []
+    for ep in entry_points(group=GROUP):
+        dist = ep.dist.name if ep.dist is not None else "?"
+        try:
+            model = ep.load()
+            if not isinstance(model, ShadingModel):
+                raise TypeError(f"{ep.value} is a {type(model).__name__}, not a ShadingModel")
+            if not isinstance(model.stage, Stage) or not callable(model.illuminate):
+                raise TypeError("stage must be a Stage and illuminate a function")
+        except Exception as exc:  # a broken plugin must not take the others down
+            errors.append(PluginError(ep.name, dist, f"{type(exc).__name__}: {exc}"))
+            continue
+        if any(m.name == model.name for m in found):
+            errors.append(PluginError(ep.name, dist, f"duplicate shader name {model.name!r}"))
+            continue
+        found.append(dataclasses.replace(model, distribution=dist))
+    found.sort(key=lambda m: (m.order, m.name))
+    _cache = ({m.name: m for m in found}, errors)
+    return _cache
+
+
+def shaders() -> list[ShadingModel]:
+    """The discovered shading models, in `termphong shaders` order."""
+    return list(discover()[0].values())
+
+
+def get_shader(name: str | ShadingModel) -> ShadingModel:
+    if isinstance(name, ShadingModel):
+        return name
+    models, errors = discover()
+    if name in models:
+        return models[name]
+    broken = [e for e in errors if e.name == name]
+    if broken:
+        raise UnknownShader(str(broken[0]))
+    close = difflib.get_close_matches(name, list(models), n=1)
+    hint = f'; did you mean "{close[0]}"?' if close else ""
+    raise UnknownShader(
+        f'unknown shader "{name}"{hint} (available: {", ".join(models) or "none"})'
+    )

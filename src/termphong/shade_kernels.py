@@ -1,0 +1,94 @@
+"""The shading passes: where a plugin's `illuminate` is called, per face, vertex or pixel.
+
+This file is also a template. numba cannot cache a kernel that takes a plugin's function as
+an argument (it recompiles on every start), so `kernels.py` writes a copy of this module per
+plugin with the import line below replaced, and numba caches each copy like any module.
+As it stands, the module is the copy for the built-in Phong lighting.
+"""
+
+import math
+
+from numba import njit
+
+from termphong.shading import phong_lighting as illuminate  # @plugin-import
+
+EPS = 1e-12
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shade_faces(positions, faces, face_obj, face_normals, eye, materials, unlit, lights, out):
+    """Stage.FACE: one colour per triangle, lit at its centroid with its geometric normal."""
+    for t in range(faces.shape[0]):
+        o = face_obj[t]
+        if unlit[o, 0] > 0.0:
+            out[t, 0], out[t, 1], out[t, 2] = unlit[o, 1], unlit[o, 2], unlit[o, 3]
+            continue
+        i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+        p = (
+            (positions[i0, 0] + positions[i1, 0] + positions[i2, 0]) / 3.0,
+            (positions[i0, 1] + positions[i1, 1] + positions[i2, 1]) / 3.0,
+            (positions[i0, 2] + positions[i1, 2] + positions[i2, 2]) / 3.0,
+        )
+        n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
+        v = _unit_towards(eye, p)
+        out[t, 0], out[t, 1], out[t, 2] = illuminate(p, n, v, materials[o], lights)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shade_vertices(positions, normals, vertex_obj, eye, materials, unlit, lights, out):
+    """Stage.VERTEX: one colour per vertex, with the vertex normal."""
+    for i in range(positions.shape[0]):
+        o = vertex_obj[i]
+        if unlit[o, 0] > 0.0:
+            out[i, 0], out[i, 1], out[i, 2] = unlit[o, 1], unlit[o, 2], unlit[o, 3]
+            continue
+        p = (positions[i, 0], positions[i, 1], positions[i, 2])
+        n = (normals[i, 0], normals[i, 1], normals[i, 2])
+        v = _unit_towards(eye, p)
+        out[i, 0], out[i, 1], out[i, 2] = illuminate(p, n, v, materials[o], lights)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals, eye,
+                 materials, unlit, lights, background, out):
+    """Stage.PIXEL: interpolate position and normal at each visible pixel, then light it."""
+    h, w = tri_id.shape
+    for y in range(h):
+        for x in range(w):
+            t = tri_id[y, x]
+            if t < 0:
+                for k in range(3):
+                    out[y, x, k] = background[k]
+                continue
+            o = face_obj[t]
+            if unlit[o, 0] > 0.0:
+                out[y, x, 0], out[y, x, 1], out[y, x, 2] = unlit[o, 1], unlit[o, 2], unlit[o, 3]
+                continue
+            b1 = bary[y, x, 0]
+            b2 = bary[y, x, 1]
+            b0 = 1.0 - b1 - b2
+            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            p = (
+                b0 * positions[i0, 0] + b1 * positions[i1, 0] + b2 * positions[i2, 0],
+                b0 * positions[i0, 1] + b1 * positions[i1, 1] + b2 * positions[i2, 1],
+                b0 * positions[i0, 2] + b1 * positions[i1, 2] + b2 * positions[i2, 2],
+            )
+            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
+            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
+            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
+            length = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if length > EPS:
+                n = (nx / length, ny / length, nz / length)
+            else:  # opposite normals cancelled: fall back to the face normal
+                n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
+            v = _unit_towards(eye, p)
+            out[y, x, 0], out[y, x, 1], out[y, x, 2] = illuminate(p, n, v, materials[o], lights)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _unit_towards(eye, p):
+    dx, dy, dz = eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if length < EPS:
+        return (0.0, 0.0, 0.0)
+    return (dx / length, dy / length, dz / length)
