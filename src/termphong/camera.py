@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 
-import glm
 import numpy as np
+from pyglm import glm
 
 
 def to_numpy(m) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""Benchmark the half-block encoder: ms per frame and bytes per full repaint.
+
+Frames: a 200x120-pixel (200x60-cell) Phong-shaded sphere with a moving light, and random noise.
+For each mode: median ms of 20 warm encodes, and the bytes Textual would write for a full repaint
+compared with a naive repaint (one ``▀`` segment with its own colour pair per cell).
+
+Run: python benchmarks/bench_encoder.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+from rich.segment import Segment
+from rich.style import Style
+from textual.strip import Strip
+
+from termphong.terminal import HalfBlockEncoder, bytes_written
+from termphong.terminal.quantize import quantize
+
+WIDTH, HEIGHT, RUNS = 200, 120, 20
+CONFIGS = [("truecolor", 8), ("truecolor", 5), ("256", 8), ("16", 8), ("mono", 8)]
+
+
+def sphere_frame(t: float, width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
+    """A Phong-lit orange sphere on a flat teal background; the light circles with time t."""
+    y, x = np.mgrid[0:height, 0:width].astype(np.float64)
+    r = 0.45 * height
+    nx, ny = (x + 0.5 - width / 2) / r, (height / 2 - y - 0.5) / r
+    inside = nx**2 + ny**2 < 1.0
+    nz = np.sqrt(np.clip(1.0 - nx**2 - ny**2, 0.0, 1.0))
+    light = np.array([np.cos(t), 0.6, np.sin(t) + 1.2])
+    light /= np.linalg.norm(light)
+    ndotl = np.clip(nx * light[0] + ny * light[1] + nz * light[2], 0.0, None)
+    rz = 2 * ndotl * nz - light[2]  # R.V with V = (0, 0, 1)
+    spec = np.where(ndotl > 0, np.clip(rz, 0.0, None) ** 32, 0.0)
+    colour = 0.1 + np.array([1.0, 0.55, 0.2]) * ndotl[..., None] + 0.8 * spec[..., None]
+    frame = np.where(inside[..., None], colour, np.array([0.2, 0.3, 0.3]))
+    return (np.clip(frame, 0.0, 1.0) * 255 + 0.5).astype(np.uint8)
+
+
+def naive_strips(rgb8: np.ndarray, mode: str, bits: int) -> list[Strip]:
+    """One segment per cell with its own (upper, lower) colour pair: the baseline to beat."""
+    enc = HalfBlockEncoder(mode, bits)  # only for its colour builder
+    codes = quantize(rgb8, mode, bits)
+    strips = []
+    for r in range(codes.shape[0] // 2):
+        segments = []
+        for u, lo in zip(codes[2 * r].tolist(), codes[2 * r + 1].tolist(), strict=True):
+            segments.append(Segment("▀", Style.from_color(enc._color(u), enc._color(lo))))
+        strips.append(Strip(segments, codes.shape[1]))
+    return strips
+
+
+def median_ms(encoder: HalfBlockEncoder, frames: list[np.ndarray], full: bool) -> float:
+    """Median ms per encode; ``full`` resets first so every row is re-encoded."""
+    times = []
+    for frame in frames:
+        if full:
+            encoder.reset()
+        start = time.perf_counter()
+        encoder.encode(frame)
+        times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times)
+
+
+def main() -> None:
+    rng = np.random.default_rng(1)
+    sphere = [sphere_frame(0.05 * i) for i in range(RUNS)]
+    noise = rng.integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8)
+    fresh_noise = [rng.integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8) for _ in range(RUNS)]
+    print(f"{WIDTH}x{HEIGHT} px = {WIDTH}x{HEIGHT // 2} cells, median of {RUNS} warm encodes\n")
+    header = (
+        f"{'mode':<14}{'sphere full':>12}{'sphere anim':>12}{'noise':>9}{'new noise':>10}"
+        f"{'sphere KB':>11}{'naive KB':>10}{'ratio':>7}{'noise KB':>10}{'naive KB':>10}"
+    )
+    print(header)
+    print("-" * len(header))
+    for mode, bits in CONFIGS:
+        label = f"{mode} {bits}-bit" if mode == "truecolor" else mode
+        enc = HalfBlockEncoder(mode, bits)
+        for frame in sphere[:5] + [noise]:  # compile, fill the style cache
+            enc.reset()
+            enc.encode(frame)
+        full = median_ms(enc, sphere, full=True)
+        enc.reset()
+        anim = median_ms(enc, sphere, full=False)  # only changed rows rebuilt
+        noise_ms = median_ms(enc, [noise] * RUNS, full=True)
+        new_noise = median_ms(HalfBlockEncoder(mode, bits), fresh_noise, full=True)
+        enc.reset()
+        sphere_bytes = bytes_written(enc.encode(sphere[0]), mode)
+        enc.reset()
+        noise_bytes = bytes_written(enc.encode(noise), mode)
+        if mode == "mono":
+            naive_sphere = naive_noise = float("nan")
+            ratio = ""
+        else:
+            naive_sphere = bytes_written(naive_strips(sphere[0], mode, bits), mode) / 1e3
+            naive_noise = bytes_written(naive_strips(noise, mode, bits), mode) / 1e3
+            ratio = f"{sphere_bytes / 1e3 / naive_sphere:.2f}"
+        print(
+            f"{label:<14}{full:>10.2f}ms{anim:>10.2f}ms{noise_ms:>7.2f}ms{new_noise:>8.2f}ms"
+            f"{sphere_bytes / 1e3:>11.1f}{naive_sphere:>10.1f}{ratio:>7}"
+            f"{noise_bytes / 1e3:>10.1f}{naive_noise:>10.1f}"
+        )
+    print(
+        "\nsphere full: every row re-encoded (reset first); sphere anim: consecutive frames, only"
+        "\nchanged rows rebuilt; noise: one noise frame, styles cached; new noise: a new frame each"
+        "\ntime (style cache misses). KB: bytes Textual writes for a full repaint (escapes + text)."
+    )
+    for merge in (True, False):
+        for dither in (True, False):
+            enc = HalfBlockEncoder("truecolor", 5, dither=dither, merge=merge)
+            kb = bytes_written(enc.encode(sphere[0]), "truecolor") / 1e3
+            print(f"truecolor 5-bit merge={merge!s:<5} dither={dither!s:<5}: sphere {kb:6.1f} KB")
+
+
+if __name__ == "__main__":
+    main()

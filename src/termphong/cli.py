@@ -1,0 +1,223 @@
+"""The `termphong` command: the viewer, and `render`, `shaders`, `materials`, `bench`.
+
+Exit status: 0 done, 2 bad input (one clear message, no traceback), 1 a fault of our own.
+Heavy modules (numba kernels, Textual) are imported only by the subcommand that needs them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+COMMANDS = ("render", "shaders", "materials", "bench")
+MAX_PIXELS = 8192 * 8192
+MAX_FRAMES = 100_000
+
+
+class UsageError(Exception):
+    """Bad input found after argument parsing: printed as one line, exit status 2."""
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 640x480, not {text!r}") from None
+    if w < 1 or h < 1 or w * h > MAX_PIXELS:
+        raise argparse.ArgumentTypeError(
+            f"{text}: width and height must be at least 1 and at most {MAX_PIXELS} pixels in all")
+    return w, h
+
+
+def _positive(kind):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
+        if not value > 0 or value != value or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
+        return value
+    return parse
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
+    if value != value or abs(value) == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text}")
+    return value
+
+
+def _viewer_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="termphong",
+        description="A shading-model viewer for the terminal: flat, Gouraud, Phong and "
+        "Blinn-Phong, live. Other commands: " + ", ".join(COMMANDS) + " (termphong CMD --help).",
+        epilog="Inside the viewer press ? for every key binding.",
+    )
+    p.add_argument("scene", nargs="?", help="a scene (.toml) or mesh file (OBJ, STL, PLY, GLB, "
+                   "OFF); default: the bundled demo scene")
+    p.add_argument("--shader", help="the shader to start with (termphong shaders lists them)")
+    p.add_argument("--fps", type=_positive(float), help="frame cap (default 60; 30 over SSH)")
+    p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",
+                   help="colour mode (default: detected from COLORTERM and TERM)")
+    p.add_argument("--quality", type=int, choices=range(4, 9), metavar="BITS",
+                   help="bits per colour channel, 4..8, dithered (fewer bytes per frame)")
+    p.add_argument("--exit-after", type=_positive(float), metavar="SECONDS",
+                   help="quit after SECONDS and print a JSON stats line to stderr")
+    p.add_argument("--export-dir", default=".", help="where exported PNGs go (default: here)")
+    p.add_argument("--export-size", type=_size, default=(1920, 1080), metavar="WxH",
+                   help="size of the high-resolution export (default 1920x1080)")
+    return p
+
+
+def _render_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="termphong render",
+                                description="Render a scene or mesh to PNG or NPY, no terminal "
+                                "needed.")
+    p.add_argument("scene", help="a scene (.toml) or mesh file")
+    p.add_argument("-o", "--output", required=True,
+                   help="OUT.png (8-bit, display-encoded) or OUT.npy (the float32 linear frame)")
+    p.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+                   help="frame size (default 640x480)")
+    p.add_argument("--shader", help="shading model (default: the scene's)")
+    p.add_argument("--time", type=_finite, default=0.0, metavar="T",
+                   help="scene time in seconds (objects spin with time)")
+    p.add_argument("--frames", type=_positive(int), metavar="N",
+                   help="write N frames OUT_0000.png ... at --fps steps of scene time")
+    p.add_argument("--fps", type=_positive(float), default=30.0,
+                   help="frames per second of scene time for --frames (default 30)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] in COMMANDS:
+            return {"render": cmd_render, "shaders": cmd_shaders, "materials": cmd_materials,
+                    "bench": cmd_bench}[argv[0]](argv[1:])
+        return cmd_view(argv)
+    except UsageError as exc:
+        print(f"termphong: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("termphong: interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0) if isinstance(exc.code, int) else 2
+    except BrokenPipeError:  # `termphong materials | head`: the reader left, nothing is wrong
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Exception as exc:  # a fault of our own: one line, the traceback only on request
+        if os.environ.get("TERMPHONG_DEBUG"):
+            raise
+        print(f"termphong: internal error: {type(exc).__name__}: {exc} "
+              "(set TERMPHONG_DEBUG=1 for the traceback)", file=sys.stderr)
+        return 1
+
+
+def _load(path: str):
+    from termphong.scene import SceneError, load_scene
+
+    try:
+        return load_scene(path)
+    except SceneError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _shader(name: str | None, scene) -> str:
+    from termphong.plugins import UnknownShader, get_shader
+
+    try:
+        return get_shader(name or scene.shader).name
+    except UnknownShader as exc:
+        raise UsageError(str(exc)) from None
+
+
+def cmd_render(argv: list[str]) -> int:
+    args = _render_parser().parse_args(argv)
+    out = Path(args.output)
+    if out.suffix.lower() not in (".png", ".npy"):
+        raise UsageError(f"{out}: the output must end in .png or .npy")
+    if args.frames and out.suffix.lower() != ".png":
+        raise UsageError("--frames writes PNG sequences: give -o NAME.png")
+    if args.frames and args.frames > MAX_FRAMES:
+        raise UsageError(f"--frames: at most {MAX_FRAMES}")
+    if not out.parent.is_dir() if str(out.parent) else False:
+        raise UsageError(f"{out}: the folder {out.parent} does not exist")
+    scene = _load(args.scene)
+    shader = _shader(args.shader, scene)
+    from termphong.image import save_image
+    from termphong.meshes import MeshError
+    from termphong.pipeline import render
+
+    w, h = args.size
+    times = ([args.time + i / args.fps for i in range(args.frames)] if args.frames
+             else [args.time])
+    try:
+        for i, t in enumerate(times):
+            frame = render(scene, w, h, shader=shader, time=t)
+            path = out.with_name(f"{out.stem}_{i:04d}{out.suffix}") if args.frames else out
+            save_image(frame, path, scene.gamma)
+            if args.frames and sys.stderr.isatty():
+                print(f"\rframe {i + 1}/{len(times)}", end="", file=sys.stderr, flush=True)
+    except MeshError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    if args.frames and sys.stderr.isatty():
+        print(file=sys.stderr)
+    return 0
+
+
+def cmd_shaders(argv: list[str]) -> int:
+    argparse.ArgumentParser(prog="termphong shaders",
+                            description="List the shading plugins: name, stage, "
+                            "distribution, description.").parse_args(argv)
+    from termphong.plugins import discover
+
+    models, errors = discover()
+    for m in models.values():
+        print(f"{m.name:<10} {m.stage.value:<7} {m.distribution:<16} {m.description}")
+    for e in errors:
+        print(f"termphong: {e}", file=sys.stderr)
+    return 0
+
+
+def cmd_materials(argv: list[str]) -> int:
+    argparse.ArgumentParser(prog="termphong materials",
+                            description="List the material presets (ambient, diffuse, "
+                            "specular, shininess).").parse_args(argv)
+    from termphong.materials import PRESETS
+
+    def rgb(c):
+        return " ".join(f"{v:.6g}" for v in c)
+
+    print(f"{'name':<15} {'ambient':<26} {'diffuse':<26} {'specular':<26} shininess")
+    for name, m in PRESETS.items():
+        print(f"{name:<15} {rgb(m.ambient):<26} {rgb(m.diffuse):<26} {rgb(m.specular):<26} "
+              f"{m.shininess:.8g}")
+    return 0
+
+
+def cmd_bench(argv: list[str]) -> int:
+    try:
+        from termphong.bench.sweep import main as bench_main
+    except ImportError as exc:
+        print(f"termphong bench needs matplotlib: pip install 'termphong[bench]' ({exc})",
+              file=sys.stderr)
+        return 2
+    return bench_main(argv)
+
+
+def cmd_view(argv: list[str]) -> int:
+    args = _viewer_parser().parse_args(argv)
+    from termphong.tui.run import run_viewer
+
+    return run_viewer(args)
