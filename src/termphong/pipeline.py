@@ -150,13 +150,9 @@ def pack(items: list[DrawItem]) -> Packed:
 
 def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Geometric normals, flipped to agree with the triangle's vertex normals."""
-    tri = positions[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    n /= np.where(length > 0.0, length, 1.0)
-    agree = np.einsum("ij,ij->i", n, normals[faces].sum(axis=1))
-    n[agree < 0.0] *= -1.0
-    return np.ascontiguousarray(n)
+    out = np.empty((len(faces), 3))
+    raster.face_normals(positions, normals, faces, out)
+    return out
 
 
 def rasterize(setup: FrameSetup, packed: Packed):

@@ -13,12 +13,15 @@ visible pixel ("deferred" shading: no work is wasted on hidden surfaces).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport
 MAX_POLY = 12  # a triangle clipped by 6 planes has at most 9 vertices
+IDENTITY = np.eye(3)  # barycentrics of an unclipped triangle's corners
 
 # Clip planes as (a, b, c, d) with inside = a*x + b*y + c*z + d*w >= 0.
 CLIP_PLANES = np.array(
@@ -65,7 +68,7 @@ def _clip_polygon(poly, n, plane, out):
     return m
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _fill(sx, sy, sz, rw, bo, face, width, height, top_rule, depth, tri_id, bary):
     """Fill one screen-space triangle (already clipped) into the visibility buffer.
 
@@ -144,9 +147,43 @@ def _edge_bias(dx, dy, top_rule):
     return -1
 
 
+@njit(cache=True, nogil=True)
+def _outcodes(clip):
+    """Bit p set where vertex i is outside clip plane p (NaN counts as outside)."""
+    codes = np.zeros(clip.shape[0], dtype=np.int32)
+    for i in range(clip.shape[0]):
+        x, y, z, w = clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3]
+        g = GUARD * w
+        c = 0
+        c |= 0 if z + w >= 0.0 else 1
+        c |= 0 if w - z >= 0.0 else 2
+        c |= 0 if x + g >= 0.0 else 4
+        c |= 0 if g - x >= 0.0 else 8
+        c |= 0 if y + g >= 0.0 else 16
+        c |= 0 if g - y >= 0.0 else 32
+        codes[i] = c
+    return codes
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _emit(poly, idx, k, width, height, sx, sy, sz, rw, bo):
+    """Project polygon vertex `idx` to snapped screen coordinates as triangle corner `k`."""
+    inv_w = 1.0 / poly[idx, 3]
+    xs = (poly[idx, 0] * inv_w * 0.5 + 0.5) * width
+    ys = (0.5 - poly[idx, 1] * inv_w * 0.5) * height
+    sx[k] = np.int64(math.floor(xs * SUBPIXEL + 0.5))  # round to the nearest 1/256 pixel
+    sy[k] = np.int64(math.floor(ys * SUBPIXEL + 0.5))
+    sz[k] = poly[idx, 2] * inv_w * 0.5 + 0.5
+    rw[k] = inv_w
+    bo[k, 0] = poly[idx, 4]
+    bo[k, 1] = poly[idx, 5]
+    bo[k, 2] = poly[idx, 6]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def rasterize(clip, faces, width, height, top_rule, depth, tri_id, bary):
     """Rasterize every face of `clip` (n, 4) into the buffers from `new_buffers`."""
+    codes = _outcodes(clip)
     poly = np.empty((MAX_POLY, 7))
     tmp = np.empty((MAX_POLY, 7))
     sx = np.empty(3, dtype=np.int64)
@@ -155,53 +192,65 @@ def rasterize(clip, faces, width, height, top_rule, depth, tri_id, bary):
     rw = np.empty(3)
     bo = np.empty((3, 3))
     for f in range(faces.shape[0]):
-        outside_all = 0
-        inside_all = True
-        for p in range(CLIP_PLANES.shape[0]):
-            out_count = 0
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        if codes[a] & codes[b] & codes[c]:
+            continue  # wholly outside one plane
+        if not (codes[a] | codes[b] | codes[c]):  # the common case: wholly inside
             for k in range(3):
-                if not _plane_distance(CLIP_PLANES[p], clip[faces[f, k]]) >= 0.0:  # NaN too
-                    out_count += 1
-            if out_count == 3:
-                outside_all = 1
-                break
-            if out_count > 0:
-                inside_all = False
-        if outside_all:
+                i = faces[f, k]
+                inv_w = 1.0 / clip[i, 3]
+                sx[k] = np.int64(math.floor((clip[i, 0] * inv_w * 0.5 + 0.5) * width * SUBPIXEL
+                                            + 0.5))
+                sy[k] = np.int64(math.floor((0.5 - clip[i, 1] * inv_w * 0.5) * height * SUBPIXEL
+                                            + 0.5))
+                sz[k] = clip[i, 2] * inv_w * 0.5 + 0.5
+                rw[k] = inv_w
+            _fill(sx, sy, sz, rw, IDENTITY, f, width, height, top_rule, depth, tri_id, bary)
             continue
         for k in range(3):
-            v = clip[faces[f, k]]
-            poly[k, 0] = v[0]
-            poly[k, 1] = v[1]
-            poly[k, 2] = v[2]
-            poly[k, 3] = v[3]
+            i = faces[f, k]
+            for j in range(4):
+                poly[k, j] = clip[i, j]
             poly[k, 4] = 1.0 if k == 0 else 0.0
             poly[k, 5] = 1.0 if k == 1 else 0.0
             poly[k, 6] = 1.0 if k == 2 else 0.0
         n = 3
-        if not inside_all:
-            for p in range(CLIP_PLANES.shape[0]):
-                n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
-                poly[:n, :] = tmp[:n, :]
-                if n < 3:
-                    break
+        for p in range(CLIP_PLANES.shape[0]):  # crosses a plane: clip (the rare, slow path)
+            n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
+            poly[:n, :] = tmp[:n, :]
             if n < 3:
-                continue
+                break
+        if n < 3:
+            continue
         # Fan-triangulate the (convex) clipped polygon.
         for t in range(1, n - 1):
-            for k, idx in enumerate((0, t, t + 1)):
-                w = poly[idx, 3]
-                inv_w = 1.0 / w
-                xs = (poly[idx, 0] * inv_w * 0.5 + 0.5) * width
-                ys = (0.5 - poly[idx, 1] * inv_w * 0.5) * height
-                sx[k] = np.int64(np.round(xs * SUBPIXEL))
-                sy[k] = np.int64(np.round(ys * SUBPIXEL))
-                sz[k] = poly[idx, 2] * inv_w * 0.5 + 0.5
-                rw[k] = inv_w
-                bo[k, 0] = poly[idx, 4]
-                bo[k, 1] = poly[idx, 5]
-                bo[k, 2] = poly[idx, 6]
+            _emit(poly, 0, 0, width, height, sx, sy, sz, rw, bo)
+            _emit(poly, t, 1, width, height, sx, sy, sz, rw, bo)
+            _emit(poly, t + 1, 2, width, height, sx, sy, sz, rw, bo)
             _fill(sx, sy, sz, rw, bo, f, width, height, top_rule, depth, tri_id, bary)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def face_normals(positions, normals, faces, out):
+    """Unit geometric normals, flipped to agree with the sum of the vertex normals."""
+    for f in range(faces.shape[0]):
+        i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+        ux = positions[i1, 0] - positions[i0, 0]
+        uy = positions[i1, 1] - positions[i0, 1]
+        uz = positions[i1, 2] - positions[i0, 2]
+        vx = positions[i2, 0] - positions[i0, 0]
+        vy = positions[i2, 1] - positions[i0, 1]
+        vz = positions[i2, 2] - positions[i0, 2]
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            nx, ny, nz = nx / length, ny / length, nz / length
+        agree = 0.0
+        for k in range(3):
+            i = faces[f, k]
+            agree += nx * normals[i, 0] + ny * normals[i, 1] + nz * normals[i, 2]
+        s = -1.0 if agree < 0.0 else 1.0
+        out[f, 0], out[f, 1], out[f, 2] = s * nx, s * ny, s * nz
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -1,13 +1,58 @@
-"""How finely to tessellate a procedural sphere: no finer than the view can show."""
+"""How finely to tessellate a procedural sphere: no finer than the view and the shader need.
+
+`auto_segments` is called by the pipeline for every frame, so it is closed-form: no rendering.
+It takes the coarsest UV sphere (sectors = 2 * rings, square quads at the equator) that meets
+two criteria at the current frame size, field of view and distance:
+
+1. Silhouette: the outline deviates from the true circle by < 0.5 px. A regular n-gon inscribed
+   in a circle of radius r misses it by r (1 - cos(pi / n)); the UV sphere's outline has
+   n = sectors sides in the worst direction.
+2. Shading: the predicted mean error on interior pixels, against the true sphere lit by the same
+   model, stays under `shading_threshold(r)`: half the colour step between neighbouring pixels
+   of the true image (the frame cannot resolve finer detail at this size), but never asked to be
+   finer than half an 8-bit display step. The predicted error is a fit to `termphong bench`
+   measurements (640x480, exponents 8 to 2048, sectors = 2 * rings; docs/speed-accuracy.md):
+
+       mean error ~= intensity * C[stage] / rings ** P[stage]
+
+   flat (Stage.FACE) falls linearly, Gouraud (VERTEX) and per-pixel models (PIXEL)
+   quadratically. C is the largest measured over those exponents (Gouraud at high exponents,
+   Blinn at low ones), so the fit over-predicts slightly. `intensity` rescales it to the
+   scene's material and lights (lighting is linear in kd, ks and the light colours; ambient is
+   constant over the surface and adds no tessellation error).
+
+Picks are rounded up to a short geometric ladder, so a slow zoom re-tessellates rarely and the
+pipeline's mesh cache keeps hitting.
+"""
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
 
-MIN_SEGMENTS = 8
-MAX_SEGMENTS = 256
+from termphong.plugins import get_shader
+from termphong.shading import ShadingModel, Stage
+
+MIN_SEGMENTS = 8  # rings
+MAX_SEGMENTS = 256  # rings (sectors up to 2 * MAX_SEGMENTS)
+SECTORS_PER_RING = 2
+SILHOUETTE_PX = 0.5
+
+# mean error = intensity * C / rings**P (see module docstring; bench scene intensity 0.95).
+ERROR_FIT: dict[Stage, tuple[float, float]] = {
+    Stage.FACE: (0.34, 1.0),
+    Stage.VERTEX: (2.8, 2.0),
+    Stage.PIXEL: (0.58, 2.0),
+}
+FIT_INTENSITY = 0.95  # max channel of kd * Ld + ks * Ls in the scene the fit was measured on
+# Mean |colour step| between neighbouring pixels of the true image, times the projected radius
+# in px (i.e. per radian of surface): measured 0.17-0.28 over exponents 8-2048; the low end.
+TRUE_GRADIENT = 0.17
+DISPLAY_STEP = 1.0 / 255.0
+
+LADDER = tuple(sorted({int(round(8 * 2 ** (k / 4))) for k in range(21)}))  # 8, 10, ... 256
 
 
 def projected_radius_px(scene, obj, height: int) -> float:
@@ -21,16 +66,63 @@ def projected_radius_px(scene, obj, height: int) -> float:
     return focal * radius / math.sqrt(dist * dist - radius * radius)
 
 
-def auto_segments(scene, obj, width: int, height: int) -> tuple[int, int]:
-    """Coarsest (rings, sectors) whose silhouette deviates from the circle by < 0.5 px.
+def shading_threshold(radius_px: float) -> float:
+    """The mean interior error allowed for a sphere `radius_px` pixels in radius."""
+    return max(0.5 * DISPLAY_STEP, 0.5 * TRUE_GRADIENT / max(radius_px, 1.0))
 
-    A regular n-gon inscribed in a circle of radius r misses it by r (1 - cos(pi / n)).
+
+def _intensity(scene, obj) -> float:
+    """Max channel of sum over lights of kd * Ld + ks * Ls (what the tessellation can get wrong)."""
+    try:
+        m = scene.material_array(obj)
+        lights = scene.lights_array()
+    except Exception:  # an incomplete material while the panel edits it: assume the fit's
+        return FIT_INTENSITY
+    if len(lights) == 0:
+        return 0.0
+    varying = (lights[:, 6:9] * m[3:6] + lights[:, 9:12] * m[6:9]).sum(axis=0)
+    return float(np.max(np.abs(varying)))
+
+
+def _stage(scene, shader) -> Stage:
+    """The stage of `shader` (a ShadingModel or a name), or of the scene's own shader."""
+    if isinstance(shader, ShadingModel):
+        return shader.stage
+    try:
+        return get_shader(shader if shader is not None else scene.shader).stage
+    except Exception:  # an unknown name: the pipeline will report it; pick for per-pixel
+        return Stage.PIXEL
+
+
+def silhouette_sectors(radius_px: float) -> int:
+    """Fewest sides whose inscribed polygon stays within SILHOUETTE_PX of the circle."""
+    if radius_px <= SILHOUETTE_PX:
+        return 3
+    return math.ceil(math.pi / math.acos(1.0 - SILHOUETTE_PX / radius_px))
+
+
+def shading_rings(stage: Stage, intensity: float, threshold: float) -> int:
+    """Fewest rings whose predicted mean error is under `threshold`."""
+    c, p = ERROR_FIT.get(stage, ERROR_FIT[Stage.PIXEL])
+    if intensity <= 0.0:
+        return 1
+    return math.ceil((intensity / FIT_INTENSITY * c / threshold) ** (1.0 / p))
+
+
+def _on_ladder(rings: int) -> int:
+    i = bisect.bisect_left(LADDER, rings)
+    return LADDER[min(i, len(LADDER) - 1)]
+
+
+def auto_segments(scene, obj, width: int, height: int,
+                  shader: str | ShadingModel | None = None) -> tuple[int, int]:
+    """Coarsest (rings, sectors) meeting the silhouette and shading criteria (module docstring).
+
+    `shader` is the model that will draw the frame; None means the scene's own `shader`.
     """
     r = projected_radius_px(scene, obj, height)
-    if r <= 1.0:
-        n = MIN_SEGMENTS
-    else:
-        n = math.ceil(math.pi / math.acos(max(1.0 - 0.5 / r, -1.0)))
-    sectors = int(min(max(n, MIN_SEGMENTS), MAX_SEGMENTS))
-    rings = int(min(max(math.ceil(sectors / 2), MIN_SEGMENTS), MAX_SEGMENTS))
-    return rings, sectors
+    rings = max(math.ceil(silhouette_sectors(r) / SECTORS_PER_RING),
+                shading_rings(_stage(scene, shader), _intensity(scene, obj),
+                              shading_threshold(r)))
+    rings = _on_ladder(min(max(rings, MIN_SEGMENTS), MAX_SEGMENTS))
+    return rings, SECTORS_PER_RING * rings

@@ -1,0 +1,1 @@
+"""The Textual viewer. Import `termphong.tui.run.run_viewer` (the CLI does, lazily)."""
