@@ -156,6 +156,7 @@ def cmd_render(argv: list[str]) -> int:
     from termphong.image import save_image
     from termphong.meshes import MeshError
     from termphong.pipeline import render
+    from termphong.plugins import UnknownShader
 
     w, h = args.size
     times = ([args.time + i / args.fps for i in range(args.frames)] if args.frames
@@ -167,7 +168,7 @@ def cmd_render(argv: list[str]) -> int:
             save_image(frame, path, scene.gamma)
             if args.frames and sys.stderr.isatty():
                 print(f"\rframe {i + 1}/{len(times)}", end="", file=sys.stderr, flush=True)
-    except MeshError as exc:
+    except (MeshError, UnknownShader) as exc:  # a broken mesh, or a plugin that won't compile
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None

@@ -12,19 +12,22 @@ import hashlib
 import importlib.util
 import inspect
 import os
+import re
 import sys
 import tempfile
 import types
 from pathlib import Path
 
 import numba
+import numpy as np
 
-from termphong.shading import ShadingModel
+from termphong.shading import ShadingModel, Stage
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
 
 _loaded: dict[int, types.ModuleType] = {}
+_checked: set[int] = set()
 
 
 def kernel_dir() -> Path:
@@ -96,3 +99,42 @@ def _write_once(name: str, source: str) -> Path:
         f.write(source)
     os.replace(tmp, path)
     return path
+
+
+def compile_check(model: ShadingModel) -> None:
+    """Compile `model`'s shading pass on a one-pixel input, with exactly the argument types
+    the pipeline passes (so the real frame reuses it); a plugin numba cannot compile is
+    reported by name as broken (`ShaderCompileError`) instead of failing deep in a frame."""
+    key = id(model.illuminate)
+    if key in _checked:
+        return
+    from numba.core.errors import NumbaError
+
+    from termphong.plugins import ShaderCompileError, report_broken
+
+    f64, i32 = np.float64, np.int32
+    tri = np.zeros((1, 1), i32)
+    bary = np.full((1, 1, 2), 1.0 / 3.0)
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    n = np.array([[0.0, 0.0, 1.0]] * 3)
+    faces = np.array([[0, 1, 2]], i32)
+    one = np.zeros(1, i32)
+    vobj = np.zeros(3, i32)
+    eye = np.array([0.0, 0.0, 5.0])
+    materials = np.full((1, 10), 0.5, f64)
+    unlit = np.zeros((1, 4))
+    lights = np.array([[0.0, 0.0, 5.0] + [1.0] * 9])
+    try:
+        mod = module_for(model)
+        if model.stage is Stage.PIXEL:
+            mod.shade_pixels(tri, bary, p, n, faces, one, n[:1].copy(), eye, materials, unlit,
+                             lights, np.zeros(3), np.empty((1, 1, 3), np.float32))
+        elif model.stage is Stage.VERTEX:
+            mod.shade_vertices(p, n, vobj, eye, materials, unlit, lights, np.empty((3, 3)))
+        else:
+            mod.shade_faces(p, faces, one, n[:1].copy(), eye, materials, unlit, lights,
+                            np.empty((1, 3)))
+    except NumbaError as exc:
+        text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
+        raise ShaderCompileError(report_broken(model, f"{type(exc).__name__}: {text}")) from None
+    _checked.add(key)

@@ -170,6 +170,7 @@ def rasterize(setup: FrameSetup, packed: Packed):
 
 def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) -> np.ndarray:
     """Colour the visibility buffer with `model` at the stage it asks for."""
+    kernels.compile_check(model)
     k = kernels.module_for(model)
     out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
     lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)

@@ -21,13 +21,32 @@ class PluginError:
     name: str
     distribution: str
     error: str
+    stage: str = "load"  # what failed: "load" (import) or "compile" (numba)
 
     def __str__(self) -> str:
-        return f"shading plugin {self.name!r} ({self.distribution}) failed to load: {self.error}"
+        return (f"shading plugin {self.name!r} ({self.distribution}) failed to {self.stage}: "
+                f"{self.error}")
 
 
 class UnknownShader(LookupError):
     pass
+
+
+class ShaderCompileError(UnknownShader):
+    """A plugin that imported but that numba cannot compile; it is now listed as broken."""
+
+    def __init__(self, error: PluginError) -> None:
+        super().__init__(str(error))
+        self.error = error
+
+
+def report_broken(model: ShadingModel, error: str) -> PluginError:
+    """Move `model` from the working plugins to the broken ones (for this process)."""
+    models, errors = discover()
+    models.pop(model.name, None)
+    broken = PluginError(model.name, model.distribution or "?", error, "compile")
+    errors.append(broken)
+    return broken
 
 
 _cache: tuple[dict[str, ShadingModel], list[PluginError]] | None = None

@@ -1,0 +1,6 @@
+"""`termphong bench`: speed against accuracy for every shading model, against the true surface.
+
+- `references`: the true-surface (and optional OpenGL) reference frames for a Scene.
+- `sweep`: the sweep over models x tessellations x resolutions, its files and its summary.
+- `chart`: the PNG chart of the sweep.
+"""

@@ -1,0 +1,100 @@
+"""The speed/accuracy chart of a sweep (matplotlib, Agg: no display needed).
+
+One PNG per frame size (`chart_WxH.png`) and `chart.png` for the README (640x480 when swept):
+error against ms per frame (log-log, one line per model, points labelled by triangles, the
+Pareto front and auto's picks marked), then error against triangles, time against triangles
+and time against pixels.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+README_SIZE = (640, 480)
+
+
+def _label(n: int) -> str:
+    return f"{n / 1000:.0f}k" if n >= 10000 else (f"{n / 1000:.1f}k" if n >= 1000 else str(n))
+
+
+def _chart(rows, size: tuple[int, int], path: Path) -> None:
+    width, height = size
+    here = [r for r in rows if (r.width, r.height) == size]
+    models = list(dict.fromkeys(r.model for r in here))
+    colours = {m: plt.cm.tab10(i % 10) for i, m in enumerate(models)}
+    fig = plt.figure(figsize=(14, 10), dpi=100)
+    grid = fig.add_gridspec(2, 3, height_ratios=(1.6, 1.0))
+    main = fig.add_subplot(grid[0, :])
+    for m in models:
+        fixed = sorted((r for r in here if r.model == m and r.tessellation == "fixed"),
+                       key=lambda r: r.triangles)
+        main.plot([r.ms_median for r in fixed], [r.err_mean for r in fixed], "o-",
+                  color=colours[m], label=m, ms=4, lw=1.2)
+        for r in fixed:
+            main.annotate(_label(r.triangles), (r.ms_median, r.err_mean), fontsize=7,
+                          xytext=(3, 3), textcoords="offset points", color=colours[m])
+        for r in (r for r in here if r.model == m and r.tessellation == "auto"):
+            main.plot(r.ms_median, r.err_mean, "*", color=colours[m], ms=14, mec="black")
+    front = sorted((r for r in here if r.pareto), key=lambda r: r.ms_median)
+    main.step([r.ms_median for r in front], [r.err_mean for r in front], where="post",
+              color="black", ls="--", lw=1, label="Pareto front")
+    main.plot([], [], "*", color="grey", mec="black", ms=12, label='segments = "auto"')
+    main.set(xscale="log", yscale="log", xlabel="ms per frame (median, whole pipeline)",
+             ylabel="mean |error| vs true sphere (interior px)",
+             title=f"Speed against accuracy, {width}x{height}: UV sphere 8-256 rings, "
+                   "points labelled by triangles")
+    main.grid(True, which="both", alpha=0.3)
+    main.legend(fontsize=8, ncol=2)
+
+    ax_tri = fig.add_subplot(grid[1, 0])
+    ax_time = fig.add_subplot(grid[1, 1])
+    ax_px = fig.add_subplot(grid[1, 2])
+    for m in models:
+        fixed = sorted((r for r in here if r.model == m and r.tessellation == "fixed"),
+                       key=lambda r: r.triangles)
+        ax_tri.plot([r.triangles for r in fixed], [r.err_mean for r in fixed], "o-",
+                    color=colours[m], ms=3, label=m)
+        ax_time.plot([r.triangles for r in fixed], [r.ms_median for r in fixed], "o-",
+                     color=colours[m], ms=3, label=m)
+        by_tris: dict[int, list] = {}
+        for r in rows:
+            if r.model == m and r.tessellation == "fixed":
+                by_tris.setdefault(r.rings, []).append(r)
+        for rings in (min(by_tris), max(by_tris)) if by_tris else ():
+            pts = sorted(by_tris[rings], key=lambda r: r.pixels)
+            ax_px.plot([r.pixels for r in pts], [r.ms_median for r in pts],
+                       "o-" if rings == max(by_tris) else "o:", color=colours[m], ms=3)
+    ax_tri.set(xscale="log", yscale="log", xlabel="triangles", ylabel="mean |error|",
+               title="error vs triangles (slope -1/2: flat; -1: smooth)")
+    ax_time.set(xscale="log", yscale="log", xlabel="triangles", ylabel="ms per frame",
+                title="time vs triangles")
+    ax_px.set(xscale="log", yscale="log", xlabel="pixels", ylabel="ms per frame",
+              title="time vs pixels (solid: finest mesh, dotted: coarsest)")
+    for ax in (ax_tri, ax_time, ax_px):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_tri.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def write_charts(rows, out: Path) -> list[Path]:
+    """Write the charts into `out`; returns their paths (chart.png first)."""
+    sizes = list(dict.fromkeys((r.width, r.height) for r in rows))
+    paths = []
+    for size in sizes:
+        path = out / f"chart_{size[0]}x{size[1]}.png"
+        _chart(rows, size, path)
+        paths.append(path)
+    readme = README_SIZE if README_SIZE in sizes else sizes[-1]
+    main = out / "chart.png"
+    _chart(rows, readme, main)
+    return [main, *paths]

@@ -1,0 +1,49 @@
+"""Modal screens: the `?` list of every binding, and the unsaved-edits question on quit."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Vertical, VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Label, Static
+
+
+class HelpScreen(ModalScreen[None]):
+    """Every key and mouse action, from the app's own bindings (so the list cannot go stale)."""
+
+    BINDINGS = [Binding("escape,q,question_mark", "dismiss", "Close")]
+
+    def __init__(self, rows: list[tuple[str, str]]) -> None:
+        super().__init__()
+        self.rows = rows
+
+    def compose(self) -> ComposeResult:
+        width = max(len(k) for k, _ in self.rows)
+        text = "\n".join(f"[b]{k.ljust(width)}[/b]  {d}" for k, d in self.rows)
+        with VerticalScroll(id="help"):
+            yield Label("termphong: keys and mouse", classes="title")
+            yield Static(text, markup=True)
+            yield Label("escape, q or ? closes this", classes="hint")
+
+    def action_dismiss(self) -> None:
+        self.dismiss(None)
+
+
+class ConfirmQuit(ModalScreen[str]):
+    """Dismisses with "save", "quit" or "cancel"."""
+
+    BINDINGS = [
+        Binding("s", "choose('save')", "Save and quit"),
+        Binding("q,y", "choose('quit')", "Quit without saving"),
+        Binding("escape,n,c", "choose('cancel')", "Cancel"),
+    ]
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="confirm"):
+            yield Label("The scene has unsaved edits.", classes="title")
+            yield Label("[b]s[/b] save and quit    [b]q[/b] quit without saving    "
+                        "[b]escape[/b] keep editing", markup=True)
+
+    def action_choose(self, choice: str) -> None:
+        self.dismiss(choice)
