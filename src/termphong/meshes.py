@@ -87,15 +87,12 @@ def sphere(rings: int, sectors: int) -> Mesh:
     sp, cp = np.sin(phi)[None, :], np.cos(phi)[None, :]
     normals = np.stack(np.broadcast_arrays(st * sp, ct + 0 * sp, st * cp), axis=-1).reshape(-1, 3)
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    faces = []
     row = sectors + 1
-    for i in range(rings):
-        for j in range(sectors):
-            a, b = i * row + j, (i + 1) * row + j  # a above b
-            if i != 0:
-                faces.append((a, b, a + 1))
-            if i != rings - 1:
-                faces.append((a + 1, b, b + 1))
+    i, j = np.meshgrid(np.arange(rings), np.arange(sectors), indexing="ij")
+    a, b = i * row + j, (i + 1) * row + j  # a above b
+    upper = np.stack([a, b, a + 1], axis=-1)[1:]  # the pole rows have one triangle per quad
+    lower = np.stack([a + 1, b, b + 1], axis=-1)[:-1]
+    faces = np.concatenate([upper.reshape(-1, 3), lower.reshape(-1, 3)])
     return _make(normals * 0.5, normals, faces)
 
 

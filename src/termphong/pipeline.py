@@ -49,7 +49,8 @@ class FrameSetup:
         return sum(int(i.faces.shape[0]) for i in self.items)
 
 
-def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int) -> meshes.Mesh:
+def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
+                shader: str | ShadingModel | None = None) -> meshes.Mesh:
     if obj.mesh == "cube":
         return meshes.cube()
     if obj.mesh == "pyramid":
@@ -57,7 +58,7 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int) -> mesh
     if obj.mesh == "sphere":
         seg = obj.segments
         if isinstance(seg, str):
-            seg = auto_segments(scene, obj, width, height)
+            seg = auto_segments(scene, obj, width, height, shader=shader)
         return meshes.sphere(int(seg[0]), int(seg[1]))
     return _file_mesh(str(obj.mesh_path), obj.smooth)
 
@@ -91,11 +92,13 @@ def camera_matrices(scene: Scene, width: int, height: int) -> tuple[np.ndarray, 
     return view, proj
 
 
-def prepare(scene: Scene, width: int, height: int, time: float = 0.0) -> FrameSetup:
-    """Every object (and lamp) of `scene` at scene time `time`, in world space."""
+def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
+            shader: str | ShadingModel | None = None) -> FrameSetup:
+    """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
+    `segments = "auto"` are tessellated for this view size and shading model."""
     items = []
     for obj in scene.objects:
-        mesh = object_mesh(scene, obj, width, height)
+        mesh = object_mesh(scene, obj, width, height, shader or scene.shader)
         model = camera.model_matrix(obj.position, obj.scale, obj.axis,
                                     obj.angle + obj.spin * time)
         p, n = _place(mesh, model)
@@ -202,4 +205,5 @@ def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | N
     """The frame as float32 (height, width, 3), linear and unclamped."""
     if width < 1 or height < 1:
         raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
-    return render_setup(prepare(scene, width, height, time), shader or scene.shader)
+    shader = shader or scene.shader
+    return render_setup(prepare(scene, width, height, time, shader), shader)

@@ -19,6 +19,7 @@ from textual import on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 
 from termphong.image import save_image
@@ -139,6 +140,13 @@ def export_names(folder: Path, size: tuple[int, int], now: datetime | None = Non
 # The app.
 
 
+class _ViewerScreen(Screen):
+    """The default screen; the App never sees Resize (Textual stops it), the screen does."""
+
+    def on_resize(self) -> None:
+        self.app._check_size()
+
+
 class TermphongApp(App[int]):
     """`termphong [SCENE]`: the live view, the side panel, compare mode and export."""
 
@@ -248,8 +256,8 @@ class TermphongApp(App[int]):
 
         return pixel_aspect_of_tty(self._tty_fd)
 
-    def on_resize(self) -> None:
-        self._check_size()
+    def get_default_screen(self) -> Screen:
+        return _ViewerScreen()
 
     def _check_size(self) -> None:
         width, height = self.size
@@ -281,6 +289,7 @@ class TermphongApp(App[int]):
         self.view.show(self.scene, tuple(self._model(n) for n in shown))
         self.query_one("#left-label", Label).update(f"◀ {self._model(self.shaders[0]).title}")
         self.query_one("#right-label", Label).update(f"{self._model(self.shaders[1]).title} ▶")
+        self._update_status()
 
     def set_shader(self, name: str, index: int = 0) -> None:
         self.shaders[index] = self._model(name).name

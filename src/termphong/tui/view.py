@@ -290,6 +290,11 @@ class ShadedView(Widget, can_focus=True):
         self._submit()
 
     @property
+    def up_to_date(self) -> bool:
+        """True once the frame shown was rendered from the latest `show` (tests wait on it)."""
+        return self.frame is not None and self.frame.state.version == self._version
+
+    @property
     def paused(self) -> bool:
         return not self._clock.playing
 
@@ -327,9 +332,10 @@ class ShadedView(Widget, can_focus=True):
             return
         if frame.state.cells != (self.size.width, self.size.height):
             return  # rendered for a size we no longer have; a new one is on its way
-        had_message = self.message
+        full = bool(self.message) or self.frame is None or self.frame.state.cells != (
+            frame.state.cells)
         self._strips, self.frame, self.message = frame.strips, frame, ""
-        if had_message:
+        if full:
             self.refresh()
         else:
             self._refresh_rows(sorted(frame.changed))

@@ -1,0 +1,296 @@
+"""Bandwidth policy for the terminal link: frame caps over SSH, frame skipping, idle output.
+
+Pure Python (no Textual import), so every rule can be tested with a fake clock.
+
+Where the bytes go (Textual 8.2.8, ``textual/drivers/linux_driver.py``): ``LinuxDriver.write``
+only puts the text on the queue of a ``WriterThread`` (``_writer_thread.py``, at most 30 items;
+``put`` blocks only when the queue is full). The writer thread calls ``file.write(text)`` for
+each item and ``file.flush()`` whenever the queue runs empty; ``file`` is the driver's
+``_file`` (``sys.__stderr__``), handed to the thread in ``start_application_mode``. The time a
+write waits for the link is therefore spent in that thread's ``write``/``flush`` calls, never in
+``driver.write``. To measure it, replace the driver's ``_file`` with a :class:`MeteredFile`
+before application mode starts (in the driver subclass's ``__init__``), and tell the meter what
+``driver.write`` queued (:meth:`LinkMeter.queued`): queued minus written is what is still
+waiting for the link.
+
+A write only blocks once every buffer between the program and the link is full (the pty, then
+sshd's channel buffer, up to the SSH window of 2 MB by default, then the socket), so blocking
+is the late signal; the early one is the byte budget (:func:`default_budget`), a pacing rule
+that never lets the average output exceed what the SSH defaults promise.
+
+Frames are skipped, never queued: :meth:`LinkMeter.ready` says whether to start the next frame
+now; a skipped frame is simply not rendered, and the next one shows the newest state.
+
+Why ``--quality`` does not default below 8 bits over SSH (measured with the encoder, seed scene
+spinning at 120x40 cells, bytes of the changed rows per frame, times 30 fps)::
+
+    truecolor 8 bits           ~8.1 KB/frame   ~244 KB/s
+    truecolor 6 bits dithered  ~48  KB/frame  ~1450 KB/s   (dither noise breaks colour runs)
+    truecolor 5 bits dithered  ~17  KB/frame   ~507 KB/s
+    truecolor 4 bits dithered  ~9.7 KB/frame   ~290 KB/s
+    truecolor 5 bits plain     ~4.5 KB/frame   ~136 KB/s   (dither=False)
+    256 colours (dithered)     ~4.3 KB/frame   ~129 KB/s
+
+8 bits already meets the SSH goals (1 MB/s truecolor, 300 KB/s in 256 colours) with a wide
+margin, and ordered dithering at 5-6 bits *costs* bytes (each dithered pixel is a new colour
+run), so the default stays 8. Fewer bits save bytes only without dithering.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol, TextIO
+
+SSH_VARIABLES = ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT")
+LOCAL_FPS = 60.0
+SSH_FPS = 30.0
+DEFAULT_QUALITY = 8
+#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults.
+SSH_BUDGET = {"truecolor": 1_000_000.0, "256": 300_000.0, "16": 300_000.0, "mono": 300_000.0}
+#: A write that took longer than this (seconds) waited for the link, not for memory.
+BLOCKED = 0.004
+
+Clock = Callable[[], float]
+
+
+def is_ssh(env: Mapping[str, str]) -> bool:
+    """True inside an SSH session (OpenSSH sets SSH_CONNECTION, SSH_CLIENT and, with a pty,
+    SSH_TTY)."""
+    return any(env.get(name) for name in SSH_VARIABLES)
+
+
+def default_fps(env: Mapping[str, str], requested: float | None) -> tuple[float, str]:
+    """The frame cap and its reason for the status bar, e.g. (30.0, "30 fps cap: SSH session").
+
+    ``requested`` (``--fps``) always wins; otherwise 60 locally and 30 over SSH.
+    """
+    if requested is not None:
+        return float(requested), f"{requested:g} fps cap: --fps"
+    if is_ssh(env):
+        return SSH_FPS, f"{SSH_FPS:g} fps cap: SSH session"
+    return LOCAL_FPS, f"{LOCAL_FPS:g} fps cap"
+
+
+def default_quality(env: Mapping[str, str], mode: str, requested: int | None) -> int:
+    """Bits per colour channel: ``requested`` (``--quality``) if given, else 8 everywhere.
+
+    Also 8 over SSH: see the module docstring for the numbers (dithered fewer bits cost more
+    bytes on the seed scene, and 8 bits stays far inside the SSH byte goals). ``env`` and
+    ``mode`` are taken so that the policy can change without changing its callers.
+    """
+    del env, mode  # the measured policy does not depend on them (yet)
+    if requested is not None:
+        if not 4 <= requested <= 8:
+            raise ValueError(f"--quality: bits per channel must be 4..8, not {requested}")
+        return requested
+    return DEFAULT_QUALITY
+
+
+def default_budget(env: Mapping[str, str], mode: str) -> float | None:
+    """Average output cap in bytes/s: None locally; over SSH 1 MB/s in truecolor, 300 KB/s
+    in the indexed modes (the issue's goals; the seed scene needs a quarter of that)."""
+    return SSH_BUDGET.get(mode, SSH_BUDGET["256"]) if is_ssh(env) else None
+
+
+def should_send(changed_rows: Sequence[int], forced: bool = False) -> bool:
+    """Whether a frame costs any output: only if some row changed (or a full repaint is due,
+    e.g. after a resize or when a message gave way to the view). An unchanged frame sends
+    nothing, so a paused scene costs zero bytes per second."""
+    return forced or len(changed_rows) > 0
+
+
+def format_rate(bytes_per_second: float) -> str:
+    """A rate for the status bar in whole KB/s ("0 KB/s" below 1 KB/s, "1.2 MB/s" above 1 MB/s).
+
+    Coarse on purpose: the status line only changes (and costs bytes) when the figure does, so
+    an idle view settles on "0 KB/s" instead of reporting its own status updates.
+    """
+    if bytes_per_second >= 999_500:
+        return f"{bytes_per_second / 1e6:.1f} MB/s"
+    return f"{bytes_per_second / 1000:.0f} KB/s"
+
+
+class StatusGate:
+    """Remembers the last status text; ``changed(text)`` is True only when it differs.
+
+    Use it to call ``Static.update`` only on a change: every update re-sends the status line.
+    """
+
+    def __init__(self) -> None:
+        self._last: str | None = None
+
+    def changed(self, text: str) -> bool:
+        if text == self._last:
+            return False
+        self._last = text
+        return True
+
+
+class LinkMeter:
+    """Output accounting and the frame-skip rule. Thread-safe (writer thread + UI/render).
+
+    * :meth:`queued` (``driver.write``, any thread): bytes handed to Textual's writer thread.
+    * :meth:`record` (:class:`MeteredFile`, writer thread): bytes that reached the terminal,
+      with the time spent in the write calls.
+    * :meth:`ready`: whether to start the next frame now (False = skip it).
+    * :meth:`rate`: the sliding-window output rate in bytes/s, for the status bar.
+
+    ``ready(now)`` is False while
+
+    1. bytes queued earlier are still waiting for the writer thread (the link is behind: the
+       previous frame has not drained), or
+    2. the last write blocked for longer than a frame interval, and as long again has not
+       passed since it ended (the link stalled; give it the time back), or
+    3. a budget is set and the bytes written so far, paced at ``budget`` bytes/s (a token
+       bucket without burst), are not paid off yet; or, after a blocked write, when they are
+       not paid off at the throughput measured while blocked (``throughput``).
+    """
+
+    def __init__(self, fps: float, *, budget: float | None = None, window: float = 1.0,
+                 clock: Clock = time.monotonic) -> None:
+        if not fps > 0:
+            raise ValueError(f"fps must be positive, not {fps}")
+        if budget is not None and not budget > 0:
+            raise ValueError(f"budget must be positive bytes/s or None, not {budget}")
+        self.interval = 1.0 / fps
+        self.budget = budget
+        self.window = window
+        self.clock = clock
+        self.skipped = 0  # frames ready() refused
+        self.total = 0  # bytes written to the terminal
+        self._lock = threading.Lock()
+        self._queued = 0
+        self._written = 0
+        self._events: deque[tuple[float, int]] = deque()  # (end time, bytes) of writes
+        self._paid_until = 0.0  # when the bytes written so far are paid off at the budget
+        self._link_paid_until = 0.0  # same, at the measured throughput
+        self._stall_end = 0.0
+        self._stall = 0.0
+        self._throughput: float | None = None
+        self._throughput_at = 0.0
+
+    # accounting -------------------------------------------------------------------------
+
+    def queued(self, nbytes: int) -> None:
+        """``nbytes`` were handed to the writer (``driver.write``); not yet on the terminal."""
+        with self._lock:
+            self._queued += nbytes
+
+    def record(self, nbytes: int, start: float, end: float) -> None:
+        """``nbytes`` reached the terminal; the write calls ran from ``start`` to ``end``."""
+        busy = max(end - start, 0.0)
+        with self._lock:
+            self._written += nbytes
+            self.total += nbytes
+            self._events.append((end, nbytes))
+            self._trim(end)
+            if self.budget is not None:
+                self._paid_until = max(self._paid_until, start) + nbytes / self.budget
+            if busy > BLOCKED and nbytes:
+                sample = nbytes / busy
+                old = self._throughput
+                self._throughput = sample if old is None else 0.5 * old + 0.5 * sample
+                self._throughput_at = end
+            if self._throughput is not None:
+                self._link_paid_until = (max(self._link_paid_until, start)
+                                         + nbytes / self._throughput)
+            if busy > self.interval:
+                self._stall_end, self._stall = end, busy
+
+    def _trim(self, now: float) -> None:
+        while self._events and self._events[0][0] <= now - self.window:
+            self._events.popleft()
+
+    # queries ----------------------------------------------------------------------------
+
+    @property
+    def pending(self) -> int:
+        """Bytes queued but not written yet (0 when the writer thread has caught up)."""
+        with self._lock:
+            return max(self._queued - self._written, 0)
+
+    @property
+    def throughput(self) -> float | None:
+        """Link throughput (bytes/s) measured from blocked writes; None if none blocked lately."""
+        with self._lock:
+            return self._throughput
+
+    def rate(self, now: float | None = None) -> float:
+        """Bytes per second written over the last ``window`` seconds."""
+        now = self.clock() if now is None else now
+        with self._lock:
+            self._trim(now)
+            return sum(n for _, n in self._events) / self.window
+
+    def ready(self, now: float | None = None) -> bool:
+        """Whether to start the next frame now; False counts one skipped frame."""
+        now = self.clock() if now is None else now
+        with self._lock:
+            if self._throughput is not None and now - self._throughput_at > 10 * self.window:
+                self._throughput = None  # no write blocked for a while: trust the link again
+            ok = (
+                self._queued <= self._written
+                and now >= self._stall_end + self._stall
+                and (self.budget is None or now >= self._paid_until - self.interval)
+                and (self._throughput is None or now >= self._link_paid_until - self.interval)
+            )
+            if not ok:
+                self.skipped += 1
+            return ok
+
+    def status(self, now: float | None = None) -> str:
+        """Status-bar text: "243 KB/s", plus "link behind" while frames are being skipped."""
+        text = format_rate(self.rate(now))
+        return f"{text} (link behind)" if self.pending else text
+
+
+class _Writable(Protocol):
+    def write(self, text: str) -> object: ...
+    def flush(self) -> object: ...
+    def fileno(self) -> int: ...
+
+
+class MeteredFile:
+    """A text file proxy that reports each flushed batch to a :class:`LinkMeter`.
+
+    Give it to Textual's writer thread as the driver's ``_file``. It times every ``write`` and
+    ``flush`` call on the real file (a text stream buffers, so the OS write, and any wait for
+    the link, happens in either) and, at each ``flush``, records the bytes since the previous
+    flush with the time those calls took.
+    """
+
+    def __init__(self, file: TextIO | _Writable, meter: LinkMeter,
+                 clock: Clock | None = None) -> None:
+        self._file = file
+        self._meter = meter
+        self._clock = clock or meter.clock  # one time base: ready(now) compares with it
+        self._bytes = 0
+        self._busy = 0.0
+
+    def write(self, text: str) -> int:
+        t0 = self._clock()
+        self._file.write(text)
+        self._busy += self._clock() - t0
+        self._bytes += len(text.encode("utf-8", "replace"))
+        return len(text)
+
+    def flush(self) -> None:
+        t0 = self._clock()
+        self._file.flush()
+        end = self._clock()
+        busy = self._busy + (end - t0)
+        nbytes, self._bytes, self._busy = self._bytes, 0, 0.0
+        if nbytes:
+            self._meter.record(nbytes, end - busy, end)
+
+    def fileno(self) -> int:
+        return self._file.fileno()
+
+    def isatty(self) -> bool:
+        return True
+
+    def __getattr__(self, name: str) -> object:  # encoding, errors, ...: the real file's
+        return getattr(self._file, name)

@@ -1,0 +1,104 @@
+"""segments = "auto": no finer than the view and the shading model need, and still accurate.
+
+The error claim is measured: the auto-picked mesh is rendered and compared with the true
+sphere (float64 ray cast) lit by the same model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import termphong
+from termphong import pipeline, tessellation
+from termphong.bench import references, sweep
+from termphong.shading import Stage
+
+W, H = 320, 240
+MODELS = ("flat", "gouraud", "phong", "blinn")
+NEAR, FAR = 3.2, 40.0  # camera distances: the sphere fills ~70% of the height, or ~12 px radius
+
+
+def auto_pick(distance: float, model: str, width: int = W, height: int = H):
+    scene = sweep.bench_scene(None, distance=distance)
+    scene.shader = model  # the pipeline asks auto_segments with the scene's shader
+    seg = tessellation.auto_segments(scene, scene.objects[0], width, height)
+    return scene, seg
+
+
+@pytest.fixture(scope="module")
+def measured() -> dict[tuple[str, float], tuple[int, float, float]]:
+    """(triangles, mean error, threshold) of auto's pick per model and distance."""
+    out = {}
+    for distance in (NEAR, FAR):
+        base = sweep.bench_scene(8, distance=distance)
+        prims, gbuf = references.geometry(base, W, H)
+        r = tessellation.projected_radius_px(base, base.objects[0], H)
+        for m in MODELS:
+            scene, _ = auto_pick(distance, m)
+            setup = pipeline.prepare(scene, W, H)
+            frame, covered = references.render_with_coverage(setup, m)
+            err = references.measure(frame, covered,
+                                     references.shade_reference(base, prims, gbuf, m))
+            assert err.interior_px > 100
+            out[m, distance] = (setup.triangles, err.mean, tessellation.shading_threshold(r))
+    return out
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fewer_triangles_for_a_distant_sphere(measured, model):
+    assert measured[model, FAR][0] < measured[model, NEAR][0]
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("distance", (NEAR, FAR))
+def test_error_under_the_threshold(measured, model, distance):
+    _, err, threshold = measured[model, distance]
+    assert err < threshold
+
+
+def test_silhouette_under_half_a_pixel():
+    for r in (5.0, 50.0, 500.0):
+        n = tessellation.silhouette_sectors(r)
+        assert r * (1 - math.cos(math.pi / n)) < 0.5
+        assert r * (1 - math.cos(math.pi / (n - 1))) >= 0.5
+
+
+def test_model_aware_order():
+    # flat converges linearly, so it needs the finest mesh; per-pixel shading the coarsest
+    rings = {m: auto_pick(NEAR, m)[1][0] for m in MODELS}
+    assert rings["flat"] > rings["gouraud"] > rings["phong"] == rings["blinn"]
+
+
+def test_re_picks_on_resize_and_zoom():
+    scene, small = auto_pick(NEAR, "gouraud", 80, 60)
+    _, large = auto_pick(NEAR, "gouraud", 1280, 960)
+    assert small[0] < large[0]
+    scene.camera.fov = 10.0  # zoom in: the sphere covers more pixels
+    assert tessellation.auto_segments(scene, scene.objects[0], 80, 60)[0] > small[0]
+
+
+def test_positional_signature_and_explicit_shader():
+    scene = sweep.bench_scene(None)
+    obj = scene.objects[0]
+    by_scene = tessellation.auto_segments(scene, obj, W, H)  # scene.shader is "blinn"
+    assert by_scene == tessellation.auto_segments(scene, obj, W, H, shader="blinn")
+    flat = next(m for m in termphong.shaders() if m.stage is Stage.FACE)
+    assert tessellation.auto_segments(scene, obj, W, H, shader=flat)[0] > by_scene[0]
+    rings, sectors = tessellation.auto_segments(scene, obj, W, H, shader="no-such-shader")
+    assert sectors == 2 * rings and tessellation.MIN_SEGMENTS <= rings <= 256
+
+
+def test_picks_are_bounded_and_on_the_ladder():
+    for distance in (0.5, 1.5, 3.2, 1e3, 1e5):
+        for m in MODELS:
+            rings, sectors = auto_pick(distance, m, 1920, 1080)[1]
+            assert rings in tessellation.LADDER and sectors == 2 * rings
+
+
+def test_no_light_no_shading_constraint():
+    scene = sweep.bench_scene(None, distance=FAR)
+    scene.lights = []
+    rings, _ = tessellation.auto_segments(scene, scene.objects[0], W, H, shader="flat")
+    assert rings == tessellation.MIN_SEGMENTS
