@@ -107,8 +107,8 @@ def light_sum(material, light, n_dot_l, spec):
 
 
 @njit(cache=True)
-def phong_lighting(position, normal, view, material, lights):
-    """The Phong reflection model summed over all lights (linear, unclamped)."""
+def reflection_lighting(position, normal, view, material, lights, half_vector):
+    """DESIGN.md's sum over lights, with Blinn's half vector or Phong's reflected ray."""
     r = 0.0
     g = 0.0
     b = 0.0
@@ -116,7 +116,10 @@ def phong_lighting(position, normal, view, material, lights):
         light = lights[i]
         ldir = to_light(position, light)
         n_dot_l = dot(normal, ldir)
-        spec = phong_specular(normal, ldir, view, n_dot_l, material[9])
+        if half_vector:
+            spec = blinn_specular(normal, ldir, view, n_dot_l, material[9])
+        else:
+            spec = phong_specular(normal, ldir, view, n_dot_l, material[9])
         c = light_sum(material, light, n_dot_l, spec)
         r += c[0]
         g += c[1]
@@ -125,18 +128,12 @@ def phong_lighting(position, normal, view, material, lights):
 
 
 @njit(cache=True)
+def phong_lighting(position, normal, view, material, lights):
+    """The Phong reflection model summed over all lights (linear, unclamped)."""
+    return reflection_lighting(position, normal, view, material, lights, False)
+
+
+@njit(cache=True)
 def blinn_lighting(position, normal, view, material, lights):
     """The Blinn-Phong reflection model summed over all lights (linear, unclamped)."""
-    r = 0.0
-    g = 0.0
-    b = 0.0
-    for i in range(lights.shape[0]):
-        light = lights[i]
-        ldir = to_light(position, light)
-        n_dot_l = dot(normal, ldir)
-        spec = blinn_specular(normal, ldir, view, n_dot_l, material[9])
-        c = light_sum(material, light, n_dot_l, spec)
-        r += c[0]
-        g += c[1]
-        b += c[2]
-    return r, g, b
+    return reflection_lighting(position, normal, view, material, lights, True)
