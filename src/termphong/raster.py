@@ -21,7 +21,6 @@ from numba import njit
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport
 MAX_POLY = 12  # a triangle clipped by 6 planes has at most 9 vertices
-IDENTITY = np.eye(3)  # barycentrics of an unclipped triangle's corners
 
 # Clip planes as (a, b, c, d) with inside = a*x + b*y + c*z + d*w >= 0.
 CLIP_PLANES = np.array(
@@ -165,7 +164,7 @@ def _outcodes(clip):
     return codes
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _emit(poly, idx, k, width, height, sx, sy, sz, rw, bo):
     """Project polygon vertex `idx` to snapped screen coordinates as triangle corner `k`."""
     inv_w = 1.0 / poly[idx, 3]
@@ -195,18 +194,6 @@ def rasterize(clip, faces, width, height, top_rule, depth, tri_id, bary):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
         if codes[a] & codes[b] & codes[c]:
             continue  # wholly outside one plane
-        if not (codes[a] | codes[b] | codes[c]):  # the common case: wholly inside
-            for k in range(3):
-                i = faces[f, k]
-                inv_w = 1.0 / clip[i, 3]
-                sx[k] = np.int64(math.floor((clip[i, 0] * inv_w * 0.5 + 0.5) * width * SUBPIXEL
-                                            + 0.5))
-                sy[k] = np.int64(math.floor((0.5 - clip[i, 1] * inv_w * 0.5) * height * SUBPIXEL
-                                            + 0.5))
-                sz[k] = clip[i, 2] * inv_w * 0.5 + 0.5
-                rw[k] = inv_w
-            _fill(sx, sy, sz, rw, IDENTITY, f, width, height, top_rule, depth, tri_id, bary)
-            continue
         for k in range(3):
             i = faces[f, k]
             for j in range(4):
@@ -215,14 +202,13 @@ def rasterize(clip, faces, width, height, top_rule, depth, tri_id, bary):
             poly[k, 5] = 1.0 if k == 1 else 0.0
             poly[k, 6] = 1.0 if k == 2 else 0.0
         n = 3
-        for p in range(CLIP_PLANES.shape[0]):  # crosses a plane: clip (the rare, slow path)
-            n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
-            poly[:n, :] = tmp[:n, :]
-            if n < 3:
-                break
-        if n < 3:
-            continue
-        # Fan-triangulate the (convex) clipped polygon.
+        if codes[a] | codes[b] | codes[c]:  # crosses a plane: clip (the rare, slow path)
+            for p in range(CLIP_PLANES.shape[0]):
+                n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
+                poly[:n, :] = tmp[:n, :]
+                if n < 3:
+                    break
+        # Fan-triangulate the (convex) clipped polygon; an unclipped triangle is one fan.
         for t in range(1, n - 1):
             _emit(poly, 0, 0, width, height, sx, sy, sz, rw, bo)
             _emit(poly, t, 1, width, height, sx, sy, sz, rw, bo)
