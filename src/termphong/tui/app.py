@@ -81,10 +81,11 @@ def fly(cam: Camera, right: float, up: float, forward: float) -> Camera:
 
 
 def orbit(cam: Camera, yaw: float, pitch: float) -> Camera:
-    """Turn the eye about the target: yaw about `up`, pitch kept within +-89 degrees."""
+    """Move the eye about the target: positive yaw to the right, positive pitch up (within
+    +-89 degrees, so lookAt never degenerates)."""
     world_up = _unit(np.asarray(cam.up, dtype=float))
     offset = np.subtract(cam.position, cam.target)
-    offset = _rotate(offset, world_up, -yaw)
+    offset = _rotate(offset, world_up, yaw)
     length = float(np.linalg.norm(offset))
     elevation = math.degrees(math.asin(max(-1.0, min(1.0, np.dot(offset, world_up) / length))))
     new = max(-89.0, min(89.0, elevation + pitch))
@@ -151,6 +152,7 @@ class TermphongApp(App[int]):
     """`termphong [SCENE]`: the live view, the side panel, compare mode and export."""
 
     CSS_PATH = "app.tcss"
+    ENABLE_COMMAND_PALETTE = False  # its ctrl+p and footer space are better spent on the view
     TITLE = "termphong"
     BINDINGS = [
         Binding("q", "quit", "Quit"),
@@ -363,7 +365,8 @@ class TermphongApp(App[int]):
 
     @on(ShadedView.Orbit)
     def _drag(self, message: ShadedView.Orbit) -> None:
-        self.action_orbit(message.dx * DRAG_DEGREES[0], -message.dy * DRAG_DEGREES[1])
+        # The scene follows the mouse, so the eye moves the other way.
+        self.action_orbit(-message.dx * DRAG_DEGREES[0], message.dy * DRAG_DEGREES[1])
 
     @on(ShadedView.Zoom)
     def _wheel(self, message: ShadedView.Zoom) -> None:
@@ -487,13 +490,12 @@ class TermphongApp(App[int]):
     def _update_status(self) -> None:
         frame = self.view.frame
         names = " | ".join(self.shaders if self.compare else self.shaders[:1])
-        parts = [names, f"{self.stats.fps():.0f} fps"]
-        if frame is not None:
-            parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
-                      f"{frame.triangles:,} triangles"]
-        parts.append(self.color_reason)
+        parts = [names, f"{self.stats.fps():.0f} fps", self.color_reason]
         if self.view.paused:
             parts.append("PAUSED")
         if self.dirty:
             parts.append("edited")
+        if frame is not None:  # last: the first to be cut off in a narrow terminal
+            parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
+                      f"{frame.triangles:,} triangles"]
         self.status.update(" │ ".join(parts))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.table import Table
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
@@ -19,11 +20,14 @@ class HelpScreen(ModalScreen[None]):
         self.rows = rows
 
     def compose(self) -> ComposeResult:
-        width = max(len(k) for k, _ in self.rows)
-        text = "\n".join(f"[b]{k.ljust(width)}[/b]  {d}" for k, d in self.rows)
+        table = Table.grid(padding=(0, 2))
+        table.add_column(style="bold", no_wrap=True)
+        table.add_column()
+        for keys, description in self.rows:
+            table.add_row(keys, description)  # plain strings: "[" is a key, not markup
         with VerticalScroll(id="help"):
             yield Label("termphong: keys and mouse", classes="title")
-            yield Static(text, markup=True)
+            yield Static(table)
             yield Label("escape, q or ? closes this", classes="hint")
 
     def action_dismiss(self) -> None:

@@ -1,0 +1,305 @@
+"""The viewer app, headless: what reaches the screen equals termphong.render of the same state.
+
+The app runs paused at scene time 0 (`paused=True`), so every frame is reproducible.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import termphong
+from termphong.plugins import discover
+from termphong.shading import ShadingModel, Stage
+from termphong.terminal import cell_colors, read_screen_cell
+from termphong.tui.app import TermphongApp
+
+SCENES = Path(termphong.__file__).parent / "scenes"
+SIZE = (64, 20)
+
+
+def run_async(test):
+    @functools.wraps(test)
+    def wrapper(*args, **kwargs):
+        asyncio.run(test(*args, **kwargs))
+
+    return wrapper
+
+
+def seed() -> termphong.Scene:
+    return termphong.load_scene(SCENES / "seed.toml")
+
+
+def make_app(scene=None, **kw) -> TermphongApp:
+    kw.setdefault("paused", True)
+    kw.setdefault("color_reason", "truecolor: test")
+    return TermphongApp(scene or seed(), **kw)
+
+
+async def settle(pilot, app: TermphongApp, timeout: float = 60.0) -> None:
+    """Wait until the frame on screen is the one for the app's latest state."""
+    end = time.monotonic() + timeout
+    while not app.view.up_to_date and time.monotonic() < end:
+        await pilot.pause(0.02)
+    assert app.view.up_to_date, "no frame arrived"
+    await pilot.pause(0.05)
+
+
+def screen_pixels(app: TermphongApp, x0: int = 0, width: int | None = None) -> np.ndarray:
+    """The view's cells as read back from the screen: (2 * rows, width, 3) uint8."""
+    region = app.view.region
+    width = width or region.width
+    out = np.zeros((2 * region.height, width, 3), np.uint8)
+    for y in range(region.height):
+        for x in range(width):
+            char, style = read_screen_cell(app.screen, region.x + x0 + x, region.y + y)
+            top, bottom = cell_colors(char, style)
+            out[2 * y, x], out[2 * y + 1, x] = top, bottom
+    return out
+
+
+def expected(app: TermphongApp, shader: str, width: int | None = None) -> np.ndarray:
+    w, rows = app.view.size
+    frame = termphong.render(app.scene, width or w, 2 * rows, shader=shader, time=0.0)
+    return termphong.to_rgb8(frame, app.scene.gamma)
+
+
+@pytest.fixture(autouse=True)
+def _warm(warm_shaders):
+    return warm_shaders
+
+
+@run_async
+async def test_cells_equal_the_frame_and_shader_keys_change_them():
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        assert app.shaders[0] == "blinn"
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        seen = {}
+        names = [m.name for m in app.models]
+        for key in "1234":
+            await pilot.press(key)
+            await settle(pilot, app)
+            name = names[int(key) - 1]
+            assert app.shaders[0] == name
+            shown = screen_pixels(app)
+            np.testing.assert_array_equal(shown, expected(app, name))
+            seen[name] = shown
+        assert not np.array_equal(seen["flat"], seen["phong"])
+        assert not np.array_equal(seen["phong"], seen["blinn"])
+        status = str(app.status.render())
+        assert "flat" not in status and "blinn" in status and "truecolor: test" in status
+
+
+@run_async
+async def test_panel_edits_change_the_scene_and_the_screen():
+    scene = seed()
+    app = make_app(scene)
+    async with app.run_test(size=(110, 30)) as pilot:
+        await settle(pilot, app)
+        before = screen_pixels(app)
+        await pilot.press("f2")
+        await pilot.pause(0.2)
+        from textual.widgets import Button
+
+        from termphong.tui.slider import Slider
+
+        panel = app.query_one("#panel")
+        assert panel.display
+        panel.query_one("#add-light", Button).press()
+        await pilot.pause(0.2)
+        assert len(app.scene.lights) == 2 and app.dirty
+        await settle(pilot, app)
+        lit = screen_pixels(app)
+        assert not np.array_equal(before, lit)
+        np.testing.assert_array_equal(lit, expected(app, "blinn"))
+        shininess = panel.query_one("#shininess", Slider)
+        shininess.value = shininess.max
+        await pilot.pause(0.2)
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+@run_async
+async def test_compare_mode_shows_both_shaders_labelled():
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pilot.press("c")
+        await settle(pilot, app)
+        assert app.shaders == ["phong", "blinn"]
+        width = app.view.size.width
+        left = (width - 1) // 2
+        right = width - 1 - left
+        np.testing.assert_array_equal(screen_pixels(app, 0, left),
+                                      expected(app, "phong", left))
+        np.testing.assert_array_equal(screen_pixels(app, left + 1, right),
+                                      expected(app, "blinn", right))
+        labels = str(app.query_one("#left-label").render()), str(
+            app.query_one("#right-label").render())
+        assert "Phong" in labels[0] and "Blinn" in labels[1]
+        await pilot.press("right_square_bracket")  # right half: the shader after blinn
+        await settle(pilot, app)
+        names = [m.name for m in app.models]
+        assert app.shaders[1] == names[(names.index("blinn") + 1) % len(names)]
+
+
+@run_async
+async def test_export_writes_pngs_equal_to_render(tmp_path):
+    app = make_app(export_dir=tmp_path, export_size=(96, 54))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pilot.press("d", "left")  # move and orbit: the export follows the camera
+        await settle(pilot, app)
+        await pilot.press("e")
+        end = time.monotonic() + 30
+        while len(list(tmp_path.glob("*.png"))) < 2 and time.monotonic() < end:
+            await pilot.pause(0.05)
+        await app.workers.wait_for_complete()
+        files = sorted(tmp_path.glob("termphong-*.png"), key=lambda p: len(p.name))
+        assert len(files) == 2 and files[1].name.endswith("-96x54.png")
+        w, rows = app.view.size
+        for path, (ew, eh) in zip(files, [(w, 2 * rows), (96, 54)], strict=True):
+            image = np.asarray(Image.open(path))
+            want = termphong.to_rgb8(termphong.render(app.scene, ew, eh, "blinn", 0.0))
+            np.testing.assert_array_equal(image, want)
+
+
+@run_async
+async def test_save_writes_a_scene_that_loads_back_equal(tmp_path):
+    source = tmp_path / "mine.toml"
+    termphong.save_scene(seed(), source)
+    app = make_app(termphong.load_scene(source))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        app.scene.objects[0].spin = 12.5
+        app.scene_edited()
+        await pilot.press("2", "up", "ctrl+s")
+        await pilot.pause(0.1)
+        assert not app.dirty
+        loaded = termphong.load_scene(source)
+        assert loaded == app.scene and loaded.shader == app.models[1].name
+        assert loaded.objects[0].spin == 12.5
+
+
+@run_async
+async def test_a_mesh_session_saves_a_new_scene_beside_the_mesh(tmp_path):
+    mesh = tmp_path / "spot.obj"
+    mesh.write_bytes((SCENES / "spot.obj").read_bytes())
+    app = make_app(termphong.load_scene(mesh))
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pilot.press("ctrl+s")
+        await pilot.pause(0.1)
+    saved = tmp_path / "spot.toml"
+    assert saved.exists() and termphong.load_scene(saved) == app.scene
+
+
+@run_async
+async def test_quit_with_unsaved_edits_asks_first():
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        app.scene.background = (0.5, 0.1, 0.1)
+        app.scene_edited()
+        await pilot.press("q")
+        await pilot.pause(0.1)
+        assert type(app.screen).__name__ == "ConfirmQuit"
+        await pilot.press("escape")
+        await pilot.pause(0.1)
+        assert app.is_running and type(app.screen).__name__ == "_ViewerScreen"
+        await pilot.press("question_mark")
+        await pilot.pause(0.1)
+        assert type(app.screen).__name__ == "HelpScreen"
+        rows = dict(app.help_rows())
+        assert "1 .. 9" in rows and "mouse drag" in rows and "tab" in rows
+        await pilot.press("escape", "q", "q")
+        await pilot.pause(0.1)
+    assert app.return_code == 0
+
+
+@run_async
+async def test_resize_re_renders_and_too_small_shows_a_message():
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pilot.resize_terminal(80, 24)
+        await settle(pilot, app)
+        assert app.view.frame.state.cells == (80, 22)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        await pilot.resize_terminal(20, 6)
+        await pilot.pause(0.2)
+        text = str(app.query_one("#too-small").render())
+        assert "too small" in text and app.query_one("#too-small").display
+        assert not app.query_one("#main").display
+        await pilot.resize_terminal(70, 20)
+        await settle(pilot, app)
+        assert app.query_one("#main").display and app.view.frame.state.cells == (70, 18)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+@run_async
+async def test_orbit_fly_and_zoom_move_the_camera_and_r_resets_it():
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        start = app.scene.camera
+        await pilot.press("left", "w", "space")
+        assert app.scene.camera.position != start.position
+        for _ in range(40):
+            await pilot.press("minus")
+        assert app.scene.camera.fov == 120.0
+        await pilot.press("r")
+        assert app.scene.camera == start
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+# A plugin that raises, and one that returns NaN: the app reports them and keeps running.
+
+
+def raising_illuminate(position, normal, view, material, lights):  # not njit: cannot compile
+    raise RuntimeError("this plugin is broken")
+
+
+@pytest.fixture(scope="module")
+def nan_model():
+    import numba
+
+    @numba.njit(cache=False)
+    def nan_illuminate(position, normal, view, material, lights):
+        return math.nan, 0.0, 0.0
+
+    return ShadingModel("nan", "NaN", Stage.FACE, nan_illuminate, "returns NaN")
+
+
+@run_async
+async def _check_failing_plugin(model: ShadingModel):
+    models = [*discover()[0].values(), model]
+    app = make_app(models=models)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pilot.press(str(len(models)))
+        end = time.monotonic() + 120
+        while not app._notifications and time.monotonic() < end:
+            await pilot.pause(0.05)
+        await settle(pilot, app)
+        assert app.is_running and app.shaders[0] == "blinn"
+        assert any(model.name in n.message for n in app._notifications)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+def test_a_raising_plugin_leaves_the_app_running():
+    _check_failing_plugin(ShadingModel("broken", "Broken", Stage.FACE, raising_illuminate))
+
+
+def test_a_nan_plugin_leaves_the_app_running(nan_model):
+    _check_failing_plugin(nan_model)

@@ -1,0 +1,118 @@
+"""The view's parts without Textual's event loop: the render thread's one-frame slot, the
+compare split, pixel aspect and camera navigation."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import termphong
+from termphong.plugins import get_shader
+from termphong.tui.app import FOV_RANGE, export_names, fly, orbit, zoom
+from termphong.tui.view import Clock, RenderThread, ViewState, export_size, render_state
+
+SCENES = Path(termphong.__file__).parent / "scenes"
+
+
+@pytest.fixture
+def scene(warm_shaders):
+    return termphong.load_scene(SCENES / "seed.toml")
+
+
+def state(scene, shaders=("blinn",), cells=(40, 12), version=1, playing=False, aspect=1.0):
+    models = tuple(get_shader(s) for s in shaders)
+    return ViewState(scene, models, Clock(0.5, time.monotonic(), playing), cells, aspect, version)
+
+
+def test_render_state_is_termphong_render(scene):
+    rgb8, triangles = render_state(state(scene), 0.5)
+    want = termphong.to_rgb8(termphong.render(scene, 40, 24, "blinn", 0.5))
+    np.testing.assert_array_equal(rgb8, want)
+    assert triangles > 1000
+
+
+def test_compare_split_renders_each_half_at_its_own_size(scene):
+    rgb8, _ = render_state(state(scene, ("phong", "blinn")), 0.0)
+    left, right = 19, 20  # 40 columns: 19 | divider | 20
+    np.testing.assert_array_equal(
+        rgb8[:, :left], termphong.to_rgb8(termphong.render(scene, left, 24, "phong")))
+    np.testing.assert_array_equal(
+        rgb8[:, left + 1:], termphong.to_rgb8(termphong.render(scene, right, 24, "blinn")))
+
+
+def test_non_square_pixels_keep_the_picture_undistorted(scene):
+    st = state(scene, aspect=2.0)  # half-block pixels twice as wide as tall
+    assert export_size(st) == (40, 12)
+    wide, _ = render_state(st, 0.0)
+    square = termphong.to_rgb8(termphong.render(scene, 40, 12, "blinn"))
+    # Every other pixel row of the stretched view is the square picture's row.
+    assert np.abs(wide[1::2].astype(int) - square.astype(int)).mean() < 12
+
+
+def test_the_slot_holds_one_frame_and_merges_changed_rows(scene):
+    ready = threading.Event()
+    thread = RenderThread(ready.set, "truecolor", 8, fps=1000.0)
+    thread.start()
+    try:
+        thread.submit(state(scene, version=1))
+        assert ready.wait(30)
+        first = thread.take()
+        assert first.changed == set(range(12)) and first.failure is None
+        ready.clear()
+        moved = scene.__class__(**{**scene.__dict__})
+        moved.background = (0.9, 0.1, 0.1)
+        thread.submit(state(moved, version=2))
+        assert ready.wait(30)
+        time.sleep(0.1)  # not taken: the thread must not render further frames meanwhile
+        second = thread.take()
+        assert second.state.version == 2 and second.changed == set(range(12))
+        assert thread.take() is None
+    finally:
+        thread.stop()
+    assert not thread.is_alive()
+
+
+def test_a_paused_unchanged_state_renders_once(scene):
+    count = []
+    thread = RenderThread(lambda: count.append(1), "256", 8, fps=1000.0)
+    thread.start()
+    try:
+        thread.submit(state(scene))
+        end = time.monotonic() + 30
+        while not count and time.monotonic() < end:
+            time.sleep(0.02)
+        for _ in range(20):
+            thread.take()
+            time.sleep(0.02)
+        assert len(count) == 1
+    finally:
+        thread.stop()
+
+
+def test_navigation(scene):
+    cam = scene.camera
+    moved = fly(cam, 1, 0, 0)
+    assert moved.position[0] > cam.position[0] and moved.target[0] > cam.target[0]
+    turned = orbit(cam, 90, 0)
+    dist = np.linalg.norm(np.subtract(turned.position, turned.target))
+    assert dist == pytest.approx(np.linalg.norm(np.subtract(cam.position, cam.target)))
+    assert turned.position[0] == pytest.approx(8.5) and abs(turned.position[2]) < 1e-9
+    top = orbit(cam, 0, 500)  # pitch clamps below the pole: lookAt never degenerates
+    assert 0 < np.degrees(np.arcsin(top.position[1] / dist)) <= 89.0 + 1e-9
+    assert zoom(cam, 100).fov == FOV_RANGE[1] and zoom(cam, -100).fov == FOV_RANGE[0]
+
+
+def test_export_names_never_overwrite(tmp_path):
+    from datetime import datetime
+
+    when = datetime(2024, 5, 6, 7, 8, 9)
+    small, large = export_names(tmp_path, (1920, 1080), when)
+    assert small.name == "termphong-20240506-070809.png"
+    assert large.name == "termphong-20240506-070809-1920x1080.png"
+    small.write_bytes(b"")
+    again, _ = export_names(tmp_path, (1920, 1080), when)
+    assert again.name == "termphong-20240506-070809-2.png"
