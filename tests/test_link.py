@@ -1,0 +1,247 @@
+"""The bandwidth policy (termphong.terminal.link) with a fake clock: no terminal, no Textual."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from termphong.terminal.link import (
+    BLOCKED,
+    LinkMeter,
+    MeteredFile,
+    StatusGate,
+    default_budget,
+    default_fps,
+    default_quality,
+    format_rate,
+    is_ssh,
+    should_send,
+)
+
+SSH_ENV = {"SSH_CONNECTION": "127.0.0.1 50000 127.0.0.1 22", "SSH_TTY": "/dev/pts/3"}
+
+
+class FakeClock:
+    def __init__(self, t: float = 100.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+    def advance(self, dt: float) -> float:
+        self.t += dt
+        return self.t
+
+
+# -- session policy ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("env, expected", [
+    ({}, False),
+    ({"SSH_CONNECTION": "1 2 3 4"}, True),
+    ({"SSH_TTY": "/dev/pts/0"}, True),
+    ({"SSH_CLIENT": "1 2 3"}, True),
+    ({"SSH_CONNECTION": ""}, False),
+    ({"TERM": "xterm", "SSH_AUTH_SOCK": "/tmp/agent"}, False),  # an agent is no SSH session
+])
+def test_is_ssh(env, expected):
+    assert is_ssh(env) is expected
+
+
+def test_default_fps_local_ssh_and_requested():
+    assert default_fps({}, None) == (60.0, "60 fps cap")
+    assert default_fps(SSH_ENV, None) == (30.0, "30 fps cap: SSH session")
+    assert default_fps(SSH_ENV, 45.0) == (45.0, "45 fps cap: --fps")
+    assert default_fps({}, 120) == (120.0, "120 fps cap: --fps")
+
+
+def test_default_quality_stays_8_unless_requested():
+    for env in ({}, SSH_ENV):
+        for mode in ("truecolor", "256", "16", "mono"):
+            assert default_quality(env, mode, None) == 8
+    assert default_quality(SSH_ENV, "truecolor", 5) == 5
+    with pytest.raises(ValueError, match="4..8"):
+        default_quality({}, "truecolor", 3)
+
+
+def test_default_budget_only_over_ssh():
+    assert default_budget({}, "truecolor") is None
+    assert default_budget(SSH_ENV, "truecolor") == 1_000_000
+    assert default_budget(SSH_ENV, "256") == 300_000
+    assert default_budget(SSH_ENV, "16") == 300_000
+
+
+def test_idle_helpers():
+    assert not should_send([])
+    assert should_send([3])
+    assert should_send([], forced=True)
+    gate = StatusGate()
+    assert gate.changed("a") and not gate.changed("a") and gate.changed("b")
+    assert format_rate(0) == "0 KB/s" and format_rate(400) == "0 KB/s"
+    assert format_rate(243_600) == "244 KB/s"
+    assert format_rate(1_250_000) == "1.2 MB/s"
+
+
+# -- the meter ------------------------------------------------------------------------------
+
+
+def test_rate_is_a_sliding_window():
+    clock = FakeClock()
+    meter = LinkMeter(30, clock=clock)
+    for _ in range(10):  # 10 writes of 10 kB over 0.5 s
+        t = clock.advance(0.05)
+        meter.record(10_000, t - 0.001, t)
+    assert meter.rate() == pytest.approx(100_000)
+    assert meter.total == 100_000
+    clock.advance(0.6)  # the first writes leave the 1 s window
+    assert meter.rate() < 100_000
+    clock.advance(1.0)
+    assert meter.rate() == 0
+    assert meter.status() == "0 KB/s"
+
+
+def test_fast_link_is_always_ready():
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    for _ in range(120):
+        assert meter.ready()
+        meter.queued(8000)
+        meter.record(8000, clock(), clock() + 0.0002)  # drains at once
+        clock.advance(1 / 60)
+    assert meter.skipped == 0
+    assert meter.throughput is None
+
+
+def test_skip_while_previous_frame_has_not_drained():
+    clock = FakeClock()
+    meter = LinkMeter(30, clock=clock)
+    meter.queued(50_000)  # the frame is in Textual's writer queue
+    assert meter.pending == 50_000
+    assert not meter.ready()
+    assert "link behind" in meter.status()
+    clock.advance(0.01)
+    meter.record(20_000, clock() - 0.01, clock())  # partly written
+    assert not meter.ready()
+    meter.record(30_000, clock(), clock() + 0.001)
+    assert meter.pending == 0
+    assert meter.ready()
+    assert meter.skipped == 2  # frames are skipped, never queued
+
+
+def test_write_blocked_longer_than_a_frame_holds_off_as_long():
+    clock = FakeClock()
+    meter = LinkMeter(30, clock=clock)  # interval 33 ms
+    start = clock()
+    end = clock.advance(0.2)  # the write blocked 200 ms
+    meter.queued(100_000)
+    meter.record(100_000, start, end)
+    assert meter.throughput == pytest.approx(500_000)
+    assert not meter.ready()
+    clock.advance(0.1)
+    assert not meter.ready()
+    clock.advance(0.11)  # 200 ms after the stall ended
+    assert meter.ready()
+
+
+def test_blocked_writes_pace_frames_at_the_measured_throughput():
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    start = clock()
+    meter.record(20_000, start, clock.advance(0.01))  # blocked 10 ms: 2 MB/s link
+    assert meter.throughput == pytest.approx(2_000_000)
+    clock.advance(0.001)
+    # 20 kB at 2 MB/s are paid off 10 ms after the write started; one interval early is ok
+    assert meter.ready()
+    # a big frame written at once (not blocking: buffers had room) is paid off later
+    meter.record(200_000, clock(), clock() + 0.0001)
+    assert not meter.ready()
+    clock.advance(0.1 - 1 / 60 + 0.001)
+    assert meter.ready()
+
+
+def test_measured_throughput_expires_after_quiet_period():
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    start = clock()
+    meter.record(10_000, start, clock.advance(0.02))
+    assert meter.throughput is not None
+    clock.advance(11.0)
+    assert meter.ready()
+    assert meter.throughput is None
+
+
+def test_short_writes_do_not_count_as_blocked():
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    meter.record(10_000, clock(), clock() + BLOCKED / 2)
+    assert meter.throughput is None
+
+
+def test_budget_paces_average_output():
+    clock = FakeClock()
+    meter = LinkMeter(30, budget=300_000, clock=clock)
+    sent = 0
+    t0 = clock()
+    for _ in range(300):  # 10 s of 30 fps ticks, 30 kB frames: 900 kB/s wanted
+        if meter.ready():
+            meter.queued(30_000)
+            meter.record(30_000, clock(), clock() + 0.0005)
+            sent += 30_000
+        clock.advance(1 / 30)
+    rate = sent / (clock() - t0)
+    assert 250_000 < rate <= 310_000
+    assert meter.skipped > 150
+
+
+def test_budget_does_not_bind_when_output_is_small():
+    clock = FakeClock()
+    meter = LinkMeter(30, budget=1_000_000, clock=clock)
+    for _ in range(90):
+        assert meter.ready()
+        meter.record(8_000, clock(), clock() + 0.0005)  # 240 kB/s, the seed scene
+        clock.advance(1 / 30)
+    assert meter.skipped == 0
+
+
+def test_invalid_arguments():
+    with pytest.raises(ValueError):
+        LinkMeter(0)
+    with pytest.raises(ValueError):
+        LinkMeter(30, budget=0)
+
+
+# -- the file proxy -------------------------------------------------------------------------
+
+
+class SlowFile(io.StringIO):
+    """A text file whose flush takes `delay` seconds of the fake clock."""
+
+    def __init__(self, clock: FakeClock, delay: float) -> None:
+        super().__init__()
+        self.clock, self.delay = clock, delay
+
+    def flush(self) -> None:
+        self.clock.advance(self.delay)
+
+    def fileno(self) -> int:
+        return 99
+
+
+def test_metered_file_records_each_flushed_batch():
+    clock = FakeClock()
+    meter = LinkMeter(30, clock=clock)
+    raw = SlowFile(clock, 0.1)
+    out = MeteredFile(raw, meter)
+    meter.queued(len("héllo".encode()) + 3)
+    out.write("héllo")  # 6 bytes in UTF-8
+    out.write("abc")
+    assert meter.total == 0 and meter.pending == 9  # not flushed yet
+    out.flush()
+    assert raw.getvalue() == "hélloabc"
+    assert meter.total == 9 and meter.pending == 0
+    assert meter.throughput == pytest.approx(90)  # 9 bytes in 0.1 s
+    assert not meter.ready()  # blocked 100 ms > 33 ms: hold off
+    out.flush()  # nothing written: nothing recorded
+    assert meter.total == 9
+    assert out.fileno() == 99 and out.isatty()
