@@ -43,5 +43,21 @@ def configure() -> Path:
         except OSError:
             continue
         os.environ["NUMBA_CACHE_DIR"] = str(folder)
+        _prune(folder)
         return folder
     return Path(tempfile.gettempdir())
+
+
+def _prune(keep: Path, days: float = 30.0) -> None:
+    """Forget caches of other termphong versions unused for `days` (each edit makes one)."""
+    import shutil
+    import time
+
+    os.utime(keep)
+    cutoff = time.time() - days * 86400.0
+    for old in keep.parent.glob("numba-*"):
+        try:
+            if old != keep and old.stat().st_mtime < cutoff:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
