@@ -2,7 +2,7 @@
 
 numba writes its cache beside the source unless NUMBA_CACHE_DIR is set, and checks only each
 jitted function's own file for changes. We point it at a folder named after a hash of
-termphong's own sources, so an upgrade never loads machine code built from older helpers.
+termphong's numba sources, so an upgrade never loads machine code built from older helpers.
 This must run before numba is first imported.
 """
 
@@ -22,10 +22,13 @@ def _base() -> Path:
 
 
 def _sources_digest() -> str:
+    """A hash of the package's numba code: the modules whose jitted functions call each other."""
     h = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
+    for path in sorted(Path(__file__).parent.rglob("*.py")):
+        text = path.read_bytes()
+        if b"@njit" in text:
+            h.update(path.name.encode())
+            h.update(text)
     return h.hexdigest()[:12]
 
 
