@@ -24,7 +24,7 @@ def _base() -> Path:
 def _sources_digest() -> str:
     """A hash of the package's numba code: the modules whose jitted functions call each other."""
     h = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.rglob("*.py")):
+    for path in sorted(Path(__file__).parent.glob("*.py")):
         text = path.read_bytes()
         if b"@njit" in text:
             h.update(path.name.encode())
