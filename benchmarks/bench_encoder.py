@@ -4,24 +4,58 @@ Frames: a 200x120-pixel (200x60-cell) Phong-shaded sphere with a moving light, a
 For each mode: median ms of 20 warm encodes, and the bytes Textual would write for a full repaint
 compared with a naive repaint (one ``▀`` segment with its own colour pair per cell).
 
-Run: python benchmarks/bench_encoder.py
+Then the real renderer's frames, as the viewer makes them: the seed scene and a spinning close-up
+sphere that fills the view (~8,000 segments a frame, the encoder's worst realistic case), one
+encoder over consecutive frames: ms per encode, and per encode + ``Strip.render`` of the changed
+rows as Textual's compositor does it (a fresh Strip per line, then its escape codes).
+
+Run: python benchmarks/bench_encoder.py [--profile]
 """
 
 from __future__ import annotations
 
+import cProfile
+import pstats
 import statistics
+import sys
+import tempfile
 import time
+from io import StringIO
+from pathlib import Path
 
 import numpy as np
+from rich.console import Console
 from rich.segment import Segment
 from rich.style import Style
 from textual.strip import Strip
 
+import termphong
 from termphong.terminal import HalfBlockEncoder, bytes_written
 from termphong.terminal.quantize import quantize
 
 WIDTH, HEIGHT, RUNS = 200, 120, 20
 CONFIGS = [("truecolor", 8), ("truecolor", 5), ("256", 8), ("16", 8), ("mono", 8)]
+SYSTEMS = {"truecolor": "truecolor", "256": "256", "16": "standard", "mono": "standard"}
+# The viewer benchmark's close-up (benchmarks/bench_viewer.py): a gold sphere filling the view.
+CLOSE_UP = """
+background = [0.2, 0.3, 0.3]
+shininess_scale = 512
+shader = "blinn"
+[camera]
+position = [0.0, 0.0, 1.6]
+fov = 45.0
+[[lights]]
+position = [2.0, 2.0, 4.0]
+lamp = 0.0
+[[objects]]
+name = "sphere"
+mesh = "sphere"
+material = "gold"
+scale = 2.0
+axis = [1.0, 1.0, 0.0]
+spin = 40.0
+segments = [64, 64]
+"""
 
 
 def sphere_frame(t: float, width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
@@ -64,6 +98,64 @@ def median_ms(encoder: HalfBlockEncoder, frames: list[np.ndarray], full: bool) -
         encoder.encode(frame)
         times.append((time.perf_counter() - start) * 1e3)
     return statistics.median(times)
+
+
+def scene_frames(scene: termphong.Scene, count: int) -> list[np.ndarray]:
+    """Consecutive 60 fps frames of a scene, as the viewer renders them."""
+    return [
+        termphong.to_rgb8(termphong.render(scene, WIDTH, HEIGHT, time=i / 60), scene.gamma)
+        for i in range(count)
+    ]
+
+
+def encode_and_render(encoder: HalfBlockEncoder, frames: list[np.ndarray], mode: str):
+    """Median ms per encode, per encode + Strip.render of the changed rows; median segments."""
+    console = Console(file=StringIO(), force_terminal=True, color_system=SYSTEMS[mode])
+    encode_ms, total_ms, segments = [], [], []
+    for frame in frames:
+        start = time.perf_counter()
+        strips = encoder.encode(frame)
+        mid = time.perf_counter()
+        for r in encoder.changed_rows:  # the compositor's copy loses the strip's render cache
+            Strip(strips[r], strips[r].cell_length).render(console)
+        end = time.perf_counter()
+        encode_ms.append((mid - start) * 1e3)
+        total_ms.append((end - start) * 1e3)
+        segments.append(sum(len(strips[r]) for r in encoder.changed_rows))
+    return statistics.median(encode_ms), statistics.median(total_ms), statistics.median(segments)
+
+
+def real_frames(profile: bool) -> None:
+    seed = termphong.load_scene(Path(termphong.__file__).parent / "scenes" / "seed.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "close_up.toml"
+        path.write_text(CLOSE_UP)
+        close_up = termphong.load_scene(path)
+    scenes = {"seed": scene_frames(seed, 60), "close-up": scene_frames(close_up, 240)}
+    print(f"\nRenderer frames, {WIDTH}x{HEIGHT // 2} cells, one encoder over consecutive frames")
+    print(f"{'scene':<10}{'mode':<22}{'encode':>10}{'+ render':>11}{'segments':>10}")
+    configs = [
+        ("truecolor", 8, True),
+        ("truecolor", 6, False),
+        ("truecolor", 5, False),
+        ("256", 8, True),
+        ("16", 8, True),
+    ]
+    for name, frames in scenes.items():
+        for mode, bits, dither in configs:
+            label = f"{mode} {bits}-bit" + ("" if dither else " no dither")
+            if mode != "truecolor":
+                label = mode
+            encoder = HalfBlockEncoder(mode, bits, dither=dither)
+            enc, total, segments = encode_and_render(encoder, frames, mode)
+            print(f"{name:<10}{label:<22}{enc:>8.2f}ms{total:>9.2f}ms{segments:>10.0f}")
+    if profile:
+        profiler = cProfile.Profile()
+        profiler.enable()
+        encode_and_render(HalfBlockEncoder(), scenes["close-up"], "truecolor")
+        profiler.disable()
+        print("\nProfile: close-up, truecolor 8-bit, encode + Strip.render")
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(12)
 
 
 def main() -> None:
@@ -115,6 +207,7 @@ def main() -> None:
             enc = HalfBlockEncoder("truecolor", 5, dither=dither, merge=merge)
             kb = bytes_written(enc.encode(sphere[0]), "truecolor") / 1e3
             print(f"truecolor 5-bit merge={merge!s:<5} dither={dither!s:<5}: sphere {kb:6.1f} KB")
+    real_frames("--profile" in sys.argv)
 
 
 if __name__ == "__main__":

@@ -352,3 +352,99 @@ def test_palette_colours_need_the_filter_dropped():
     # With the app's filters, indexed colours are rewritten to the theme's truecolor values.
     _, _, filtered = asyncio.run(screen_frame(strips, 16, keep_filters=True))
     assert {s.bgcolor.type for line in filtered for s in line} == {ColorType.TRUECOLOR}
+
+
+# --- speed machinery: preset ANSI codes, cached segments, lazy imports --------------------------
+
+
+SYSTEMS = {"truecolor": "truecolor", "256": "256", "16": "standard"}
+
+
+@pytest.mark.parametrize("mode", list(SYSTEMS))
+def test_preset_ansi_codes_are_what_textual_would_write(mode):
+    # The encoder presets Style._ansi; Textual would otherwise compute it (Strip.render_ansi).
+    from io import StringIO
+
+    from rich.console import Console
+    from rich.segment import Segment
+    from rich.style import Style
+
+    console = Console(file=StringIO(), force_terminal=True, color_system=SYSTEMS[mode])
+    frame = np.concatenate([gradient(), noise(40, 64), edge(40, 64)])
+    strips = HalfBlockEncoder(mode).encode(frame)
+    styles = {segment.style for strip in strips for segment in strip}
+    assert len(styles) > 50
+    compute = Strip.render_ansi.__wrapped__  # the uncached body, on a fresh equal style
+    for style in styles:
+        assert style._ansi == compute(
+            Strip, Style.from_color(style.color, style.bgcolor), console._color_system
+        )
+    for strip in strips:  # and whole lines render the same as with fresh (un-preset) styles
+        fresh = [Segment(t, Style.from_color(s.color, s.bgcolor)) for t, s, _ in strip]
+        assert Strip(list(strip)).render(console) == Strip(fresh).render(console)
+
+
+def test_short_segments_are_reused_across_frames_and_long_ones_are_exact():
+    enc = HalfBlockEncoder()
+    frame = noise(20, 30)
+    frame[:, 10:] = frame[:, 10:11]  # long runs of equal columns after the first ten
+    first = enc.encode(frame)
+    assert any(len(s.text) > encode_module.SHORT for strip in first for s in strip)
+    second = enc.encode(frame[:, ::-1].copy())  # every row changes; the same segments recur
+    np.testing.assert_array_equal(decode_strips(second), frame[:, ::-1])
+    enc.reset()
+    third = enc.encode(frame)
+    np.testing.assert_array_equal(decode_strips(third), frame)
+    for a, b in zip(first, third, strict=True):
+        for sa, sb in zip(a, b, strict=True):
+            assert sa == sb
+            if len(sa.text) <= encode_module.SHORT:
+                assert sa is sb  # the cached Segment itself
+
+
+def test_segment_ids_cover_every_short_text():
+    # Every pattern of up to SHORT cells has its own id and text.
+    texts = encode_module.SHORT_TEXTS
+    short = [texts[length << 6 | code] for length in range(1, 4) for code in range(4**length)]
+    assert len(set(short)) == len(short) == 4 + 16 + 64
+    assert all(set(t) <= set(encode_module.CELL_CHARS) for t in short)
+
+
+def test_segment_cache_is_bounded(monkeypatch):
+    monkeypatch.setattr(encode_module, "CACHE_LIMIT", 100)
+    enc = HalfBlockEncoder()
+    for seed in range(4):
+        enc.encode(noise(10, 20, seed))  # ~100 new segments each frame
+        assert enc.segment_cache_size <= 100 + 100  # the limit plus one frame's cells
+        np.testing.assert_array_equal(
+            decode_strips(enc.encode(noise(10, 20, seed))), noise(10, 20, seed)
+        )
+
+
+def test_kernels_release_the_gil_and_are_cached():
+    from termphong.terminal import quantize as quantize_module
+
+    kernels = [
+        obj
+        for module in (encode_module, quantize_module)
+        for obj in vars(module).values()
+        if hasattr(obj, "targetoptions") and hasattr(obj, "py_func")
+    ]
+    assert len(kernels) >= 9
+    for kernel in kernels:
+        assert kernel.targetoptions.get("nogil") is True, kernel.__name__
+        assert type(kernel._cache).__name__ != "NullCache", kernel.__name__
+
+
+def test_colour_detection_does_not_import_textual():
+    # So the CLI can set TEXTUAL_COLOR_SYSTEM before Textual reads it (at import time).
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, termphong.terminal.colors, termphong.terminal.link\n"
+        "assert 'textual' not in sys.modules, 'textual imported'\n"
+        "from termphong.terminal import HalfBlockEncoder, detect_color_mode, quantize\n"
+        "assert 'textual' in sys.modules and hasattr(quantize, 'quantize')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -2,19 +2,33 @@
 
 The quantiser function is ``termphong.terminal.quantize.quantize``; it is not re-exported here,
 because the name would hide the ``quantize`` module itself.
+
+Imports are lazy (PEP 562): ``termphong.terminal.colors`` and ``.link`` load without Textual
+(only ``encode`` needs it), so a caller can detect the colour mode and set
+``TEXTUAL_COLOR_SYSTEM`` before Textual is first imported (Textual reads it at import time).
 """
 
-from . import quantize
-from .colors import DUMB, VIEW_MODES, detect_color_mode
-from .encode import (
-    HalfBlockEncoder,
-    bytes_written,
-    cell_colors,
-    color_rgb,
-    read_screen_cell,
-    strip_cells,
-)
-from .quantize import MODES, PALETTE_16, PALETTE_256, decode
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+# Public name -> the submodule that defines it.
+_EXPORTS = {
+    "DUMB": "colors",
+    "VIEW_MODES": "colors",
+    "detect_color_mode": "colors",
+    "HalfBlockEncoder": "encode",
+    "bytes_written": "encode",
+    "cell_colors": "encode",
+    "color_rgb": "encode",
+    "read_screen_cell": "encode",
+    "strip_cells": "encode",
+    "MODES": "quantize",
+    "PALETTE_16": "quantize",
+    "PALETTE_256": "quantize",
+    "decode": "quantize",
+}
 
 __all__ = [
     "DUMB",
@@ -28,7 +42,36 @@ __all__ = [
     "color_rgb",
     "decode",
     "detect_color_mode",
-    "quantize",
+    "quantize",  # the module
     "read_screen_cell",
     "strip_cells",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "quantize":
+        return import_module(".quantize", __name__)
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
+
+if TYPE_CHECKING:
+    from . import quantize
+    from .colors import DUMB, VIEW_MODES, detect_color_mode
+    from .encode import (
+        HalfBlockEncoder,
+        bytes_written,
+        cell_colors,
+        color_rgb,
+        read_screen_cell,
+        strip_cells,
+    )
+    from .quantize import MODES, PALETTE_16, PALETTE_256, decode

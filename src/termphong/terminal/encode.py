@@ -18,17 +18,26 @@ style, and :func:`read_screen_cell` to get both from a running Textual screen.
 
 ``mono`` mode emits no colour: each cell is a character from a shade ramp, one unstyled segment
 per row, so NO_COLOR users still see the shape.
+
+Speed: a close-up can make ~10,000 segments a frame, so the Python work per segment matters.
+Segments of up to three cells (most of them in a busy frame) are cached across frames as
+ready ``Segment`` objects, keyed by one integer the kernel computes (colours, length and
+characters); longer ones are cut from one string with ``str.split``. Every Style gets its ANSI
+codes preset (``Style._ansi``, which Textual's ``Strip.render`` and Rich use as is), so Textual
+never computes or looks them up per segment. The codes are those of the mode's own colour
+system, which is what the view's console is set to.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from io import StringIO
 from itertools import repeat
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
-from rich.color import Color, ColorTriplet, ColorType
+from rich.color import Color, ColorSystem, ColorTriplet, ColorType
 from rich.console import Console
 from rich.segment import Segment
 from rich.style import Style
@@ -40,16 +49,32 @@ from .quantize import MODES, MONO_LEVELS, PALETTE_256, quantize
 if TYPE_CHECKING:
     from textual.screen import Screen
 
-NONE = 0xFFFFFFFF  # "no colour" in a segment's packed (fg, bg) key
-CACHE_LIMIT = 65536  # styles kept across frames before the cache is cleared
+NONE = 0xFFFFFFFF  # "no colour" in the segment kernel's fg / bg codes
+CACHE_LIMIT = 65536  # styles (and as many segments) kept across frames before both are cleared
 UPPER, LOWER, FULL, SPACE = "▀", "▄", "█", " "
+# Packed segment ids (see _ids_kernel). A colour code takes 25 bits: codes are below 2**24 in
+# every mode, and 2**24 stands for "no colour".
+NO_COLOR_25 = 1 << 24
+SHORT = 3  # segments of up to this many cells are cached across frames
+LONG_ID = 1 << 62  # ids LONG_ID + j: this frame's j-th longer segment
+CELL_CHARS = (SPACE, UPPER, LOWER, FULL)  # 2-bit character codes in a short segment's id
+# A short segment's text from the low 8 bits of its id (length << 6 | character codes).
+SHORT_TEXTS = [
+    "".join(CELL_CHARS[(low >> 2 * k) & 3] for k in range(low >> 6)) for low in range(256)
+]
 MONO_RAMP = " ░▒▓█"  # coverage 0, 1/4, 1/2, 3/4, 1 for levels 0..MONO_LEVELS-1
 # Solid cells that pay for a segment of their own: ~ bytes of a background-only escape / 2.
 LONG_RUN = {"truecolor": 10, "256": 7, "16": 4, "mono": 0}
 _COLOR_SYSTEMS = {"truecolor": "truecolor", "256": "256", "16": "standard", "mono": "standard"}
+_SYSTEMS = {
+    "truecolor": ColorSystem.TRUECOLOR,
+    "256": ColorSystem.EIGHT_BIT,
+    "16": ColorSystem.STANDARD,
+    "mono": ColorSystem.STANDARD,
+}
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_kernel(top, bot, merge, long_run, chars, row_start, bounds, seg_fg, seg_bg):
     """Split each row of cells into segments of at most two colours (greedy, left to right).
 
@@ -143,7 +168,49 @@ def _segment_kernel(top, bot, merge, long_run, chars, row_start, bounds, seg_fg,
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def _ids_kernel(chars, bounds, seg_fg, seg_bg, n, short, ids, long_keys, long_text):
+    """One integer id per segment, for the encoder's segment cache.
+
+    A segment of at most ``short`` cells gets
+    ``style_key << 8 | length << 6 | character codes`` (2 bits a cell, index into CELL_CHARS),
+    where ``style_key = fg25 << 25 | bg25`` (25-bit colour codes, 2**24: no colour), so equal
+    segments get equal ids in every frame. The j-th longer segment gets ``LONG_ID + j``; its
+    style key goes to long_keys[j] and its characters to long_text, each segment's followed by
+    a newline. Returns (number of long segments, length of long_text used, without the last
+    newline).
+    """
+    none = np.uint32(0xFFFFFFFF)
+    no_color = np.uint64(1 << 24)
+    flat = chars.reshape(-1)
+    m = 0
+    t = 0
+    for s in range(n):
+        fg = no_color if seg_fg[s] == none else np.uint64(seg_fg[s])
+        bg = no_color if seg_bg[s] == none else np.uint64(seg_bg[s])
+        key = (fg << np.uint64(25)) | bg
+        start = bounds[0, s]
+        length = bounds[1, s] - start
+        if length <= short:
+            code = np.uint64(0)
+            for k in range(length):
+                c = flat[start + k]
+                two = 0 if c == 0x20 else (1 if c == 0x2580 else (2 if c == 0x2584 else 3))
+                code |= np.uint64(two) << np.uint64(2 * k)
+            ids[s] = (key << np.uint64(8)) | (np.uint64(length) << np.uint64(6)) | code
+        else:
+            ids[s] = np.uint64(1 << 62) + np.uint64(m)
+            long_keys[m] = key
+            for k in range(length):
+                long_text[t] = flat[start + k]
+                t += 1
+            long_text[t] = 0x0A  # newline: the split point
+            t += 1
+            m += 1
+    return m, max(t - 1, 0)
+
+
+@njit(cache=True, nogil=True)
 def _mono_kernel(top, bot, chars):
     """Shade characters for luminance level pairs; a strong vertical edge gets a half block."""
     rows, width = top.shape
@@ -159,12 +226,25 @@ def _mono_kernel(top, bot, chars):
                 chars[r, k] = (u + lo + ((r + k) & 1)) >> 1  # level; checkerboard rounding
 
 
+class _Cache(dict):
+    """A dict that builds a missing value with ``make(key)``; a hit runs no Python code."""
+
+    def __init__(self, make: Callable[[int], Any]) -> None:
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, key: int) -> Any:
+        value = self[key] = self.make(key)
+        return value
+
+
 class HalfBlockEncoder:
     """Encode (2R, W, 3) uint8 frames into R Strips of W half-block cells.
 
     Keeps the previous frame's codes and strips: rows whose codes did not change are returned
     as the same Strip objects (Textual keeps their rendered escapes cached) and are left out of
-    ``changed_rows``. Style objects are cached across frames, keyed by the packed (fg, bg) codes.
+    ``changed_rows``. Style objects are cached across frames, keyed by the packed (fg, bg) codes,
+    and so are the Segments of up to SHORT cells (see the module docstring).
     Make a new encoder to change mode or bits.
     """
 
@@ -180,8 +260,10 @@ class HalfBlockEncoder:
         self.dither = dither
         self.merge = merge
         self.changed_rows: list[int] = []
-        self._styles: dict[int, Style] = {}
-        self._colors: dict[int, Color] = {}
+        self._system = _SYSTEMS[mode]
+        self._styles: dict[int, Style] = _Cache(self._make_style)
+        self._segments: dict[int, Segment] = _Cache(self._make_segment)
+        self._colors: dict[int, tuple[Color | None, str, str]] = _Cache(self._make_color)
         self._codes: np.ndarray | None = None
         self._strips: list[Strip] = []
 
@@ -229,52 +311,87 @@ class HalfBlockEncoder:
 
     def _build_colour(self, top: np.ndarray, bot: np.ndarray) -> list[Strip]:
         rows, width = top.shape
+        cells = rows * width
         chars = np.empty(top.shape, dtype=np.uint32)
         row_start = np.empty(rows + 1, dtype=np.int64)
-        bounds = np.empty((2, rows * width), dtype=np.int64)
-        seg_fg = np.empty(rows * width, dtype=np.uint32)
-        seg_bg = np.empty(rows * width, dtype=np.uint32)
+        bounds = np.empty((2, cells), dtype=np.int64)
+        seg_fg = np.empty(cells, dtype=np.uint32)
+        seg_bg = np.empty(cells, dtype=np.uint32)
         n = _segment_kernel(
             top, bot, self.merge, LONG_RUN[self.mode], chars, row_start, bounds, seg_fg, seg_bg
         )
-        keys = ((seg_fg[:n].astype(np.uint64) << np.uint64(32)) | seg_bg[:n]).tolist()
-        if len(self._styles) > CACHE_LIMIT:
+        ids = np.empty(n, dtype=np.uint64)
+        long_keys = np.empty(n, dtype=np.uint64)
+        long_text = np.empty(cells + n, dtype=np.uint32)
+        m, used = _ids_kernel(chars, bounds, seg_fg, seg_bg, n, SHORT, ids, long_keys, long_text)
+        if len(self._styles) > CACHE_LIMIT or len(self._segments) > CACHE_LIMIT:
             self._styles.clear()
+            self._segments.clear()
             self._colors.clear()
-        styles = self._styles
-        for key in set(keys).difference(styles):
-            styles[key] = self._make_style(key)
-        # From here on every loop runs in C (map/zip), not in Python bytecode: this is the
-        # part of the frame that scales with the number of segments.
-        text = chars.tobytes().decode("utf-32-le")  # the whole frame's characters in one go
-        texts = map(text.__getitem__, map(slice, bounds[0, :n].tolist(), bounds[1, :n].tolist()))
-        pairs = zip(texts, map(styles.__getitem__, keys), repeat(None))
-        segments = list(map(tuple.__new__, repeat(Segment), pairs))  # Segment(text, style, None)
+        # From here on every loop runs in C (map/zip/split), not in Python bytecode: this is
+        # the part of the frame that scales with the number of segments. Only cache misses
+        # (new colour pairs) run Python code, in _make_style and _make_segment.
+        segments = self._segments
+        if m:  # this frame's longer segments go in under the ids LONG_ID + j
+            texts = long_text[:used].tobytes().decode("utf-32-le").split("\n")
+            styles = map(self._styles.__getitem__, long_keys[:m].tolist())
+            pairs = zip(texts, styles, repeat(None))
+            made = map(tuple.__new__, repeat(Segment), pairs)  # Segment(text, style, None)
+            segments.update(zip(range(LONG_ID, LONG_ID + m), made, strict=True))
+        row = list(map(segments.__getitem__, ids.tolist()))
         starts = row_start.tolist()
-        return [Strip(segments[starts[r] : starts[r + 1]], width) for r in range(rows)]
+        return [Strip(row[starts[r] : starts[r + 1]], width) for r in range(rows)]
+
+    def _make_segment(self, sid: int) -> Segment:
+        """The Segment for a short segment's id (see _ids_kernel)."""
+        style = self._styles[sid >> 8]
+        return tuple.__new__(Segment, (SHORT_TEXTS[sid & 0xFF], style, None))
 
     def _make_style(self, key: int) -> Style:
-        fg, bg = key >> 32, key & NONE
-        return Style.from_color(self._color(fg), self._color(bg))
+        """The Style for a packed (fg25 << 25 | bg25) key, with its ANSI codes preset.
+
+        Textual's ``Strip.render`` uses a Style's ``_ansi`` when set and otherwise computes it
+        (``Strip.render_ansi``, an lru_cache: a hash and an equality test per segment). The
+        preset string is what that computes for the mode's colour system (tests check it).
+        """
+        colors = self._colors
+        fg, fg_ansi, _ = colors[key >> 25]
+        bg, _, bg_ansi = colors[key & (2 * NO_COLOR_25 - 1)]
+        style = Style.from_color(fg, bg)
+        style._ansi = f"{fg_ansi};{bg_ansi}" if fg_ansi and bg_ansi else fg_ansi or bg_ansi
+        return style
+
+    def _make_color(self, code: int) -> tuple[Color | None, str, str]:
+        """(Rich colour, its foreground ANSI codes, its background ANSI codes) for a code.
+
+        Truecolor builds the colour and Rich's codes directly: Color.from_triplet and
+        Color.get_ansi_codes cost ~7 and ~5 us a call (lru caches far smaller than a frame's
+        colours), so a frame of new colours took ~0.4 s.
+        """
+        if code in (NONE, NO_COLOR_25):
+            return None, "", ""
+        if self.mode == "truecolor":
+            r, g, b = code >> 16, (code >> 8) & 0xFF, code & 0xFF
+            triplet = tuple.__new__(ColorTriplet, (r, g, b))  # ColorTriplet(r, g, b)
+            color = tuple.__new__(Color, (f"#{code:06x}", ColorType.TRUECOLOR, None, triplet))
+            return color, f"38;2;{r};{g};{b}", f"48;2;{r};{g};{b}"
+        color = Color.from_ansi(code)  # at most 256 of these
+        shown = color.downgrade(self._system)  # as Strip.render_ansi does (a no-op here)
+        return color, ";".join(shown.get_ansi_codes(True)), ";".join(shown.get_ansi_codes(False))
 
     def _color(self, code: int) -> Color | None:
-        """A Rich colour for a code; Color.from_triplet is avoided (~7 us a call, lru-cached)."""
-        if code == NONE:
-            return None
-        color = self._colors.get(code)
-        if color is None:
-            if self.mode == "truecolor":
-                triplet = ColorTriplet(code >> 16, (code >> 8) & 0xFF, code & 0xFF)
-                color = Color(f"#{code:06x}", ColorType.TRUECOLOR, None, triplet)
-            else:
-                color = Color.from_ansi(code)
-            self._colors[code] = color
-        return color
+        """A Rich colour for a colour code (NONE: no colour)."""
+        return self._colors[code][0]
 
     @property
     def style_cache_size(self) -> int:
         """Number of cached Style objects (bounded by CACHE_LIMIT)."""
         return len(self._styles)
+
+    @property
+    def segment_cache_size(self) -> int:
+        """Number of cached Segments, this frame's long ones included (bounded by CACHE_LIMIT)."""
+        return len(self._segments)
 
 
 RGB = tuple[int, int, int]

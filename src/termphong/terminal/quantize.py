@@ -101,7 +101,7 @@ def _check(rgb8: np.ndarray) -> np.ndarray:
     return rgb8
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _truecolor_kernel(rgb, bits, thresholds, out):
     levels = (1 << bits) - 1
     h, w, _ = rgb.shape
@@ -136,14 +136,14 @@ CUBE_TABLE = _ladder_table(CUBE_LEVELS, np.arange(256, dtype=np.float64))
 GREY_TABLE = _ladder_table(GREY_VALUES, np.arange(766, dtype=np.float64) / 3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pick(table, v, t):
     """Ladder step below or above v, chosen by dither threshold t (t=0.5: the nearest)."""
     lo = int(table[v, 0])
     return lo + 1 if table[v, 1] > t else lo
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _xterm256_kernel(rgb, thresholds, cube, cube_table, grey_values, grey_table, grey_index, out):
     h, w, _ = rgb.shape
     for y in range(h):
@@ -170,7 +170,7 @@ def _xterm256_kernel(rgb, thresholds, cube, cube_table, grey_values, grey_table,
                 out[y, x] = 16 + 36 * ri + 6 * gi + bi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pair_lut_kernel(palette, noise_weight, lut):
     """For each 8x8x8 RGB cell, the two palette colours whose ordered mix best matches it.
 
@@ -220,7 +220,7 @@ def pair_lut_16() -> np.ndarray:
     return lut
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _xterm16_kernel(rgb, thresholds, palette, lut, out):
     h, w, _ = rgb.shape
     for y in range(h):
@@ -246,7 +246,7 @@ def _xterm16_kernel(rgb, thresholds, palette, lut, out):
             out[y, x] = code
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _mono_kernel(rgb, levels, thresholds, out):
     h, w, _ = rgb.shape
     top = levels - 1
