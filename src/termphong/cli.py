@@ -68,7 +68,9 @@ def _viewer_parser() -> argparse.ArgumentParser:
     p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",
                    help="colour mode (default: detected from COLORTERM and TERM)")
     p.add_argument("--quality", type=int, choices=range(4, 9), metavar="BITS",
-                   help="bits per colour channel, 4..8, dithered (fewer bytes per frame)")
+                   help="truecolor bits per channel, 4..8 (default 8): fewer bits send fewer "
+                   "bytes, undithered (dithering would cost more bytes than it saves), so "
+                   "with some banding; 256 and 16 colours are always dithered")
     p.add_argument("--exit-after", type=_positive(float), metavar="SECONDS",
                    help="quit after SECONDS and print a JSON stats line to stderr")
     p.add_argument("--export-dir", default=".", help="where exported PNGs go (default: here)")

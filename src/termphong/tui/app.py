@@ -26,8 +26,17 @@ from termphong.image import save_image
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel
+from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
-from termphong.tui.view import Clock, Frame, ShadedView, Stats, export_size, render_part
+from termphong.tui.view import (
+    LINK_POLL,
+    Clock,
+    Frame,
+    ShadedView,
+    Stats,
+    export_size,
+    render_part,
+)
 
 try:  # the side panel is built in parallel; the app runs without it
     from termphong.tui.panel import Panel
@@ -39,6 +48,8 @@ FOV_RANGE = (5.0, 120.0)  # degrees: always renders, never inside-out
 ORBIT_STEP = 5.0  # degrees per arrow press
 DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twice as tall)
 COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
+STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
+BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 _COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
                   "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
@@ -191,6 +202,7 @@ class TermphongApp(App[int]):
     def __init__(self, scene: Scene, *, models: list[ShadingModel] | None = None,
                  shader: str | None = None, color_mode: str = "truecolor",
                  color_reason: str = "", bits: int = 8, fps: float = 60.0,
+                 fps_reason: str = "", meter: LinkMeter | None = None,
                  exit_after: float | None = None, export_dir: str | Path = ".",
                  export_size: tuple[int, int] = (1920, 1080), paused: bool = False,
                  start_time: float = 0.0, show_panel: bool = False, tty_fd: int | None = None,
@@ -210,6 +222,18 @@ class TermphongApp(App[int]):
         self.compare = False
         self.dirty = False
         self.color_mode, self.color_reason = color_mode, color_reason or color_mode
+        if color_mode == "truecolor" and bits < 8:
+            self.color_reason += f", {bits} bits"
+        # default_fps's reason, "30 fps cap: SSH session": the status bar shows "29/30 fps: SSH
+        # session" (the cap, and why when it is not the local default)
+        self.fps_cap = fps
+        self.fps_reason = fps_reason.partition(": ")[2]
+        # The output meter (run.py wires it into the driver); without one, nothing is measured
+        # and the link is never behind.
+        self.meter = meter or LinkMeter(fps)
+        self._status_gate = StatusGate()
+        self._skips = (time.monotonic(), 0)  # (when, meter.skipped) at the last look
+        self._behind = False
         self.exit_after = exit_after
         self.export_dir = Path(export_dir)
         self.export_size = export_size
@@ -221,7 +245,7 @@ class TermphongApp(App[int]):
         self.status = Static(id="status")
         self.view = ShadedView(id="view", mode=color_mode, bits=bits, fps=fps,
                                clock=Clock(start_time, time.monotonic(), not paused),
-                               aspect=self._pixel_aspect)
+                               aspect=self._pixel_aspect, link_ready=self.meter.ready)
 
     # layout --------------------------------------------------------------------------------
 
@@ -243,7 +267,7 @@ class TermphongApp(App[int]):
         self.set_class(self._show_panel, "-panel")
         self._check_size()
         self._redraw()
-        self.set_interval(0.5, self._update_status)
+        self.set_interval(STATUS_PERIOD, self._update_status)
         self._update_status()
         for error in discover()[1]:
             self.notify(str(error), title="shading plugin", severity="warning", timeout=8)
@@ -487,15 +511,43 @@ class TermphongApp(App[int]):
 
     # status bar ----------------------------------------------------------------------------
 
-    def _update_status(self) -> None:
+    def status_text(self) -> str:
+        """Shader, fps and its cap, output rate, colour mode, then the last frame's costs.
+
+        Every figure settles while the view is idle (paused shows "PAUSED", not a falling fps;
+        the rate is in whole KB/s), so an idle status line stops changing.
+        """
         frame = self.view.frame
         names = " | ".join(self.shaders if self.compare else self.shaders[:1])
-        parts = [names, f"{self.stats.fps():.0f} fps", self.color_reason]
         if self.view.paused:
-            parts.append("PAUSED")
+            fps = "PAUSED"
+        else:
+            fps = f"{self.stats.fps():.0f}/{self.fps_cap:g} fps"
+            fps += f": {self.fps_reason}" if self.fps_reason else ""
+        parts = [names, fps, self._link_text(), self.color_reason]
         if self.dirty:
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
                       f"{frame.triangles:,} triangles"]
-        self.status.update(" │ ".join(parts))
+        return " │ ".join(parts)
+
+    def _link_text(self) -> str:
+        """The measured output rate, and "(link behind)" while the render thread spent more
+        than BEHIND of the time since the last look waiting for the link. (LinkMeter.status
+        flags any byte still in flight, which every frame is for a moment: it would flicker.)
+        """
+        now = time.monotonic()
+        then, before = self._skips
+        if now - then >= STATUS_PERIOD:
+            waited = (self.meter.skipped - before) * LINK_POLL  # one poll per skip
+            self._behind = waited > BEHIND * (now - then)
+            self._skips = (now, self.meter.skipped)
+        rate = format_rate(self.meter.rate(now))
+        return f"{rate} (link behind)" if self._behind else rate
+
+    def _update_status(self) -> None:
+        """Repaint the status bar only when its text changed: each repaint costs bytes."""
+        text = self.status_text()
+        if self._status_gate.changed(text):
+            self.status.update(text)

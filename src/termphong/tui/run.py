@@ -14,6 +14,13 @@ from typing import Any
 
 import termphong
 from termphong.scene import SceneError
+from termphong.terminal.link import (
+    LinkMeter,
+    MeteredFile,
+    default_budget,
+    default_fps,
+    default_quality,
+)
 
 NOT_A_TERMINAL = ("termphong: {reason}. The viewer needs a full-screen terminal; to write an "
                   "image instead use: termphong render {scene} -o frame.png")
@@ -39,18 +46,29 @@ def _size(text: str | tuple[int, int]) -> tuple[int, int]:
     return w, h
 
 
-def _counting_driver() -> type:
-    """Textual's LinuxDriver, counting the bytes it writes to the terminal (for the stats)."""
+def _metered_driver(meter: LinkMeter) -> type:
+    """Textual's LinuxDriver, its output metered for the link policy and the stats.
+
+    ``LinuxDriver.write`` only queues text for Textual's writer thread, which writes it to the
+    driver's ``_file``: wrapping that file in a MeteredFile times the writes that wait for the
+    link, and telling the meter what was queued lets it see a link that has fallen behind.
+    """
     from textual.drivers.linux_driver import LinuxDriver
 
-    class CountingDriver(LinuxDriver):
-        written = 0
+    class MeteredDriver(LinuxDriver):
+        written = 0  # bytes queued for the terminal, for the --exit-after stats
+
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self._file = MeteredFile(self._file, meter)  # before the writer thread starts
 
         def write(self, data: str) -> None:
-            CountingDriver.written += len(data.encode("utf-8", "replace"))
+            nbytes = len(data.encode("utf-8", "replace"))
+            MeteredDriver.written += nbytes
+            meter.queued(nbytes)
             super().write(data)
 
-    return CountingDriver
+    return MeteredDriver
 
 
 def run_viewer(args: Any) -> int:
@@ -62,14 +80,12 @@ def run_viewer(args: Any) -> int:
         path = opt.get("scene") or Path(termphong.__file__).parent / "scenes" / "seed.toml"
         scene = termphong.load_scene(path)
         export_size = _size(opt.get("export_size") or "1920x1080")
-        bits = opt.get("quality") or 8
-        if not 4 <= bits <= 8:
-            raise SceneError(f"--quality: bits per channel must be 4..8, found {bits}")
-        fps = opt.get("fps") or 60.0
+        fps, fps_reason = default_fps(os.environ, opt.get("fps"))
         if not 0 < fps <= 1000:
-            raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps}")
+            raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps:g}")
         mode, reason = detect_color_mode(os.environ, opt.get("colors") or "auto",
                                          sys.stdout.isatty())
+        bits = default_quality(os.environ, mode, opt.get("quality"))
     except (SceneError, ValueError) as exc:
         return _error(str(exc))
     if mode == DUMB:
@@ -84,11 +100,13 @@ def run_viewer(args: Any) -> int:
 
     from termphong.tui.app import TermphongApp
 
-    driver = _counting_driver()
+    meter = LinkMeter(fps, budget=default_budget(os.environ, mode))
+    driver = _metered_driver(meter)
     app = TermphongApp(
         scene, shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
-        exit_after=opt.get("exit_after"), export_dir=opt.get("export_dir") or ".",
-        export_size=export_size, tty_fd=sys.stdout.fileno(), driver_class=driver,
+        fps_reason=fps_reason, meter=meter, exit_after=opt.get("exit_after"),
+        export_dir=opt.get("export_dir") or ".", export_size=export_size,
+        tty_fd=sys.stdout.fileno(), driver_class=driver,
     )
     status = app.run()
     if opt.get("exit_after") is not None:

@@ -7,6 +7,11 @@ hands over a private copy of the scene after every edit) and leaves at most ONE 
 renders nothing new until the UI has taken the last one (a slow terminal slows the renderer
 instead of piling up work). The encoder runs in the thread too, so the UI thread only swaps
 strips and refreshes the rows that changed.
+
+The link to the terminal gets a say as well (`link_ready`, the LinkMeter's `ready` in the real
+app): while the bytes of earlier frames are still on their way, or a byte budget is not paid
+off, the thread skips frames instead of rendering them, and the next frame it does render shows
+the newest state. Key presses therefore never wait behind a queue of stale frames.
 """
 
 from __future__ import annotations
@@ -30,8 +35,18 @@ from termphong.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal import HalfBlockEncoder
+from termphong.terminal.link import should_send
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
+LINK_POLL = 0.005  # seconds between looks at a link that is behind
+
+
+def dithered(mode: str, bits: int) -> bool:
+    """Whether the encoder dithers: always in the indexed modes, never for truecolor below 8
+    bits, where each dithered pixel starts a new colour run and so costs MORE bytes (200x60,
+    one repaint: 5 bits dithered ~266 KB, plain ~87 KB); fewer bits then save bytes at the
+    price of some banding."""
+    return mode != "truecolor" or bits >= 8
 
 
 # ------------------------------------------------------------------------------------------
@@ -141,11 +156,13 @@ def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
 class RenderThread(threading.Thread):
     """Renders the latest submitted state at most `fps` times a second into one slot."""
 
-    def __init__(self, deliver: Callable[[], None], mode: str, bits: int, fps: float) -> None:
+    def __init__(self, deliver: Callable[[], None], mode: str, bits: int, fps: float, *,
+                 link_ready: Callable[[], bool] | None = None) -> None:
         super().__init__(name="termphong-render", daemon=True)
         self._deliver = deliver  # called (from this thread) when the slot gets a frame
-        self._encoder = HalfBlockEncoder(mode, bits)
+        self._encoder = HalfBlockEncoder(mode, bits, dither=dithered(mode, bits))
         self._period = 1.0 / fps
+        self._link_ready = link_ready  # False: the link is behind, skip this frame
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._state: ViewState | None = None
@@ -189,6 +206,9 @@ class RenderThread(threading.Thread):
             now = time.monotonic()
             if not fresh and now < due:
                 self._wake.wait(due - now)
+                continue
+            if self._link_ready is not None and not self._link_ready():
+                self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
                 continue
             due = now + self._period  # start to start: the cap is on frames begun
             frame = self._render(state)
@@ -266,9 +286,10 @@ class ShadedView(Widget, can_focus=True):
 
     def __init__(self, *, mode: str = "truecolor", bits: int = 8, fps: float = 60.0,
                  clock: Clock | None = None, aspect: Callable[[], float] | None = None,
-                 id: str | None = None) -> None:
+                 link_ready: Callable[[], bool] | None = None, id: str | None = None) -> None:
         super().__init__(id=id)
-        self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps)
+        self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps,
+                                    link_ready=link_ready)
         self._clock = clock or Clock(0.0, time.monotonic(), True)
         self._aspect = aspect or (lambda: 1.0)
         self._scene: Scene | None = None
@@ -335,10 +356,11 @@ class ShadedView(Widget, can_focus=True):
         full = bool(self.message) or self.frame is None or self.frame.state.cells != (
             frame.state.cells)
         self._strips, self.frame, self.message = frame.strips, frame, ""
-        if full:
-            self.refresh()
-        else:
-            self._refresh_rows(sorted(frame.changed))
+        if should_send(frame.changed, forced=full):  # an unchanged frame sends nothing
+            if full:
+                self.refresh()
+            else:
+                self._refresh_rows(sorted(frame.changed))
         self.post_message(self.FrameShown(frame))
 
     def _refresh_rows(self, rows: list[int]) -> None:
