@@ -15,6 +15,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 import types
 from pathlib import Path
 
@@ -28,6 +29,7 @@ MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-
 
 _loaded: dict[int, types.ModuleType] = {}
 _checked: set[int] = set()
+_lock = threading.RLock()  # the viewer warms kernels in one thread while another renders
 
 
 def kernel_dir() -> Path:
@@ -58,6 +60,11 @@ def _source_digest(func) -> str:
 
 def module_for(model: ShadingModel) -> types.ModuleType:
     """The shading-pass module compiled against `model.illuminate` (lazily, once per process)."""
+    with _lock:
+        return _module_for(model)
+
+
+def _module_for(model: ShadingModel) -> types.ModuleType:
     key = id(model.illuminate)
     if key in _loaded:
         return _loaded[key]
@@ -105,6 +112,11 @@ def compile_check(model: ShadingModel) -> None:
     """Compile `model`'s shading pass on a one-pixel input, with exactly the argument types
     the pipeline passes (so the real frame reuses it); a plugin numba cannot compile is
     reported by name as broken (`ShaderCompileError`) instead of failing deep in a frame."""
+    with _lock:
+        _compile_check(model)
+
+
+def _compile_check(model: ShadingModel) -> None:
     key = id(model.illuminate)
     if key in _checked:
         return

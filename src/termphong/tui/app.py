@@ -273,6 +273,21 @@ class TermphongApp(App[int]):
             self.notify(str(error), title="shading plugin", severity="warning", timeout=8)
         if self.exit_after is not None:
             self.set_timer(self.exit_after, self._stop)
+        self._warm_kernels()
+
+    @work(thread=True, exclusive=True, group="warm")
+    def _warm_kernels(self) -> None:
+        """Load (or compile) every shader's kernels now, so a later key press is instant;
+        the current shader first, as the render thread needs it for the first frame."""
+        from termphong.kernels import compile_check
+        from termphong.plugins import UnknownShader
+
+        for model in sorted(self.models, key=lambda m: m.name != self.shaders[0]):
+            try:
+                compile_check(model)
+            except UnknownShader as exc:
+                self.call_from_thread(self.notify, str(exc), title="shading plugin",
+                                      severity="warning", timeout=8)
 
 
     def _pixel_aspect(self) -> float:
