@@ -98,6 +98,9 @@ def run_viewer(args: Any) -> int:
     except UnknownShader as exc:
         return _error(str(exc))
 
+    # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,
+    # its and our frame cap, beat against each other and drop frames: let the cap be ours.
+    os.environ.setdefault("TEXTUAL_FPS", str(int(min(max(2 * fps, 60), 240))))
     from termphong.tui.app import TermphongApp
 
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode))

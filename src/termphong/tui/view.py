@@ -210,7 +210,9 @@ class RenderThread(threading.Thread):
             if self._link_ready is not None and not self._link_ready():
                 self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
                 continue
-            due = now + self._period  # start to start: the cap is on frames begun
+            # A steady cadence (the cap is on frames begun): a frame that starts a little late
+            # does not push every later one back, but a long stall is not made up in a burst.
+            due = max(due, now - self._period) + self._period
             frame = self._render(state)
             done, failed = state.version, frame.failure is not None
             with self._lock:
