@@ -149,4 +149,6 @@ def _compile_check(model: ShadingModel) -> None:
     except NumbaError as exc:
         text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
         raise ShaderCompileError(report_broken(model, f"{type(exc).__name__}: {text}")) from None
+    except Exception:  # it compiled, then raised: the real frame reports that, not this check
+        pass
     _checked.add(key)

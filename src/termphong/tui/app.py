@@ -285,7 +285,7 @@ class TermphongApp(App[int]):
         for model in sorted(self.models, key=lambda m: m.name != self.shaders[0]):
             try:
                 compile_check(model)
-            except UnknownShader as exc:
+            except (UnknownShader, ImportError, OSError) as exc:
                 self.call_from_thread(self.notify, str(exc), title="shading plugin",
                                       severity="warning", timeout=8)
 
