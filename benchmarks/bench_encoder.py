@@ -18,7 +18,6 @@ import cProfile
 import pstats
 import statistics
 import sys
-import tempfile
 import time
 from io import StringIO
 from pathlib import Path
@@ -36,26 +35,7 @@ from termphong.terminal.quantize import quantize
 WIDTH, HEIGHT, RUNS = 200, 120, 20
 CONFIGS = [("truecolor", 8), ("truecolor", 5), ("256", 8), ("16", 8), ("mono", 8)]
 SYSTEMS = {"truecolor": "truecolor", "256": "256", "16": "standard", "mono": "standard"}
-# The viewer benchmark's close-up (benchmarks/bench_viewer.py): a gold sphere filling the view.
-CLOSE_UP = """
-background = [0.2, 0.3, 0.3]
-shininess_scale = 512
-shader = "blinn"
-[camera]
-position = [0.0, 0.0, 1.6]
-fov = 45.0
-[[lights]]
-position = [2.0, 2.0, 4.0]
-lamp = 0.0
-[[objects]]
-name = "sphere"
-mesh = "sphere"
-material = "gold"
-scale = 2.0
-axis = [1.0, 1.0, 0.0]
-spin = 40.0
-segments = [64, 64]
-"""
+CLOSE_UP = Path(__file__).with_name("close-up.toml")  # every cell changes each frame
 
 
 def sphere_frame(t: float, width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
@@ -127,10 +107,7 @@ def encode_and_render(encoder: HalfBlockEncoder, frames: list[np.ndarray], mode:
 
 def real_frames(profile: bool) -> None:
     seed = termphong.load_scene(Path(termphong.__file__).parent / "scenes" / "seed.toml")
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "close_up.toml"
-        path.write_text(CLOSE_UP)
-        close_up = termphong.load_scene(path)
+    close_up = termphong.load_scene(CLOSE_UP)
     scenes = {"seed": scene_frames(seed, 60), "close-up": scene_frames(close_up, 240)}
     print(f"\nRenderer frames, {WIDTH}x{HEIGHT // 2} cells, one encoder over consecutive frames")
     print(f"{'scene':<10}{'mode':<22}{'encode':>10}{'+ render':>11}{'segments':>10}")

@@ -17,7 +17,6 @@ import os
 import resource
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,25 +26,7 @@ from ptyterm import TermSession, child_env  # noqa: E402
 
 COLS, ROWS = 200, 60
 SEED = Path(termphong.__file__).parent / "scenes" / "seed.toml"
-CLOSE_UP = """
-background = [0.2, 0.3, 0.3]
-shininess_scale = 512
-shader = "blinn"
-[camera]
-position = [0.0, 0.0, 1.6]
-fov = 45.0
-[[lights]]
-position = [2.0, 2.0, 4.0]
-lamp = 0.0
-[[objects]]
-name = "sphere"
-mesh = "sphere"
-material = "gold"
-scale = 2.0
-axis = [1.0, 1.0, 0.0]
-spin = 40.0
-segments = [64, 64]
-"""
+CLOSE_UP = Path(__file__).with_name("close-up.toml")  # every cell changes each frame
 
 
 class DrainSession(TermSession):
@@ -130,31 +111,28 @@ def main() -> int:
     args = ap.parse_args()
     seconds = 5.0 if args.quick else args.seconds
     env = {"COLORTERM": "truecolor"}
-    with tempfile.TemporaryDirectory() as tmp:
-        close_up = Path(tmp) / "close_up.toml"
-        close_up.write_text(CLOSE_UP)
-        configs = [("seed, truecolor", SEED, "truecolor"),
-                   ("close-up sphere, truecolor", close_up, "truecolor"),
-                   ("seed, 256 colours", SEED, "256")]
-        print(f"termphong viewer, {COLS}x{ROWS} pty, panel hidden, {seconds:g} s per run, "
-              f"{os.cpu_count()} CPUs")
-        for name, scene, colors in configs:
-            s = run(scene, seconds, colors, env)
-            naive = naive_bytes_per_frame(colors)
-            print(f"\n{name}:")
-            print(f"  fps {s['fps']:.1f} ({s['frames']} frames in {s['seconds']:.1f} s), "
-                  f"render {s['render_ms']:.2f} ms, encode {s['encode_ms']:.2f} ms (medians)")
-            print(f"  CPU {100 * s['cpu_seconds'] / s['wall']:.0f}% of one core over the whole "
-                  f"run incl. start-up ({s['cpu_seconds']:.1f} s in {s['wall']:.1f} s)")
-            print(f"  bytes/frame {s['bytes_per_frame']:,} = "
-                  f"{s['bytes_per_frame'] / naive:.1%} of a naive repaint ({naive:,})")
-            print(f"  peak RSS {s['rss_mb']:.0f} MB, exit status {s['status']}")
-        lat = key_latency(env)
-        if lat:
-            print(f"\nkey press to changed frame: median {statistics.median(lat):.0f} ms, "
-                  f"max {max(lat):.0f} ms over {len(lat)} presses")
-        else:
-            print("\nkey press to changed frame: no frame seen")
+    configs = [("seed, truecolor", SEED, "truecolor"),
+               ("close-up sphere, truecolor", CLOSE_UP, "truecolor"),
+               ("seed, 256 colours", SEED, "256")]
+    print(f"termphong viewer, {COLS}x{ROWS} pty, panel hidden, {seconds:g} s per run, "
+          f"{os.cpu_count()} CPUs")
+    for name, scene, colors in configs:
+        s = run(scene, seconds, colors, env)
+        naive = naive_bytes_per_frame(colors)
+        print(f"\n{name}:")
+        print(f"  fps {s['fps']:.1f} ({s['frames']} frames in {s['seconds']:.1f} s), "
+              f"render {s['render_ms']:.2f} ms, encode {s['encode_ms']:.2f} ms (medians)")
+        print(f"  CPU {100 * s['cpu_seconds'] / s['wall']:.0f}% of one core over the whole "
+              f"run incl. start-up ({s['cpu_seconds']:.1f} s in {s['wall']:.1f} s)")
+        print(f"  bytes/frame {s['bytes_per_frame']:,} = "
+              f"{s['bytes_per_frame'] / naive:.1%} of a naive repaint ({naive:,})")
+        print(f"  peak RSS {s['rss_mb']:.0f} MB, exit status {s['status']}")
+    lat = key_latency(env)
+    if lat:
+        print(f"\nkey press to changed frame: median {statistics.median(lat):.0f} ms, "
+              f"max {max(lat):.0f} ms over {len(lat)} presses")
+    else:
+        print("\nkey press to changed frame: no frame seen")
     return 0
 
 
