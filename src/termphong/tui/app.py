@@ -14,6 +14,7 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+from pyglm import glm
 from rich.color import ColorSystem
 from textual import on, work
 from textual.app import App, ComposeResult
@@ -71,10 +72,9 @@ def _basis(cam: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
-    """Rodrigues' rotation of v about a unit axis."""
-    a = math.radians(degrees)
-    return (v * math.cos(a) + np.cross(axis, v) * math.sin(a)
-            + axis * float(np.dot(axis, v)) * (1.0 - math.cos(a)))
+    """v rotated about a unit axis (pyglm's rotate)."""
+    r = glm.rotate(glm.dvec3(*v), math.radians(degrees), glm.dvec3(*axis))
+    return np.array([r.x, r.y, r.z])
 
 
 def _vec(v: np.ndarray) -> tuple[float, float, float]:
