@@ -216,28 +216,11 @@ def test_get_shader_of_a_broken_plugin_raises_its_error(fake_plugins: Path) -> N
 # --- (c) plugins that import but fail to compile -------------------------------------------
 
 
-def test_uncompilable_plugin_today_fails_when_first_rendered(fake_plugins: Path) -> None:
-    """Current behaviour: discovery accepts it (compiling is lazy) and the first render raises
-    numba's TypingError, which does not name the plugin; the other shaders keep working."""
-    from numba.core.errors import TypingError
-
-    models, errors = discover()
-    if hasattr(kernels, "compile_check"):
-        pytest.skip("kernels.compile_check exists: see the test below")
-    assert "uncompilable" in models and not any(e.name == "uncompilable" for e in errors)
-    with pytest.raises(TypingError, match="_TABLE"):
-        termphong.render(lampless_scene(), 8, 6, shader="uncompilable")
-    frame = termphong.render(lampless_scene(), 8, 6, shader="extra")
-    assert (frame == np.float32(CONSTANT)).all(axis=2).any()
-
-
 def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path) -> None:
     """The wanted behaviour (DESIGN.md): "a plugin that fails to compile is reported by name
-    with its error; the others still load". Written against the proposed
-    `kernels.compile_check(model)`, which raises an UnknownShader subclass naming the plugin
-    and moves it from `discover()[0]` to `discover()[1]`."""
-    if not hasattr(kernels, "compile_check"):
-        pytest.skip("needs kernels.compile_check")
+    with its error; the others still load": `kernels.compile_check(model)` raises an
+    UnknownShader subclass naming the plugin and moves it from `discover()[0]` to
+    `discover()[1]`."""
     model = get_shader("uncompilable")
     with pytest.raises(UnknownShader, match="uncompilable") as info:
         kernels.compile_check(model)
