@@ -27,15 +27,13 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-from ptyterm import TermSession  # noqa: E402
+from ptyterm import DrainSession, TermSession  # noqa: E402
 from sshbox import SSHServer, skip_reason  # noqa: E402
 from test_ssh_viewer import (  # noqa: E402
     START_TIMEOUT,
-    quit_viewer,
     stats_line,
     viewer_argv,
     viewer_missing,
-    wait_stable,
     wait_view,
     warm_kernels,
 )
@@ -68,19 +66,39 @@ def spinning(srv: SSHServer, mode: str, quality: int, seconds: float, cols: int,
 
 def paused_rate(srv: SSHServer, cols: int, rows: int) -> float:
     env, term = _env("truecolor")
-    s = srv.session(viewer_argv("--colors", "truecolor"), cols, rows, env=env, term=term)
+    s = srv.session(viewer_argv("--colors", "truecolor"), cols, rows, env=env, term=term,
+                    session_class=DrainSession)
     try:
-        wait_view(s, START_TIMEOUT, what="the first frame")
+        _wait_first_frame(s)
         s.send("p")
-        wait_stable(s, quiet=0.6)
+        _wait_quiet(s, quiet=0.6)
         time.sleep(1.5)  # the status bar settles
         t0 = time.monotonic()
         time.sleep(4.0)
         rate = s.byte_rate(t0, time.monotonic())
-        quit_viewer(s)
+        s.send("q")
+        s.wait_exit(20.0)
         return rate
     finally:
         s.close()
+
+
+def _wait_first_frame(s: TermSession) -> None:
+    s.wait_for(lambda ss: b"\xe2\x96\x80" in ss.raw_since(0), START_TIMEOUT,
+               what="the first frame")  # the first half-block cell
+
+
+def _wait_quiet(s: TermSession, quiet: float, timeout: float = 20.0) -> None:
+    """Until no byte has arrived for `quiet` seconds (on the raw stream, not a decoded one)."""
+    deadline = time.monotonic() + timeout
+    last, since = s.bytes_received, time.monotonic()
+    while time.monotonic() < deadline:
+        time.sleep(0.05)
+        now = s.bytes_received
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
 
 
 #: The divider (24, 24, 24) drawn as a full block beside the seed scene's background
@@ -105,23 +123,25 @@ def latency(srv: SSHServer, cols: int, rows: int, presses: int = 8) -> list[floa
     behind a fast stream. Only the "compare on" presses are timed.
     """
     env, term = _env("truecolor")
-    s = srv.session(viewer_argv("--colors", "truecolor"), cols, rows, env=env, term=term)
+    # Only record the bytes: a decoding reader is slower than the link and would throttle it.
+    s = srv.session(viewer_argv("--colors", "truecolor"), cols, rows, env=env, term=term,
+                    session_class=DrainSession)
     out = []
     try:
-        wait_view(s, START_TIMEOUT, what="the first frame")
+        _wait_first_frame(s)
         time.sleep(1.0)
         for _ in range(presses):
             offset = s.bytes_received
             t0 = time.monotonic()
             s.send("c")
-            index = s.wait_for(lambda ss, at=offset: ss.raw()[at:].find(MARKER) + 1, 10.0,
+            index = s.wait_for(lambda ss, at=offset: ss.raw_since(at).find(MARKER) + 1, 10.0,
                                interval=0.002, what="the compare divider") - 1
             out.append(_arrival(s, offset, index) - t0)
             time.sleep(0.3)
-            s.send("c")  # compare off again; wait until the raw stream has settled on it
-            s.wait_for(lambda ss: "◀" not in ss.text(), 10.0, what="compare mode off")
+            s.send("c")  # compare off again, and let the stream settle
             time.sleep(1.0)
-        quit_viewer(s)
+        s.send("q")
+        s.wait_exit(20.0)
         return out
     finally:
         s.close()

@@ -22,20 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import termphong  # noqa: E402
-from ptyterm import TermSession, child_env  # noqa: E402
+from ptyterm import DrainSession, child_env  # noqa: E402
 
 COLS, ROWS = 200, 60
 SEED = Path(termphong.__file__).parent / "scenes" / "seed.toml"
 CLOSE_UP = Path(__file__).with_name("close-up.toml")  # every cell changes each frame
-
-
-class DrainSession(TermSession):
-    """A pty session that only counts output: decoding with pyte would throttle the app."""
-
-    def _ingest(self, data: bytes) -> None:
-        with self._lock:
-            self._raw += data
-            self._chunks.append((time.monotonic(), len(data)))
 
 
 def _stats_line(raw: bytes) -> dict:

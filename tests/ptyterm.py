@@ -390,6 +390,11 @@ class TermSession:
         with self._lock:
             return bytes(self._raw)
 
+    def raw_since(self, offset: int) -> bytes:
+        """The bytes received after the first `offset` (cheap to poll, unlike `raw()`)."""
+        with self._lock:
+            return bytes(self._raw[offset:])
+
     def chunks(self) -> list[tuple[float, int]]:
         """``(time.monotonic() of the read, byte count)`` for every read from the pty."""
         with self._lock:
@@ -492,3 +497,13 @@ def spawn(argv: Sequence[str], cols: int = 80, rows: int = 24,
           cwd: str | os.PathLike[str] | None = None) -> TermSession:
     """Start *argv* locally on a pty with `child_env(env, term)`."""
     return TermSession(argv, cols, rows, child_env(env, term), cwd)
+
+
+class DrainSession(TermSession):
+    """A session that only records output, for benchmarks: decoding every byte with pyte is
+    slower than a fast program writes, and the back-pressure would throttle what is measured."""
+
+    def _ingest(self, data: bytes) -> None:
+        with self._lock:
+            self._raw += data
+            self._chunks.append((time.monotonic(), len(data)))

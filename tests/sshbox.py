@@ -238,7 +238,8 @@ class SSHServer:
 
     def session(self, command: Sequence[str] | str, cols: int = 80, rows: int = 24,
                 env: Mapping[str, str] | None = None, term: str = "xterm-256color",
-                cwd: str | os.PathLike[str] | None = None) -> TermSession:
+                cwd: str | os.PathLike[str] | None = None,
+                session_class: type[TermSession] = TermSession) -> TermSession:
         """Run *command* remotely on a *cols* x *rows* terminal; returns the live session.
 
         *command* is an argv list (quoted and ``exec``'d by the remote shell) or a shell
@@ -248,7 +249,7 @@ class SSHServer:
         env = dict(env or {})
         local_env = child_env(env, term)
         argv = self.ssh_argv(command, send_env=sorted({*env, "LANG"}), cwd=cwd)
-        session = TermSession(argv, cols, rows, local_env)
+        session = session_class(argv, cols, rows, local_env)
         self._sessions.append(session)
         return session
 
