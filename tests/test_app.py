@@ -303,3 +303,36 @@ def test_a_raising_plugin_leaves_the_app_running():
 
 def test_a_nan_plugin_leaves_the_app_running(nan_model):
     _check_failing_plugin(nan_model)
+
+
+@run_async
+async def test_a_still_scene_is_drawn_once_per_change():
+    """Nothing spins (and no lamp): playing the clock must not re-render the same picture."""
+    scene = seed()
+    for obj in scene.objects:
+        obj.spin = 0.0
+    for light in scene.lights:
+        light.lamp = 0.0
+    app = make_app(scene, paused=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        frames = app.stats.frames
+        await pilot.pause(0.5)  # 30 frame periods at the default 60 fps cap
+        assert app.stats.frames == frames
+        assert "still" in app.status_text()
+        await pilot.press("w")  # an edit draws exactly the new picture
+        await settle(pilot, app)
+        assert app.stats.frames == frames + 1
+        assert np.array_equal(screen_pixels(app), expected(app, app.shaders[0]))
+
+
+def test_animated_is_what_moves_with_time():
+    from termphong.pipeline import animated
+
+    scene = seed()
+    assert animated(scene)
+    for obj in scene.objects:
+        obj.spin = 0.0
+    assert animated(scene)  # the lamp cube still spins
+    scene.lights[0].lamp = 0.0
+    assert not animated(scene)

@@ -49,6 +49,12 @@ class FrameSetup:
         return sum(int(i.faces.shape[0]) for i in self.items)
 
 
+def animated(scene: Scene) -> bool:
+    """Whether the frame changes with scene time: something spins (lamp cubes always do)."""
+    return (any(obj.spin != 0.0 for obj in scene.objects)
+            or any(light.lamp > 0.0 for light in scene.lights))
+
+
 def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
                 shader: str | ShadingModel | None = None) -> meshes.Mesh:
     if obj.mesh == "cube":

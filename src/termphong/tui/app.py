@@ -536,6 +536,8 @@ class TermphongApp(App[int]):
         names = " | ".join(self.shaders if self.compare else self.shaders[:1])
         if self.view.paused:
             fps = "PAUSED"
+        elif frame is not None and not frame.state.moving:
+            fps = "still (nothing spins: drawn once per change)"
         else:
             fps = f"{self.stats.fps():.0f}/{self.fps_cap:g} fps"
             fps += f": {self.fps_reason}" if self.fps_reason else ""

@@ -20,6 +20,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from rich.segment import Segment
@@ -82,6 +83,11 @@ class ViewState:
     @property
     def pixels(self) -> tuple[int, int]:
         return self.cells[0], 2 * self.cells[1]
+
+    @cached_property
+    def moving(self) -> bool:
+        """Whether scene time changes the picture; a still scene is rendered once per edit."""
+        return pipeline.animated(self.scene)
 
     def halves(self) -> list[tuple[ShadingModel, int]]:
         """(shader, pixel width) of each part, left to right; compare leaves a divider column."""
@@ -200,7 +206,7 @@ class RenderThread(threading.Thread):
                 self._wake.wait()
                 continue
             fresh = state.version != done
-            if not fresh and (failed or not state.clock.playing):
+            if not fresh and (failed or not state.clock.playing or not state.moving):
                 self._wake.wait()  # nothing moves: sleep until an edit arrives
                 continue
             now = time.monotonic()
