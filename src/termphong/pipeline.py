@@ -98,6 +98,22 @@ def camera_matrices(scene: Scene, width: int, height: int) -> tuple[np.ndarray, 
     return view, proj
 
 
+def object_model(obj: SceneObject, time: float) -> np.ndarray:
+    """The object's model matrix at scene time `time` (it spins about its axis)."""
+    return camera.model_matrix(obj.position, obj.scale, obj.axis, obj.angle + obj.spin * time)
+
+
+def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """(model matrix, unlit colour) of the unit cube drawn at each light with lamp > 0."""
+    out = []
+    for light in scene.lights:
+        if light.lamp > 0.0:
+            model = camera.model_matrix(light.position, (light.lamp,) * 3, (0.0, 0.0, 1.0),
+                                        LAMP_SPIN * time)
+            out.append((model, tuple(float(min(max(c, 0.0), 1.0)) for c in light.diffuse)))
+    return out
+
+
 def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
             shader: str | ShadingModel | None = None) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
@@ -105,17 +121,11 @@ def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
     items = []
     for obj in scene.objects:
         mesh = object_mesh(scene, obj, width, height, shader or scene.shader)
-        model = camera.model_matrix(obj.position, obj.scale, obj.axis,
-                                    obj.angle + obj.spin * time)
-        p, n = _place(mesh, model)
+        p, n = _place(mesh, object_model(obj, time))
         items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
-    for i, light in enumerate(scene.lights):
-        if light.lamp > 0.0:
-            model = camera.model_matrix(light.position, (light.lamp,) * 3, (0.0, 0.0, 1.0),
-                                        LAMP_SPIN * time)
-            p, n = _place(meshes.cube(), model)
-            colour = tuple(float(min(max(c, 0.0), 1.0)) for c in light.diffuse)
-            items.append(DrawItem(p, n, meshes.cube().faces, np.zeros(10), colour, f"lamp {i}"))
+    for i, (model, colour) in enumerate(lamps(scene, time)):
+        p, n = _place(meshes.cube(), model)
+        items.append(DrawItem(p, n, meshes.cube().faces, np.zeros(10), colour, f"lamp {i}"))
     view, proj = camera_matrices(scene, width, height)
     return FrameSetup(items, view, proj, np.asarray(scene.camera.position, dtype=np.float64),
                       scene.lights_array(), np.asarray(scene.background, dtype=np.float64),

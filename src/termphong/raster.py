@@ -151,15 +151,12 @@ def _outcodes(clip):
     """Bit p set where vertex i is outside clip plane p (NaN counts as outside)."""
     codes = np.zeros(clip.shape[0], dtype=np.int32)
     for i in range(clip.shape[0]):
-        x, y, z, w = clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3]
-        g = GUARD * w
         c = 0
-        c |= 0 if z + w >= 0.0 else 1
-        c |= 0 if w - z >= 0.0 else 2
-        c |= 0 if x + g >= 0.0 else 4
-        c |= 0 if g - x >= 0.0 else 8
-        c |= 0 if y + g >= 0.0 else 16
-        c |= 0 if g - y >= 0.0 else 32
+        for p in range(CLIP_PLANES.shape[0]):
+            d = (CLIP_PLANES[p, 0] * clip[i, 0] + CLIP_PLANES[p, 1] * clip[i, 1]
+                 + CLIP_PLANES[p, 2] * clip[i, 2] + CLIP_PLANES[p, 3] * clip[i, 3])
+            if not d >= 0.0:
+                c |= 1 << p
         codes[i] = c
     return codes
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong import camera, pipeline, reference
+from termphong import pipeline, reference
 from termphong.plugins import get_shader
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
@@ -40,15 +40,10 @@ def primitives(scene: Scene, time: float = 0.0) -> list[reference.Primitive]:
         if obj.mesh not in PROCEDURAL_KINDS:
             raise NotProcedural(f"object {obj.name!r} is a mesh file ({obj.mesh}); the reference "
                                 f"knows only {', '.join(PROCEDURAL_KINDS)}")
-        model = camera.model_matrix(obj.position, obj.scale, obj.axis,
-                                    obj.angle + obj.spin * time)
-        prims.append(reference.Primitive(obj.mesh, model, scene.material_array(obj)))
-    for light in scene.lights:
-        if light.lamp > 0.0:
-            model = camera.model_matrix(light.position, (light.lamp,) * 3, (0.0, 0.0, 1.0),
-                                        pipeline.LAMP_SPIN * time)
-            colour = tuple(float(min(max(c, 0.0), 1.0)) for c in light.diffuse)
-            prims.append(reference.Primitive("cube", model, np.zeros(10), colour))
+        prims.append(reference.Primitive(obj.mesh, pipeline.object_model(obj, time),
+                                         scene.material_array(obj)))
+    for model, colour in pipeline.lamps(scene, time):
+        prims.append(reference.Primitive("cube", model, np.zeros(10), colour))
     return prims
 
 
