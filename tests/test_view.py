@@ -116,3 +116,17 @@ def test_export_names_never_overwrite(tmp_path):
     small.write_bytes(b"")
     again, _ = export_names(tmp_path, (1920, 1080), when)
     assert again.name == "termphong-20240506-070809-2.png"
+
+
+def test_a_part_equals_render_for_its_own_shader_with_auto_spheres(warm_shaders):
+    """`segments = "auto"` tessellates for the shader drawing the part, as render() does:
+    flat asks for a far finer sphere than the scene's own Blinn."""
+    from termphong.tui.view import render_part
+
+    scene = termphong.load_scene(SCENES / "seed.toml")
+    scene.objects[2].segments = "auto"
+    assert scene.shader == "blinn"
+    frame, triangles = render_part(scene, 160, 120, get_shader("flat"), 0.5)
+    assert np.array_equal(frame, termphong.render(scene, 160, 120, shader="flat", time=0.5))
+    _, blinn_triangles = render_part(scene, 160, 120, get_shader("blinn"), 0.5)
+    assert triangles > blinn_triangles

@@ -90,11 +90,15 @@ def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return positions, normals
 
 
-def camera_matrices(scene: Scene, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+def camera_matrices(scene: Scene, width: int, height: int,
+                    pixel_aspect: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """View and projection; `pixel_aspect` is a pixel's width / height on screen (terminal
+    half-blocks are not always square)."""
     cam = scene.camera
     view = camera.view_matrix(cam.position, cam.target, camera.safe_up(cam.position, cam.target,
                                                                         cam.up))
-    proj = camera.projection_matrix(cam.fov, width / max(height, 1), cam.near, cam.far)
+    aspect = width * pixel_aspect / max(height, 1)
+    proj = camera.projection_matrix(cam.fov, aspect, cam.near, cam.far)
     return view, proj
 
 
@@ -115,7 +119,7 @@ def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, floa
 
 
 def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
-            shader: str | ShadingModel | None = None) -> FrameSetup:
+            shader: str | ShadingModel | None = None, pixel_aspect: float = 1.0) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
     `segments = "auto"` are tessellated for this view size and shading model."""
     items = []
@@ -126,7 +130,7 @@ def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
     for i, (model, colour) in enumerate(lamps(scene, time)):
         p, n = _place(meshes.cube(), model)
         items.append(DrawItem(p, n, meshes.cube().faces, np.zeros(10), colour, f"lamp {i}"))
-    view, proj = camera_matrices(scene, width, height)
+    view, proj = camera_matrices(scene, width, height, pixel_aspect)
     return FrameSetup(items, view, proj, np.asarray(scene.camera.position, dtype=np.float64),
                       scene.lights_array(), np.asarray(scene.background, dtype=np.float64),
                       width, height)

@@ -31,7 +31,7 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong import camera, pipeline
+from termphong import pipeline
 from termphong.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
@@ -121,11 +121,7 @@ def export_size(state: ViewState) -> tuple[int, int]:
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square."""
-    setup = pipeline.prepare(scene, width, height, t)
-    if pixel_aspect != 1.0:
-        cam = scene.camera
-        setup.proj = camera.projection_matrix(cam.fov, width * pixel_aspect / height,
-                                              cam.near, cam.far)
+    setup = pipeline.prepare(scene, width, height, t, model, pixel_aspect)
     return pipeline.render_setup(setup, model), setup.triangles
 
 
