@@ -151,7 +151,7 @@ def cmd_render(argv: list[str]) -> int:
         raise UsageError("--frames writes PNG sequences: give -o NAME.png")
     if args.frames and args.frames > MAX_FRAMES:
         raise UsageError(f"--frames: at most {MAX_FRAMES}")
-    if not out.parent.is_dir() if str(out.parent) else False:
+    if not out.parent.is_dir():  # Path("x.png").parent is "."
         raise UsageError(f"{out}: the folder {out.parent} does not exist")
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
