@@ -91,6 +91,7 @@ def test_png_and_npy_read_back(tmp_path, seed_scene, warm_shaders):
     assert np.array_equal(np.asarray(Image.open(tmp_path / "f.png")), termphong.to_rgb8(frame))
     assert np.array_equal(np.load(tmp_path / "f.npy"), frame)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.npy", "f.png"]
+    assert (tmp_path / "f.png").stat().st_mode & 0o777 == 0o644  # not mkstemp's private 0600
 
 
 def test_failed_write_leaves_no_partial_file(tmp_path, monkeypatch):

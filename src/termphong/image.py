@@ -26,21 +26,28 @@ def to_rgb8(frame: np.ndarray, gamma: str = "linear") -> np.ndarray:
 
 
 def atomic_write(path: str | Path, write) -> Path:
-    """Call write(file_object) on a temporary file beside `path`, then rename it into place."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    """Call write(file_object) on a temporary file beside `path`, then rename it into place.
+
+    A failure leaves no partial file; the data is on disk before the rename, and the file gets
+    the permissions the old one had (or 0644: mkstemp's 0600 would hide it from other users).
+    A symbolic link is written through, not replaced.
+    """
+    target = Path(path).resolve()
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
-        os.replace(tmp, path)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, target.stat().st_mode & 0o777 if target.exists() else 0o644)
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)
         except OSError:
             pass
         raise
-    return path
+    return Path(path)
 
 
 def save_image(frame: np.ndarray, path: str | Path, gamma: str = "linear") -> Path:

@@ -17,7 +17,6 @@ import json
 import math
 import os
 import re
-import tempfile
 import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import MISSING, dataclass, field, fields
@@ -26,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from termphong.image import atomic_write
 from termphong.materials import PRESETS, Material, mix
 
 RGB = tuple[float, float, float]
@@ -833,23 +833,7 @@ def save_scene(scene: Scene, path: str | Path) -> None:
 
 
 def _write_atomic(p: Path, data: bytes, shown: str) -> None:
-    target = p.resolve()
-    tmp: str | None = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-        tmp = None
+        atomic_write(p, lambda f: f.write(data))
     except OSError as e:
         raise SceneError(f"{shown}: cannot save: {e.strerror or e}") from None
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
