@@ -14,7 +14,6 @@ import inspect
 import os
 import re
 import sys
-import tempfile
 import threading
 import types
 from pathlib import Path
@@ -22,6 +21,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from termphong.image import atomic_write
 from termphong.shading import ShadingModel, Stage
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
@@ -101,11 +101,7 @@ def _write_once(name: str, source: str) -> Path:
     path = folder / f"{name}.py"
     if path.exists() and path.read_text(encoding="utf-8") == source:
         return path
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(source)
-    os.replace(tmp, path)
-    return path
+    return atomic_write(path, lambda f: f.write(source.encode("utf-8")))
 
 
 def compile_check(model: ShadingModel) -> None:
