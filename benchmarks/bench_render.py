@@ -24,7 +24,7 @@ import termphong  # noqa: E402
 from termphong import pipeline  # noqa: E402
 
 SCENES = Path(termphong.__file__).parent / "scenes"
-BUNNY = HERE.parent.parent / "shared" / "meshes" / "stanford-bunny.obj"
+BUNNY = HERE.parent / "tests" / "meshes" / "stanford-bunny.obj"
 MODELS = ("flat", "gouraud", "phong", "blinn")
 
 

@@ -10,16 +10,17 @@ import pytest
 import termphong
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
-MESHES = SHARED / "meshes"
+MESHES = ROOT / "tests" / "meshes"  # shipped copies; tests/meshes/README.md says whose
+DOCS = ROOT / "docs"
 SCENES = Path(termphong.__file__).parent / "scenes"
 BUILTIN = ("flat", "gouraud", "phong", "blinn")
 
 
-def shared_mesh(name: str) -> Path:
+def mesh_file(name: str) -> Path:
+    """A test mesh shipped in tests/meshes: a missing one is an error, never a skip."""
     path = MESHES / name
-    if not path.exists():
-        pytest.skip(f"{path} is not here (../shared/meshes ships beside the checkout)")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: test mesh missing (tests/meshes/README.md lists them)")
     return path
 
 

@@ -1,23 +1,19 @@
-"""The material table equals ORIGINAL-DEMO.md entry for entry, and mix is exact."""
+"""The material table equals docs/original-demo.md entry for entry, and mix is exact."""
 
 from __future__ import annotations
 
 import re
 
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import SHARED
+from conftest import DOCS
 from termphong.materials import PRESETS, Material, mix
 
 
 def demo_table() -> dict[str, tuple]:
-    path = SHARED / "ORIGINAL-DEMO.md"
-    if not path.exists():
-        pytest.skip("../shared/ORIGINAL-DEMO.md is not beside the checkout")
     rows = {}
-    for line in path.read_text().splitlines():
+    for line in (DOCS / "original-demo.md").read_text().splitlines():
         m = re.match(r"\|\s*([a-z_]+)\s*\|([^|]+)\|([^|]+)\|([^|]+)\|([^|]+)\|\s*$", line)
         if m and m.group(1) != "name" and re.match(r"\s*[.\d]", m.group(2)):
             def nums(s):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import termphong
-from conftest import BUILTIN, SCENES, shared_mesh
+from conftest import BUILTIN, SCENES, mesh_file
 from termphong import pipeline
 from termphong.scene import Light, SceneObject
 
@@ -86,10 +86,10 @@ def test_triangles_crossing_the_near_plane(seed_scene, model):
 
 @pytest.mark.parametrize("model", BUILTIN)
 def test_loaded_mesh(model):
-    scene = termphong.load_scene(shared_mesh("suzanne.obj"))
+    scene = termphong.load_scene(mesh_file("suzanne.obj"))
     check(scene, model)
 
 
 def test_bunny_blinn():
-    scene = termphong.load_scene(shared_mesh("stanford-bunny.obj"))
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
     check(scene, "blinn")

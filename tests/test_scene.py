@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pyglm import glm
 
+from conftest import mesh_file
 from termphong.materials import PRESETS, Material, mix
 from termphong.scene import (
     Camera,
@@ -32,7 +33,6 @@ from termphong.scene import (
 )
 
 BUNDLED = ["seed", "mix", "materials", "spot", "lights"]
-SHARED_MESHES = Path("/work/shared/meshes")
 SPOT = bundled_scene_path("spot").parent / "spot.obj"
 
 
@@ -361,9 +361,7 @@ def test_binary_file_as_scene(tmp_path: Path) -> None:
 def test_mesh_file_default_scene_frames_it(mesh: str, aspect: float) -> None:
     import trimesh
 
-    path = SHARED_MESHES / mesh
-    if not path.exists():
-        pytest.skip(f"{path} not available")
+    path = SPOT if mesh == "spot.obj" else mesh_file(mesh)
     scene = load_scene(path)
     (obj,) = scene.objects
     assert obj.mesh_path == path.resolve() and obj.mesh == mesh
