@@ -17,12 +17,12 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> int:
-    scene = HERE.parent / "src" / "termphong" / "scenes" / "seed.toml"
+    scene = "seed"  # the bundled scene, by name
     tiles = []
     with tempfile.TemporaryDirectory() as tmp:
         for model in MODELS:
             out = Path(tmp) / f"{model}.png"
-            subprocess.run([sys.executable, "-m", "termphong", "render", str(scene), "-o",
+            subprocess.run([sys.executable, "-m", "termphong", "render", scene, "-o",
                             str(out), "--size", "480x360", "--shader", model, "--time", "0.8"],
                            check=True)
             tile = Image.open(out).convert("RGB")
