@@ -68,7 +68,8 @@ def clone(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return dest
 
 
-@pytest.mark.parametrize("command", COMMANDS)
+@pytest.mark.parametrize("command", COMMANDS,
+                         ids=[" ".join(shlex.split(c, comments=True)) for c in COMMANDS])
 def test_readme_command_runs_in_a_fresh_clone(clone: Path, command: str) -> None:
     env = dict(os.environ)
     # `termphong` and `python` of the interpreter running the tests, before any other on PATH
