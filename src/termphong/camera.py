@@ -53,3 +53,18 @@ def safe_up(position, target, up) -> tuple[float, float, float]:
         if np.linalg.norm(np.cross(d, alt)) > 1e-6 * np.linalg.norm(d):
             return alt
     return (0.0, 1.0, 0.0)
+
+
+def turntable(cam, fraction: float):
+    """A scene Camera orbited about its `up` axis through the target by `fraction` of a turn
+    (the eye moves right, as the viewer's orbit does). Fraction 0, or a whole turn, returns the
+    camera itself, so frame 0 of a turntable is exactly the unorbited render."""
+    import dataclasses
+
+    turn = fraction % 1.0
+    up = glm.dvec3(*(float(v) for v in cam.up))
+    if turn == 0.0 or glm.length(up) == 0.0:
+        return cam
+    offset = _v(cam.position) - _v(cam.target)
+    r = glm.rotate(offset, 2.0 * math.pi * turn, glm.normalize(up)) + _v(cam.target)
+    return dataclasses.replace(cam, position=(r.x, r.y, r.z))

@@ -73,28 +73,41 @@ def _viewer_parser() -> argparse.ArgumentParser:
                    "with some banding; 256 and 16 colours are always dithered")
     p.add_argument("--exit-after", type=_positive(float), metavar="SECONDS",
                    help="quit after SECONDS and print a JSON stats line to stderr")
-    p.add_argument("--export-dir", default=".", help="where exported PNGs go (default: here)")
+    p.add_argument("--export-dir", default=".",
+                   help="where exported PNGs and turntables go (default: here)")
     p.add_argument("--export-size", type=_size, default=(1920, 1080), metavar="WxH",
                    help="size of the high-resolution export (default 1920x1080)")
+    p.add_argument("--turntable-frames", type=_positive(int), default=60, metavar="N",
+                   help="frames of the turntable GIF that shift+e exports: one camera turn "
+                   "at 30 fps (default 60)")
+    p.add_argument("--turntable-size", type=_size, metavar="WxH",
+                   help="size of the turntable GIF (default: the view's size in square pixels)")
     return p
 
 
 def _render_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="termphong render",
-                                description="Render a scene or mesh to PNG or NPY, no terminal "
-                                "needed.")
+                                description="Render a scene or mesh to PNG, NPY or an animation "
+                                "(GIF, APNG, WebP), no terminal needed.")
     p.add_argument("scene", help="a scene (.toml) or mesh file")
     p.add_argument("-o", "--output", required=True,
-                   help="OUT.png (8-bit, display-encoded) or OUT.npy (the float32 linear frame)")
+                   help="OUT.png (8-bit, display-encoded), OUT.npy (the float32 linear frame), "
+                   "or one looping animation OUT.gif (256 colours a frame), OUT.apng or "
+                   "OUT.webp (lossless); an animation without --frames has one frame")
     p.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
                    help="frame size (default 640x480)")
     p.add_argument("--shader", help="shading model (default: the scene's)")
     p.add_argument("--time", type=_finite, default=0.0, metavar="T",
                    help="scene time in seconds (objects spin with time)")
     p.add_argument("--frames", type=_positive(int), metavar="N",
-                   help="write N frames OUT_0000.png ... at --fps steps of scene time")
+                   help="N frames at --fps steps of scene time: OUT_0000.png ... for .png, "
+                   "else the frames of one animation")
     p.add_argument("--fps", type=_positive(float), default=30.0,
-                   help="frames per second of scene time for --frames (default 30)")
+                   help="frames per second of scene time and of the animation (default 30)")
+    p.add_argument("--turntable", action="store_true",
+                   help="orbit the camera one turn about its up axis through the target over "
+                   "the --frames (frame i at i/N of a turn, so the loop is seamless); scene "
+                   "time still steps at --fps, so a spinning scene keeps spinning")
     return p
 
 
@@ -142,40 +155,72 @@ def _shader(name: str | None, scene) -> str:
         raise UsageError(str(exc)) from None
 
 
+def _progress(done: int, total: int, width: int = 20) -> None:
+    """'frame 12/90 [####................]' on stderr, redrawn in place."""
+    bar = "#" * round(width * done / total)
+    print(f"\rframe {done}/{total} [{bar:.<{width}}]", end="", file=sys.stderr, flush=True)
+
+
 def cmd_render(argv: list[str]) -> int:
     args = _render_parser().parse_args(argv)
+    from termphong.image import ANIMATION_FORMATS, MAX_ANIMATION_BYTES
+
     out = Path(args.output)
-    if out.suffix.lower() not in (".png", ".npy"):
-        raise UsageError(f"{out}: the output must end in .png or .npy")
-    if args.frames and out.suffix.lower() != ".png":
-        raise UsageError("--frames writes PNG sequences: give -o NAME.png")
+    suffix = out.suffix.lower()
+    animation = suffix in ANIMATION_FORMATS
+    if suffix not in (*ANIMATION_FORMATS, ".png", ".npy"):
+        raise UsageError(f"{out}: the output must end in {', '.join(ANIMATION_FORMATS)}, "
+                         ".png or .npy")
+    if args.frames and suffix == ".npy":
+        raise UsageError("--frames writes a PNG sequence or an animation: give -o NAME.png, "
+                         "NAME.gif, NAME.apng or NAME.webp")
     if args.frames and args.frames > MAX_FRAMES:
         raise UsageError(f"--frames: at most {MAX_FRAMES}")
+    if args.turntable and not args.frames:
+        raise UsageError("--turntable needs --frames N: the frames of one turn")
+    count = args.frames or 1
+    w, h = args.size
+    if animation and count * w * h * 3 > MAX_ANIMATION_BYTES:
+        raise UsageError(f"--frames {count} at {w}x{h} is {count * w * h * 3 / 1e9:.1f} GB of "
+                         "frames, held in memory until the animation is written: at most "
+                         f"{MAX_ANIMATION_BYTES / 1e9:.1f} GB (fewer frames or a smaller --size)")
     if not out.parent.is_dir():  # Path("x.png").parent is "."
         raise UsageError(f"{out}: the folder {out.parent} does not exist")
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
-    from termphong.image import save_image
+    import dataclasses
+
+    from termphong.camera import turntable
+    from termphong.image import save_animation, save_image, to_rgb8
     from termphong.meshes import MeshError
     from termphong.pipeline import render
     from termphong.plugins import UnknownShader
 
-    w, h = args.size
-    times = ([args.time + i / args.fps for i in range(args.frames)] if args.frames
-             else [args.time])
+    show_progress = bool(args.frames) and sys.stderr.isatty()
+
+    def frame(i: int):
+        placed = (dataclasses.replace(scene, camera=turntable(scene.camera, i / count))
+                  if args.turntable else scene)
+        image = render(placed, w, h, shader=shader, time=args.time + i / args.fps)
+        if show_progress:
+            _progress(i + 1, count)
+        return image
+
     try:
-        for i, t in enumerate(times):
-            frame = render(scene, w, h, shader=shader, time=t)
-            path = out.with_name(f"{out.stem}_{i:04d}{out.suffix}") if args.frames else out
-            save_image(frame, path, scene.gamma)
-            if args.frames and sys.stderr.isatty():
-                print(f"\rframe {i + 1}/{len(times)}", end="", file=sys.stderr, flush=True)
+        if animation:
+            save_animation((to_rgb8(frame(i), scene.gamma) for i in range(count)), out,
+                           args.fps)
+        else:
+            for i in range(count):
+                path = out.with_name(f"{out.stem}_{i:04d}{out.suffix}") if args.frames else out
+                save_image(frame(i), path, scene.gamma)
     except (MeshError, UnknownShader) as exc:  # a broken mesh, or a plugin that won't compile
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None
-    if args.frames and sys.stderr.isatty():
-        print(file=sys.stderr)
+    finally:
+        if show_progress:
+            print(file=sys.stderr)
     return 0
 
 

@@ -1,12 +1,19 @@
-"""From the linear float frame to 8-bit pixels and files (PNG via Pillow, NPY via numpy)."""
+"""From the linear float frame to 8-bit pixels and files: PNG and animations (GIF, APNG,
+WebP) via Pillow, NPY via numpy."""
 
 from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+
+# Pillow's format per animation suffix. GIF has 256 colours per frame (Pillow's adaptive
+# palette, median cut, undithered); APNG and lossless WebP keep every pixel exact.
+ANIMATION_FORMATS = {".gif": "GIF", ".apng": "PNG", ".webp": "WEBP"}
+MAX_ANIMATION_BYTES = 2 * 10**9  # RGB frames held while an animation is written (Pillow's way)
 
 
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:
@@ -63,3 +70,34 @@ def save_image(frame: np.ndarray, path: str | Path, gamma: str = "linear") -> Pa
         img = Image.fromarray(to_rgb8(frame, gamma), "RGB")
         return atomic_write(path, lambda f: img.save(f, format="PNG"))
     raise ValueError(f"{path}: the output must end in .png or .npy")
+
+
+def save_animation(frames: Iterable[np.ndarray], path: str | Path, fps: float,
+                   loop: int = 0) -> Path:
+    """Write uint8 (h, w, 3) frames (to_rgb8's) as one animated GIF, APNG or WebP, `loop` 0
+    playing forever. Frames are drawn from the iterable inside the atomic write, so a
+    generator may render them and an exception or Ctrl-C from it leaves no file behind.
+    Pillow holds every frame until the end: 1 byte a pixel for GIF, 3 for APNG and WebP."""
+    path = Path(path)
+    kind = ANIMATION_FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise ValueError(f"{path}: an animation must end in " + ", ".join(ANIMATION_FORMATS))
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, not {fps}")
+    from PIL import Image
+
+    extra = {"lossless": True, "method": 4} if kind == "WEBP" else {}
+
+    def write(f) -> None:
+        images = (Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8), "RGB")
+                  for a in frames)
+        first = next(images, None)
+        if first is None:
+            raise ValueError(f"{path}: no frames to write")
+        # Pillow's GIF writer reads append_images once, keeping each frame as 1-byte palette
+        # indices; its APNG writer reads them twice and WebP's makes a list: give those a list.
+        rest = images if kind == "GIF" else list(images)
+        first.save(f, format=kind, save_all=True, append_images=rest,
+                   duration=1000.0 / fps, loop=loop, **extra)
+
+    return atomic_write(path, write)
