@@ -22,8 +22,10 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
+from textual.worker import WorkerCancelled, get_current_worker
 
-from termphong.image import save_image
+from termphong.camera import turntable
+from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel
@@ -51,6 +53,7 @@ DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twi
 COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
+TURNTABLE_FPS = 30.0  # the turntable GIF's frame rate (render's default --fps)
 _COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
                   "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
@@ -189,6 +192,7 @@ class TermphongApp(App[int]):
         Binding("p", "pause", "Pause"),
         Binding("c", "compare", "Compare"),
         Binding("e", "export", "Export"),
+        Binding("E,shift+e", "turntable", "Export a turntable GIF", show=False, key_display="E"),
         Binding("ctrl+s", "save", "Save"),
         Binding("f2,backslash", "toggle_panel", "Panel"),
         Binding("escape", "focus_view", "Focus the view", show=False),
@@ -206,6 +210,7 @@ class TermphongApp(App[int]):
                  exit_after: float | None = None, export_dir: str | Path = ".",
                  export_size: tuple[int, int] = (1920, 1080), paused: bool = False,
                  start_time: float = 0.0, show_panel: bool = False, tty_fd: int | None = None,
+                 turntable_frames: int = 60, turntable_size: tuple[int, int] | None = None,
                  **kwargs) -> None:
         super().__init__(**kwargs)
         # Textual downgrades every style to its console's colour system, per colour and slowly:
@@ -237,6 +242,7 @@ class TermphongApp(App[int]):
         self.exit_after = exit_after
         self.export_dir = Path(export_dir)
         self.export_size = export_size
+        self.turntable_frames, self.turntable_size = turntable_frames, turntable_size
         self.stats = Stats()
         self.stopped_at: float | None = None
         self._initial_camera = copy.deepcopy(scene.camera)
@@ -472,6 +478,49 @@ class TermphongApp(App[int]):
             self.call_from_thread(self.notify, f"export failed: {exc}", severity="error")
             return
         self.call_from_thread(self.notify, f"{small}\n{large}", title="exported")
+
+    def action_turntable(self) -> None:
+        frame = self.view.frame
+        if frame is None:
+            self.notify("nothing to export yet: no frame has been drawn", severity="warning")
+            return
+        w, h = self.turntable_size or export_size(frame.state)
+        if self.turntable_frames * w * h * 3 > MAX_ANIMATION_BYTES:
+            self.notify(f"{self.turntable_frames} frames at {w}x{h} exceed "
+                        f"{MAX_ANIMATION_BYTES / 1e9:g} GB", title="no turntable", severity="error")
+            return
+        self._export_turntable(frame, (w, h))
+
+    @work(thread=True, exclusive=False, group="export")
+    def _export_turntable(self, frame: Frame, size: tuple[int, int]) -> None:
+        """One camera turn of the shown state (left shader) as a looping GIF, which plays
+        anywhere; scene time steps at TURNTABLE_FPS if the view is playing, else stands."""
+        state, n, worker = frame.state, self.turntable_frames, get_current_worker()
+        step = 1.0 / TURNTABLE_FPS if state.clock.playing else 0.0
+        path = _free(self.export_dir / datetime.now().strftime("termphong-%Y%m%d-%H%M%S.gif"))
+        self.call_from_thread(self.notify, f"{n} frames at {size[0]}x{size[1]}: {path.name}",
+                              title="turntable")
+
+        def frames():
+            for i in range(n):
+                if worker.is_cancelled:  # the app is closing: stop, leave no file
+                    raise WorkerCancelled()
+                scene = dataclasses.replace(state.scene,
+                                            camera=turntable(state.scene.camera, i / n))
+                image, _ = render_part(scene, *size, state.shaders[0], frame.time + i * step)
+                yield to_rgb8(image, scene.gamma)
+                if (i + 1) % max(1, n // 4) == 0 and i + 1 < n:
+                    self.call_from_thread(self.notify, f"frame {i + 1}/{n}", title="turntable",
+                                          timeout=2)
+
+        try:
+            save_animation(frames(), path, TURNTABLE_FPS)
+        except WorkerCancelled:
+            return
+        except Exception as exc:  # a full disk or a bad folder must not end the session
+            self.call_from_thread(self.notify, f"turntable failed: {exc}", severity="error")
+            return
+        self.call_from_thread(self.notify, str(path), title="exported")
 
     def action_save(self) -> None:
         target = save_target(self.scene, self.export_dir)

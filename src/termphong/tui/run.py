@@ -109,6 +109,8 @@ def run_viewer(args: Any) -> int:
         scene, shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
         fps_reason=fps_reason, meter=meter, exit_after=opt.get("exit_after"),
         export_dir=opt.get("export_dir") or ".", export_size=export_size,
+        turntable_frames=opt.get("turntable_frames") or 60,
+        turntable_size=opt.get("turntable_size"),
         tty_fd=sys.stdout.fileno(), driver_class=driver,
     )
     status = app.run()
