@@ -498,8 +498,8 @@ class TermphongApp(App[int]):
         state, n, worker = frame.state, self.turntable_frames, get_current_worker()
         step = 1.0 / TURNTABLE_FPS if state.clock.playing else 0.0
         path = _free(self.export_dir / datetime.now().strftime("termphong-%Y%m%d-%H%M%S.gif"))
-        self.call_from_thread(self.notify, f"{n} frames at {size[0]}x{size[1]}: {path.name}",
-                              title="turntable")
+        # notify is thread-safe, and unlike call_from_thread never waits on a closing app
+        self.notify(f"{n} frames at {size[0]}x{size[1]}: {path.name}", title="turntable")
 
         def frames():
             for i in range(n):
@@ -510,17 +510,16 @@ class TermphongApp(App[int]):
                 image, _ = render_part(scene, *size, state.shaders[0], frame.time + i * step)
                 yield to_rgb8(image, scene.gamma)
                 if (i + 1) % max(1, n // 4) == 0 and i + 1 < n:
-                    self.call_from_thread(self.notify, f"frame {i + 1}/{n}", title="turntable",
-                                          timeout=2)
+                    self.notify(f"frame {i + 1}/{n}", title="turntable", timeout=2)
 
         try:
             save_animation(frames(), path, TURNTABLE_FPS)
         except WorkerCancelled:
             return
         except Exception as exc:  # a full disk or a bad folder must not end the session
-            self.call_from_thread(self.notify, f"turntable failed: {exc}", severity="error")
+            self.notify(f"turntable failed: {exc}", severity="error")
             return
-        self.call_from_thread(self.notify, str(path), title="exported")
+        self.notify(str(path), title="exported")
 
     def action_save(self) -> None:
         target = save_target(self.scene, self.export_dir)
