@@ -22,6 +22,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 import gl_oracle  # noqa: E402
 import termphong  # noqa: E402
 from termphong import pipeline  # noqa: E402
+from termphong.plugins import get_shader  # noqa: E402
 
 SCENES = Path(termphong.__file__).parent / "scenes"
 BUNNY = HERE.parent.parent / "shared" / "meshes" / "stanford-bunny.obj"
@@ -61,7 +62,7 @@ def main() -> int:
         for model in MODELS:
             ours = median_ms(partial(termphong.render, scene, w, h, shader=model, time=1.0),
                              args.runs)
-            s = pipeline.prepare(scene, w, h, 1.0)
+            s = pipeline.prepare(scene, w, h, get_shader(model), 1.0)
             theirs = median_ms(partial(gl_oracle.render_gl, s.items, s.view, s.proj, s.eye,
                                        s.lights, s.background, w, h, model), args.runs)
             print(f"{label:<6} {w:>4}x{h:<4} {model:<8} {ours:7.2f} {theirs:9.2f} "

@@ -110,8 +110,9 @@ def test_reference_agrees_with_gl_where_the_mesh_is_exact(gl, seed_scene, model)
     scene = copy.deepcopy(seed_scene)
     scene.objects = [o for o in scene.objects if o.mesh != "sphere"]
     w, h = 320, 240
-    setup = pipeline.prepare(scene, w, h, 0.7)
-    ref = sweep.references.reference_frame(scene, w, h, model, 0.7)
+    shader = termphong.plugins.get_shader(model)
+    setup = pipeline.prepare(scene, w, h, shader, 0.7)
+    ref = sweep.references.reference_frame(scene, w, h, shader, 0.7)
     rgb, mask = gl.render_gl(setup.items, setup.view, setup.proj, setup.eye, setup.lights,
                              setup.background, w, h, model)
     stats = gl.compare(ref.rgb, ref.covered, rgb, mask)
@@ -126,11 +127,11 @@ def test_a_coarse_sphere_is_the_mesh_not_the_rasterizer(gl):
     from termphong import pipeline
 
     scene = sweep.bench_scene(16)
-    setup = pipeline.prepare(scene, 320, 240)
-    frame, covered = sweep.references.render_with_coverage(setup, "phong")
-    ours_vs_gl = sweep.references.gl_difference(gl, setup, termphong.plugins.get_shader("phong"),
-                                                frame, covered)
-    ref = sweep.references.reference_frame(scene, 320, 240, "phong")
+    phong = termphong.plugins.get_shader("phong")
+    setup = pipeline.prepare(scene, 320, 240, phong)
+    frame, covered = sweep.references.render_with_coverage(setup, phong)
+    ours_vs_gl = sweep.references.gl_difference(gl, setup, phong, frame, covered)
+    ref = sweep.references.reference_frame(scene, 320, 240, phong)
     ours_vs_true = sweep.references.measure(frame, covered, ref)
     assert ours_vs_gl["mean_abs"] < 1e-5
     assert ours_vs_true.mean > 100 * ours_vs_gl["mean_abs"]

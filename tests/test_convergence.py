@@ -12,6 +12,7 @@ import pytest
 
 from termphong import pipeline
 from termphong.bench import references, sweep
+from termphong.plugins import get_shader
 
 W, H = 640, 480
 RINGS = (8, 16, 32, 64, 128)
@@ -22,14 +23,14 @@ MODELS = ("flat", "gouraud", "phong", "blinn")
 def errors() -> dict[str, dict[int, float]]:
     base = sweep.bench_scene(8)
     prims, gbuf = references.geometry(base, W, H)
-    refs = {m: references.shade_reference(base, prims, gbuf, m) for m in MODELS}
+    refs = {m: references.shade_reference(base, prims, gbuf, get_shader(m)) for m in MODELS}
     out: dict[str, dict[int, float]] = {m: {} for m in MODELS}
     for rings in RINGS:
         scene = sweep.bench_scene(8)
         scene.objects[0].segments = (rings, rings)
-        setup = pipeline.prepare(scene, W, H)
+        setup = pipeline.prepare(scene, W, H, get_shader("phong"))  # fixed segments
         for m in MODELS:
-            frame, covered = references.render_with_coverage(setup, m)
+            frame, covered = references.render_with_coverage(setup, get_shader(m))
             out[m][rings] = references.measure(frame, covered, refs[m]).mean
     return out
 

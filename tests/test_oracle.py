@@ -14,6 +14,7 @@ import pytest
 import termphong
 from conftest import BUILTIN, SCENES, shared_mesh
 from termphong import pipeline
+from termphong.plugins import get_shader
 from termphong.scene import Light, SceneObject
 
 gl_oracle = pytest.importorskip("gl_oracle")
@@ -29,8 +30,8 @@ def need_gl():
 
 
 def check(scene, model: str, time: float = 0.0):
-    setup = pipeline.prepare(scene, W, H, time)
-    ours = pipeline.render_setup(setup, model)
+    setup = pipeline.prepare(scene, W, H, get_shader(model), time)
+    ours = pipeline.render_setup(setup, get_shader(model))
     _, tri_id, _ = pipeline.rasterize(setup, pipeline.pack(setup.items))
     gl_rgb, gl_mask = gl_oracle.render_gl(setup.items, setup.view, setup.proj, setup.eye,
                                           setup.lights, setup.background, W, H, model)
@@ -76,7 +77,7 @@ def test_triangles_crossing_the_near_plane(seed_scene, model):
     cube.scale = (6.0, 6.0, 6.0)
     cube.position = (0.0, 0.0, 6.5)  # the camera (z = 8.5) looks into the cube's front faces
     scene.camera.near = 1.0
-    setup = pipeline.prepare(scene, W, H, 0.4)
+    setup = pipeline.prepare(scene, W, H, get_shader(model), 0.4)
     clip_w = [np.c_[i.positions, np.ones(len(i.positions))] @ (setup.proj @ setup.view).T
               for i in setup.items]
     z_minus_w = np.concatenate([c[:, 2] + c[:, 3] for c in clip_w])

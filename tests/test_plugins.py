@@ -7,11 +7,13 @@ sys.path is all `importlib.metadata` needs to see a distribution and its entry p
 
 from __future__ import annotations
 
+import asyncio
 import importlib
 import importlib.metadata
 import importlib.util
 import sys
 import textwrap
+import threading
 import tomllib
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,7 +23,14 @@ import pytest
 
 import termphong
 from termphong import kernels, pipeline
-from termphong.plugins import GROUP, UnknownShader, discover, get_shader
+from termphong.plugins import (
+    GROUP,
+    ShaderCompileError,
+    ShaderError,
+    UnknownShader,
+    discover,
+    get_shader,
+)
 from termphong.scene import Camera, Light, Scene, SceneObject
 from termphong.shading import ShadingModel, Stage
 
@@ -100,6 +109,12 @@ def make_distribution(root: Path, name: str, version: str, entry: dict[str, str]
 
 
 @pytest.fixture
+def fresh_passes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An empty shading-pass registry (numba's compiled code stays: checks are quick)."""
+    monkeypatch.setattr(kernels, "_passes", {})
+
+
+@pytest.fixture
 def fake_plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
     """Three fake distributions on sys.path; discovery restored to the real one afterwards."""
     make_distribution(tmp_path, "tp-extra", "0.1", {
@@ -135,7 +150,7 @@ def lampless_scene(mesh: str = "sphere") -> Scene:
 
 def coverage(scene: Scene, width: int, height: int) -> np.ndarray:
     """Which pixels a triangle covers, from the pipeline's own visibility buffer."""
-    setup = pipeline.prepare(scene, width, height)
+    setup = pipeline.prepare(scene, width, height, get_shader("phong"))
     _, tri_id, _ = pipeline.rasterize(setup, pipeline.pack(setup.items))
     return tri_id >= 0
 
@@ -216,26 +231,104 @@ def test_get_shader_of_a_broken_plugin_raises_its_error(fake_plugins: Path) -> N
 # --- (c) plugins that import but fail to compile -------------------------------------------
 
 
-def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path) -> None:
+def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passes) -> None:
     """The wanted behaviour (DESIGN.md): "a plugin that fails to compile is reported by name
-    with its error; the others still load": `kernels.compile_check(model)` raises an
-    UnknownShader subclass naming the plugin and moves it from `discover()[0]` to
-    `discover()[1]`."""
+    with its error; the others still load": its pass's `compile_check()` raises a
+    ShaderCompileError naming the plugin and moves it from `discover()[0]` to `discover()[1]`."""
     model = get_shader("uncompilable")
-    with pytest.raises(UnknownShader, match="uncompilable") as info:
-        kernels.compile_check(model)
+    with pytest.raises(ShaderCompileError, match="uncompilable") as info:
+        kernels.pass_for(model).compile_check()
     assert "_TABLE" in str(info.value) and "\x1b[" not in str(info.value)
     models, errors = discover()
     assert "uncompilable" not in models
+    assert [e.name for e in errors].count("uncompilable") == 1
     assert any(e.name == "uncompilable" and "_TABLE" in e.error for e in errors)
     with pytest.raises(UnknownShader, match="_TABLE"):
         get_shader("uncompilable")
-    # Rendering straight away (no compile_check first) reports it the same way.
+    with pytest.raises(ShaderCompileError, match="uncompilable"):  # the failure is kept
+        termphong.render(lampless_scene(), 8, 6, shader=model)
+    assert [e.name for e in discover()[1]].count("uncompilable") == 1
+    # Rendering straight away (no compile_check first, a fresh pass) reports it the same way.
     discover(refresh=True)
-    with pytest.raises(UnknownShader, match="uncompilable"):
+    kernels._passes.clear()
+    with pytest.raises(ShaderCompileError, match="uncompilable"):
         termphong.render(lampless_scene(), 8, 6, shader="uncompilable")
-    kernels.compile_check(get_shader("extra"))  # a good plugin passes
+    assert "uncompilable" not in discover()[0]
+    kernels.pass_for(get_shader("extra")).compile_check()  # a good plugin passes
     assert "extra" in discover()[0]
+
+
+def test_shader_error_is_the_base_of_unknown_and_broken(fake_plugins: Path) -> None:
+    caught = []
+    for name in ("no-such-shader", "broken", "uncompilable"):
+        with pytest.raises(ShaderError) as info:
+            termphong.render(lampless_scene(), 8, 6, shader=name)
+        caught.append(type(info.value))
+    assert caught == [UnknownShader, UnknownShader, ShaderCompileError]
+
+
+# --- one shading seam: a pass per (illuminate, stage), names resolved only at the edges ------
+
+
+def test_one_pass_per_illuminate_and_stage(fresh_passes) -> None:
+    flat, gouraud, phong, blinn = (get_shader(n) for n in BUILTIN)
+    assert flat.illuminate is gouraud.illuminate is phong.illuminate  # one function, three stages
+    found = {kernels.pass_for(m) for m in (flat, gouraud, phong, blinn)}
+    assert len(found) == 4 and kernels.pass_for(phong) is kernels.pass_for(get_shader("phong"))
+    # ... that share one generated module, a cached copy of the template
+    assert kernels.pass_for(flat).module is kernels.pass_for(phong).module
+    assert Path(kernels.pass_for(flat).module.__file__).parent == kernels.kernel_dir()
+    with pytest.raises(TypeError, match="ShadingModel"):
+        kernels.pass_for("phong")
+
+
+def test_the_viewer_warm_up_checks_every_models_own_pass(seed_scene, fresh_passes) -> None:
+    """flat, Gouraud and Phong share `phong_lighting` but compile three different passes:
+    the warm-up must check all three, not one per illuminate function."""
+    from termphong.tui.app import TermphongApp
+
+    models = [get_shader(n) for n in ("flat", "gouraud", "phong")]
+
+    async def run() -> None:
+        app = TermphongApp(seed_scene, models=models, paused=True, color_reason="test")
+        async with app.run_test(size=(60, 20)):
+            await app.workers.wait_for_complete()
+
+    asyncio.run(run())
+    checked = {(p.illuminate, p.stage) for p in kernels.passes() if p.checked}
+    assert checked == {(m.illuminate, m.stage) for m in models}
+    assert len(checked) == 3
+
+
+def test_a_pass_being_checked_blocks_no_frame(seed_scene, warm_shaders) -> None:
+    """A check holds its own pass's lock only: frames (of that shader or another) go on."""
+    busy = kernels.pass_for(get_shader("phong"))
+    frames = []
+
+    def render() -> None:
+        for name in ("blinn", "phong"):
+            frames.append(termphong.render(seed_scene, 16, 12, shader=name))
+
+    with busy._lock:  # as if phong's check were compiling (or hung) in another thread
+        worker = threading.Thread(target=render, daemon=True)
+        worker.start()
+        worker.join(timeout=120.0)  # a safety net against a deadlock, not a speed claim
+        assert not worker.is_alive() and len(frames) == 2
+
+
+def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_passes) -> None:
+    template = kernels.TEMPLATE.read_text(encoding="utf-8")
+    assert template.count(kernels.MARKER) == 1
+    changed = template.replace(kernels.MARKER, "from termphong.shading import phong_lighting "
+                               "as illuminate")
+    with pytest.raises(kernels.TemplateError, match="plugin-import"):
+        kernels.kernel_source(changed, "from x import y as illuminate")
+    # Generation reads the template: without its marker, a new plugin fails loudly.
+    (tmp_path / "shade_kernels.py").write_text(changed, encoding="utf-8")
+    monkeypatch.setattr(kernels, "TEMPLATE", tmp_path / "shade_kernels.py")
+    monkeypatch.setattr(kernels, "_modules", {})
+    with pytest.raises(kernels.TemplateError):
+        kernels.pass_for(get_shader("blinn")).compile_check()
 
 
 # --- (d) the built-ins are ordinary entry points of the termphong distribution -------------
@@ -339,7 +432,7 @@ def test_toon_renders_through_a_cached_kernel(toon_package, seed_scene) -> None:
     frame = termphong.render(seed_scene, 40, 30, shader=model)
     assert frame.shape == (30, 40, 3) and np.isfinite(frame).all()
     # Importable as module.attr, so its shading pass is a generated module in the cache folder.
-    assert Path(kernels.module_for(model).__file__).parent == kernels.kernel_dir()
+    assert Path(kernels.pass_for(model).module.__file__).parent == kernels.kernel_dir()
 
 
 def test_installed_toon_is_listed_after_the_builtins() -> None:

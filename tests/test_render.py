@@ -10,6 +10,7 @@ from PIL import Image
 
 import termphong
 from termphong import pipeline
+from termphong.plugins import get_shader
 from termphong.scene import Light
 
 
@@ -45,14 +46,29 @@ def test_unlit_faces_show_exactly_the_ambient_term(seed_scene, warm_shaders):
 def test_the_lamp_is_drawn_unlit_in_the_lights_colour(seed_scene, warm_shaders):
     scene = copy.deepcopy(seed_scene)
     scene.lights[0].diffuse = (1.0, 0.5, 0.25)
-    setup = pipeline.prepare(scene, 320, 240)
+    phong = get_shader("phong")
+    setup = pipeline.prepare(scene, 320, 240, phong)
     lamp = next(i for i in setup.items if i.unlit is not None)
     assert lamp.unlit == (1.0, 0.5, 0.25)
-    frame = pipeline.render_setup(setup, "phong")
+    frame = pipeline.render_setup(setup, phong)
     y, x = np.argwhere(np.all(frame == np.float32([1.0, 0.5, 0.25]), axis=2))[0]
     assert (y, x) is not None
     scene.lights[0].lamp = 0.0
-    assert all(i.unlit is None for i in pipeline.prepare(scene, 320, 240).items)
+    assert all(i.unlit is None for i in pipeline.prepare(scene, 320, 240, phong).items)
+
+
+def test_below_render_only_a_shading_model_travels(seed_scene, warm_shaders):
+    """render() resolves a name once; prepare and render_setup refuse one."""
+    phong = get_shader("phong")
+    with pytest.raises(TypeError, match="ShadingModel"):
+        pipeline.prepare(seed_scene, 32, 24, "phong")
+    with pytest.raises(TypeError, match="ShadingModel"):
+        pipeline.render_setup(pipeline.prepare(seed_scene, 32, 24, phong), "phong")
+    by_name = termphong.render(seed_scene, 32, 24, shader="phong")
+    by_model = termphong.render(seed_scene, 32, 24, shader=phong)
+    by_scene = termphong.render(seed_scene, 32, 24, shader=get_shader(seed_scene.shader))
+    assert by_name.tobytes() == by_model.tobytes()
+    assert termphong.render(seed_scene, 32, 24).tobytes() == by_scene.tobytes()
 
 
 def test_several_lights_add_up(seed_scene, warm_shaders):

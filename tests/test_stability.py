@@ -15,6 +15,7 @@ from termphong import pipeline
 from termphong.bench import references, sweep
 from termphong.materials import Material
 from termphong.pipeline import DrawItem, FrameSetup
+from termphong.plugins import get_shader
 from termphong.scene import Camera, Light, MaterialSpec, Scene, SceneObject
 from termphong.shading import blinn_lighting, phong_lighting
 
@@ -41,7 +42,7 @@ def big_face_scene() -> Scene:
 @pytest.mark.parametrize("model", ["gouraud", "phong"])
 def test_gouraud_misses_a_highlight_inside_a_large_triangle(model):
     scene = big_face_scene()
-    ref = references.reference_frame(scene, W, H, model)
+    ref = references.reference_frame(scene, W, H, get_shader(model))
     frame = termphong.render(scene, W, H, shader=model)
     true_peak = ref.rgb[ref.covered].max()
     ratio = frame.max() / true_peak
@@ -60,9 +61,9 @@ def peaks() -> dict[str, np.ndarray]:
     prims, gbuf = references.geometry(hl, W, H)
     out = {}
     for m in ("flat", "gouraud", "phong", "blinn"):
-        ref = references.shade_reference(hl, prims, gbuf, m)
+        ref = references.shade_reference(hl, prims, gbuf, get_shader(m))
         true_peak = float(ref.rgb.mean(axis=2)[ref.covered].max())
-        out[m] = sweep.highlight_peaks(16, 32, W, H, termphong.plugins.get_shader(m), 8,
+        out[m] = sweep.highlight_peaks(16, 32, W, H, get_shader(m), 8,
                                        true_peak)
     return out
 
@@ -84,7 +85,7 @@ def test_per_pixel_highlight_stays_put(peaks, model):
 
 def test_flat_facets_are_visible_steps():
     scene = sweep.bench_scene(16)
-    ref = references.reference_frame(scene, W, H, "flat")
+    ref = references.reference_frame(scene, W, H, get_shader("flat"))
     inner = references.interior(ref.covered)
     both = inner[:, 1:] & inner[:, :-1]
 
@@ -98,16 +99,16 @@ def test_flat_facets_are_visible_steps():
     assert max_step(phong) < 2 * max_step(ref.rgb)
     # one colour per facet: few distinct colours inside the sphere
     colours = np.unique(flat[inner].round(6), axis=0)
-    assert len(colours) <= pipeline.prepare(scene, W, H).triangles
+    assert len(colours) <= pipeline.prepare(scene, W, H, get_shader("flat")).triangles
 
 
 def test_flat_error_falls_only_linearly():
     base = sweep.bench_scene(8)
-    ref = references.reference_frame(base, W, H, "flat")
+    ref = references.reference_frame(base, W, H, get_shader("flat"))
     errs = []
     for rings in (16, 32):
-        setup = pipeline.prepare(sweep.bench_scene(rings), W, H)
-        frame, covered = references.render_with_coverage(setup, "flat")
+        setup = pipeline.prepare(sweep.bench_scene(rings), W, H, get_shader("flat"))
+        frame, covered = references.render_with_coverage(setup, get_shader("flat"))
         errs.append(references.measure(frame, covered, ref).mean)
     assert 1.6 < errs[0] / errs[1] < 2.5  # 4x the triangles, only half the error
 
@@ -170,7 +171,7 @@ def test_unlit_hemisphere_is_ambient_only(model):
                   objects=[SceneObject(name="s", mesh="sphere", scale=(2.0,) * 3,
                                        segments=(32, 64), material=custom(shininess=0.01))])
     frame = termphong.render(scene, W, H, shader=model)
-    covered = references.reference_frame(scene, W, H, model).covered
+    covered = references.reference_frame(scene, W, H, get_shader(model)).covered
     inner = references.interior(covered)
     # the rim near the terminator may be lit; the disc's centre must be exactly ambient
     y, x = np.mgrid[0:H, 0:W]
@@ -238,7 +239,7 @@ def degenerate_cases() -> dict[str, FrameSetup]:
 @pytest.mark.parametrize("case", list(degenerate_cases()))
 @pytest.mark.parametrize("model", ALL)
 def test_degenerate_input_gives_finite_pixels(case, model):
-    frame = pipeline.render_setup(degenerate_cases()[case], model)
+    frame = pipeline.render_setup(degenerate_cases()[case], get_shader(model))
     assert frame.shape == (48, 64, 3) and np.isfinite(frame).all()
 
 

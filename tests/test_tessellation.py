@@ -13,6 +13,7 @@ import pytest
 import termphong
 from termphong import pipeline, tessellation
 from termphong.bench import references, sweep
+from termphong.plugins import get_shader
 from termphong.shading import Stage
 
 W, H = 320, 240
@@ -22,8 +23,7 @@ NEAR, FAR = 3.2, 40.0  # camera distances: the sphere fills ~70% of the height, 
 
 def auto_pick(distance: float, model: str, width: int = W, height: int = H):
     scene = sweep.bench_scene(None, distance=distance)
-    scene.shader = model  # the pipeline asks auto_segments with the scene's shader
-    seg = tessellation.auto_segments(scene, scene.objects[0], width, height)
+    seg = tessellation.auto_segments(scene, scene.objects[0], width, height, get_shader(model))
     return scene, seg
 
 
@@ -37,10 +37,11 @@ def measured() -> dict[tuple[str, float], tuple[int, float, float]]:
         r = tessellation.projected_radius_px(base, base.objects[0], H)
         for m in MODELS:
             scene, _ = auto_pick(distance, m)
-            setup = pipeline.prepare(scene, W, H)
-            frame, covered = references.render_with_coverage(setup, m)
+            model = get_shader(m)
+            setup = pipeline.prepare(scene, W, H, model)
+            frame, covered = references.render_with_coverage(setup, model)
             err = references.measure(frame, covered,
-                                     references.shade_reference(base, prims, gbuf, m))
+                                     references.shade_reference(base, prims, gbuf, model))
             assert err.interior_px > 100
             out[m, distance] = (setup.triangles, err.mean, tessellation.shading_threshold(r))
     return out
@@ -76,18 +77,25 @@ def test_re_picks_on_resize_and_zoom():
     _, large = auto_pick(NEAR, "gouraud", 1280, 960)
     assert small[0] < large[0]
     scene.camera.fov = 10.0  # zoom in: the sphere covers more pixels
-    assert tessellation.auto_segments(scene, scene.objects[0], 80, 60)[0] > small[0]
+    gouraud = get_shader("gouraud")
+    assert tessellation.auto_segments(scene, scene.objects[0], 80, 60, gouraud)[0] > small[0]
 
 
-def test_positional_signature_and_explicit_shader():
+def test_the_drawing_model_decides_not_the_scene():
+    """The model that draws the frame travels in; a name (or the scene's shader) is not
+    looked up here."""
     scene = sweep.bench_scene(None)
     obj = scene.objects[0]
-    by_scene = tessellation.auto_segments(scene, obj, W, H)  # scene.shader is "blinn"
-    assert by_scene == tessellation.auto_segments(scene, obj, W, H, shader="blinn")
+    blinn = tessellation.auto_segments(scene, obj, W, H, get_shader("blinn"))
     flat = next(m for m in termphong.shaders() if m.stage is Stage.FACE)
-    assert tessellation.auto_segments(scene, obj, W, H, shader=flat)[0] > by_scene[0]
-    rings, sectors = tessellation.auto_segments(scene, obj, W, H, shader="no-such-shader")
-    assert sectors == 2 * rings and tessellation.MIN_SEGMENTS <= rings <= 256
+    scene.shader = "blinn"
+    assert tessellation.auto_segments(scene, obj, W, H, flat)[0] > blinn[0]
+    for name in ("blinn", "no-such-shader", None):
+        with pytest.raises(TypeError, match="ShadingModel"):
+            tessellation.auto_segments(scene, obj, W, H, name)
+    # prepare hands the model down: the flat frame's sphere is the finer one
+    assert (pipeline.prepare(scene, W, H, flat).triangles
+            > pipeline.prepare(scene, W, H, get_shader("blinn")).triangles)
 
 
 def test_picks_are_bounded_and_on_the_ladder():
@@ -100,5 +108,5 @@ def test_picks_are_bounded_and_on_the_ladder():
 def test_no_light_no_shading_constraint():
     scene = sweep.bench_scene(None, distance=FAR)
     scene.lights = []
-    rings, _ = tessellation.auto_segments(scene, scene.objects[0], W, H, shader="flat")
+    rings, _ = tessellation.auto_segments(scene, scene.objects[0], W, H, get_shader("flat"))
     assert rings == tessellation.MIN_SEGMENTS

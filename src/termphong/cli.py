@@ -133,12 +133,13 @@ def _load(path: str):
         raise UsageError(str(exc)) from None
 
 
-def _shader(name: str | None, scene) -> str:
-    from termphong.plugins import UnknownShader, get_shader
+def _shader(name: str | None, scene):
+    """The ShadingModel `--shader` (or else the scene) names: resolved here, once."""
+    from termphong.plugins import ShaderError, get_shader
 
     try:
-        return get_shader(name or scene.shader).name
-    except UnknownShader as exc:
+        return get_shader(name or scene.shader)
+    except ShaderError as exc:
         raise UsageError(str(exc)) from None
 
 
@@ -158,7 +159,7 @@ def cmd_render(argv: list[str]) -> int:
     from termphong.image import save_image
     from termphong.meshes import MeshError
     from termphong.pipeline import render
-    from termphong.plugins import UnknownShader
+    from termphong.plugins import ShaderError
 
     w, h = args.size
     times = ([args.time + i / args.fps for i in range(args.frames)] if args.frames
@@ -170,7 +171,7 @@ def cmd_render(argv: list[str]) -> int:
             save_image(frame, path, scene.gamma)
             if args.frames and sys.stderr.isatty():
                 print(f"\rframe {i + 1}/{len(times)}", end="", file=sys.stderr, flush=True)
-    except (MeshError, UnknownShader) as exc:  # a broken mesh, or a plugin that won't compile
+    except (MeshError, ShaderError) as exc:  # a broken mesh, or a plugin that won't compile
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None

@@ -1,9 +1,14 @@
-"""Compiled shading passes per plugin, cached by numba across runs.
+"""Shading passes: one per (illuminate, stage), compiled by numba and cached across runs.
 
-`shade_kernels.py` is copied once per plugin into the cache directory with its import line
-pointing at the plugin's `illuminate`; numba then caches that copy like any module. The copy's
-name carries a hash of the template, the plugin's source and numba's version, so an edited
-plugin gets a fresh copy instead of stale machine code.
+numba never caches a kernel that takes a plugin's function as an argument, so
+`shade_kernels.py` is copied once per plugin `illuminate` into the cache directory, its marked
+import line pointing at the plugin's function, and numba caches that copy like any module. The
+copy's name carries a hash of the template, the plugin's source and numba's version, so an
+edited plugin gets a fresh copy instead of stale machine code.
+
+A `ShadingPass` owns one stage of such a module. `shade` is what the pipeline calls;
+`compile_check` calls that same method on a 2x2 frame, so the warm-up compiles exactly the
+specialisation a real frame uses, and a plugin numba cannot compile is reported by name.
 """
 
 from __future__ import annotations
@@ -16,24 +21,166 @@ import re
 import sys
 import threading
 import types
+from collections.abc import Callable
 from pathlib import Path
 
 import numba
 import numpy as np
+from numba.core.errors import NumbaError
 
+from termphong import raster
 from termphong.image import atomic_write
-from termphong.shading import ShadingModel, Stage
+from termphong.plugins import PluginError, ShaderCompileError, report_broken
+from termphong.shading import ShadingModel, Stage, expect_model
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
+# The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
 
-_loaded: dict[int, types.ModuleType] = {}
-_checked: set[int] = set()
-_lock = threading.RLock()  # the viewer warms kernels in one thread while another renders
+
+class TemplateError(RuntimeError):
+    """The template lost its plugin-import marker: a fault of termphong's own."""
+
+
+def kernel_source(template: str, plugin_import: str) -> str:
+    """`template` with its marked plugin import replaced by `plugin_import`.
+
+    Fails loudly when the marker is not there exactly once: a silent no-op would compile
+    every plugin as the template's own Phong lighting."""
+    found = template.count(MARKER)
+    if found != 1:
+        raise TemplateError(f"{TEMPLATE.name} must hold the plugin-import line {MARKER!r} "
+                            f"exactly once, found it {found} times")
+    return template.replace(MARKER, plugin_import)
+
+
+class ShadingPass:
+    """One `illuminate` at one stage: the generated kernels, checked once, called per frame."""
+
+    def __init__(self, model: ShadingModel) -> None:
+        self.model = model  # the first model seen with this (illuminate, stage): named in reports
+        self.illuminate = model.illuminate
+        self.stage = model.stage
+        self.checked = False
+        self._broken: PluginError | None = None
+        self._lock = threading.Lock()  # this pass's check only: no other shader waits on it
+
+    @property
+    def module(self) -> types.ModuleType:
+        """The generated module (shared by every stage of the same `illuminate`)."""
+        return generated_module(self.illuminate, self.model.name)
+
+    def shade(self, setup, packed, tri_id, bary) -> np.ndarray:
+        """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
+        buffers): float32 (height, width, 3)."""
+        if self._broken is not None:
+            raise ShaderCompileError(report_broken(self.model, self._broken.error))
+        module = self.module
+        try:
+            frame = self._run(module, setup, packed, tri_id, bary)
+        except NumbaError as exc:
+            text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
+            self._broken = report_broken(self.model, f"{type(exc).__name__}: {text}")
+            raise ShaderCompileError(self._broken) from None
+        self.checked = True  # it compiled: a warm-up need not check it again
+        return frame
+
+    def compile_check(self) -> None:
+        """Compile (or load from numba's cache) this pass by shading a 2x2 frame through
+        `shade`, so a plugin numba cannot compile fails here (`ShaderCompileError`), by name,
+        instead of deep in a frame."""
+        if self.checked:
+            return
+        with self._lock:
+            if self.checked:
+                return
+            frame = _probe()
+            _ = self.module  # a lost template marker or an unwritable cache is ours: raise it
+            try:
+                self.shade(*frame)
+            except ShaderCompileError:
+                raise
+            except Exception:  # it compiled, then raised: the real frame reports that, not this
+                pass
+            self.checked = True
+
+    def _run(self, k: types.ModuleType, setup, packed, tri_id, bary) -> np.ndarray:
+        out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
+        lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+        if self.stage is Stage.PIXEL:
+            k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
+                           packed.face_obj, packed.face_normals, setup.eye, packed.materials,
+                           packed.unlit, lights, setup.background, out)
+        elif self.stage is Stage.VERTEX:
+            colours = np.empty((len(packed.positions), 3))
+            k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
+                             packed.materials, packed.unlit, lights, colours)
+            raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
+        else:
+            colours = np.empty((len(packed.faces), 3))
+            k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
+                          setup.eye, packed.materials, packed.unlit, lights, colours)
+            raster.resolve_faces(tri_id, colours, setup.background, out)
+        return out
+
+
+# The registry lock guards the dicts only; it is never held while generating or compiling.
+_registry_lock = threading.Lock()
+_passes: dict[tuple[Callable, Stage], ShadingPass] = {}
+_modules: dict[Callable, _Generated] = {}
+
+
+class _Generated:
+    """One `illuminate`'s generated module, made once under its own lock."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.module: types.ModuleType | None = None
+
+
+def pass_for(model: ShadingModel) -> ShadingPass:
+    """The shading pass of `model`: one per (illuminate, stage), for this process."""
+    key = (expect_model(model).illuminate, model.stage)
+    with _registry_lock:
+        found = _passes.get(key)
+        if found is None:
+            found = _passes[key] = ShadingPass(model)
+        return found
+
+
+def passes() -> list[ShadingPass]:
+    """Every shading pass made so far (`.checked` says which were compile-checked)."""
+    with _registry_lock:
+        return list(_passes.values())
 
 
 def kernel_dir() -> Path:
     return Path(os.environ["NUMBA_CACHE_DIR"]) / "kernels"
+
+
+def generated_module(illuminate: Callable, label: str) -> types.ModuleType:
+    """The shade_kernels module compiled against `illuminate` (lazily, once per process)."""
+    with _registry_lock:
+        slot = _modules.setdefault(illuminate, _Generated())
+    with slot.lock:
+        if slot.module is None:
+            slot.module = _generate(illuminate, label)
+        return slot.module
+
+
+def _probe():
+    """A 2x2 frame that one triangle covers, built the way the pipeline builds frames."""
+    from termphong import pipeline  # pipeline imports this module: import it only when needed
+
+    item = pipeline.DrawItem(
+        positions=np.array([[-1.0, -1.0, 0.0], [3.0, -1.0, 0.0], [-1.0, 3.0, 0.0]]),
+        normals=np.array([[0.0, 0.0, 1.0]] * 3), faces=np.array([[0, 1, 2]], np.int32),
+        material=np.full(10, 0.5))
+    setup = pipeline.FrameSetup([item], np.eye(4), np.eye(4), np.array([0.0, 0.0, 5.0]),
+                                np.array([[0.0, 0.0, 5.0] + [1.0] * 9]), np.zeros(3), 2, 2)
+    packed = pipeline.pack(setup.items)
+    _, tri_id, bary = pipeline.rasterize(setup, packed)
+    return setup, packed, tri_id, bary
 
 
 def _import_path(func) -> tuple[str, str] | None:
@@ -49,44 +196,33 @@ def _import_path(func) -> tuple[str, str] | None:
     return (module, name) if getattr(mod, name, None) is func else None
 
 
-def _source_digest(func) -> str:
+def _plugin_source(func) -> str:
     py = getattr(func, "py_func", func)
     try:
-        src = inspect.getsource(inspect.getmodule(py))
+        return inspect.getsource(inspect.getmodule(py))
     except (OSError, TypeError):
-        src = repr(py)
-    return src
+        return repr(py)
 
 
-def module_for(model: ShadingModel) -> types.ModuleType:
-    """The shading-pass module compiled against `model.illuminate` (lazily, once per process)."""
-    with _lock:
-        return _module_for(model)
-
-
-def _module_for(model: ShadingModel) -> types.ModuleType:
-    key = id(model.illuminate)
-    if key in _loaded:
-        return _loaded[key]
+def _generate(illuminate: Callable, label: str) -> types.ModuleType:
     template = TEMPLATE.read_text(encoding="utf-8")
-    where = _import_path(model.illuminate)
+    where = _import_path(illuminate)
     if where is None:  # defined somewhere we cannot import again: compile uncached
-        source = template.replace(MARKER, "").replace("cache=True", "cache=False")
-        mod = types.ModuleType(f"termphong_shade_{model.name}")
-        mod.__dict__["illuminate"] = model.illuminate
-        exec(compile(source, f"<termphong shade kernels for {model.name}>", "exec"), mod.__dict__)
-    else:
-        source = template.replace(MARKER, f"from {where[0]} import {where[1]} as illuminate")
-        digest = hashlib.sha256(
-            "\0".join([source, _source_digest(model.illuminate), numba.__version__]).encode()
-        ).hexdigest()[:16]
-        name = f"termphong_shade_{_safe(where[0] + '_' + where[1])}_{digest}"
-        path = _write_once(name, source)
-        spec = importlib.util.spec_from_file_location(name, path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    _loaded[key] = mod
+        source = kernel_source(template, "").replace("cache=True", "cache=False")
+        mod = types.ModuleType(f"termphong_shade_{_safe(label)}")
+        mod.__dict__["illuminate"] = illuminate
+        exec(compile(source, f"<termphong shade kernels for {label}>", "exec"), mod.__dict__)
+        return mod
+    source = kernel_source(template, f"from {where[0]} import {where[1]} as illuminate")
+    digest = hashlib.sha256(
+        "\0".join([source, _plugin_source(illuminate), numba.__version__]).encode()
+    ).hexdigest()[:16]
+    name = f"termphong_shade_{_safe(where[0] + '_' + where[1])}_{digest}"
+    path = _write_once(name, source)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
     return mod
 
 
@@ -102,49 +238,3 @@ def _write_once(name: str, source: str) -> Path:
     if path.exists() and path.read_text(encoding="utf-8") == source:
         return path
     return atomic_write(path, lambda f: f.write(source.encode("utf-8")))
-
-
-def compile_check(model: ShadingModel) -> None:
-    """Compile `model`'s shading pass on a one-pixel input, with exactly the argument types
-    the pipeline passes (so the real frame reuses it); a plugin numba cannot compile is
-    reported by name as broken (`ShaderCompileError`) instead of failing deep in a frame."""
-    with _lock:
-        _compile_check(model)
-
-
-def _compile_check(model: ShadingModel) -> None:
-    key = id(model.illuminate)
-    if key in _checked:
-        return
-    from numba.core.errors import NumbaError
-
-    from termphong.plugins import ShaderCompileError, report_broken
-
-    f64, i32 = np.float64, np.int32
-    tri = np.zeros((1, 1), i32)
-    bary = np.full((1, 1, 2), 1.0 / 3.0)
-    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    n = np.array([[0.0, 0.0, 1.0]] * 3)
-    faces = np.array([[0, 1, 2]], i32)
-    one = np.zeros(1, i32)
-    vobj = np.zeros(3, i32)
-    eye = np.array([0.0, 0.0, 5.0])
-    materials = np.full((1, 10), 0.5, f64)
-    unlit = np.zeros((1, 4))
-    lights = np.array([[0.0, 0.0, 5.0] + [1.0] * 9])
-    try:
-        mod = module_for(model)
-        if model.stage is Stage.PIXEL:
-            mod.shade_pixels(tri, bary, p, n, faces, one, n[:1].copy(), eye, materials, unlit,
-                             lights, np.zeros(3), np.empty((1, 1, 3), np.float32))
-        elif model.stage is Stage.VERTEX:
-            mod.shade_vertices(p, n, vobj, eye, materials, unlit, lights, np.empty((3, 3)))
-        else:
-            mod.shade_faces(p, faces, one, n[:1].copy(), eye, materials, unlit, lights,
-                            np.empty((1, 3)))
-    except NumbaError as exc:
-        text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
-        raise ShaderCompileError(report_broken(model, f"{type(exc).__name__}: {text}")) from None
-    except Exception:  # it compiled, then raised: the real frame reports that, not this check
-        pass
-    _checked.add(key)

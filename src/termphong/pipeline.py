@@ -3,6 +3,9 @@
 `prepare` places every object in world space (the same triangles an OpenGL oracle can
 draw), `render` rasterizes them into a visibility buffer and lets the shading model colour
 it at the stage it asks for.
+
+`render` is an edge: it resolves a shader name once (`plugins.get_shader`). Below it only
+`ShadingModel` objects travel; nothing here looks a name up again.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import numpy as np
 from termphong import camera, kernels, meshes, raster
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
-from termphong.shading import ShadingModel, Stage
+from termphong.shading import ShadingModel, expect_model
 from termphong.tessellation import auto_segments
 
 LAMP_SPIN = 55.0  # degrees per second about z, as the original demo's lamp cube
@@ -56,7 +59,8 @@ def animated(scene: Scene) -> bool:
 
 
 def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
-                shader: str | ShadingModel | None = None) -> meshes.Mesh:
+                model: ShadingModel) -> meshes.Mesh:
+    """`obj`'s mesh; an auto-tessellated sphere is as fine as `model` needs at this size."""
     if obj.mesh == "cube":
         return meshes.cube()
     if obj.mesh == "pyramid":
@@ -64,7 +68,7 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
     if obj.mesh == "sphere":
         seg = obj.segments
         if isinstance(seg, str):
-            seg = auto_segments(scene, obj, width, height, shader=shader)
+            seg = auto_segments(scene, obj, width, height, model)
         return meshes.sphere(int(seg[0]), int(seg[1]))
     return _file_mesh(str(obj.mesh_path), obj.smooth)
 
@@ -118,13 +122,14 @@ def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, floa
     return out
 
 
-def prepare(scene: Scene, width: int, height: int, time: float = 0.0,
-            shader: str | ShadingModel | None = None, pixel_aspect: float = 1.0) -> FrameSetup:
+def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: float = 0.0,
+            pixel_aspect: float = 1.0) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
-    `segments = "auto"` are tessellated for this view size and shading model."""
+    `segments = "auto"` are tessellated for this view size and the `model` that draws them."""
+    expect_model(model)
     items = []
     for obj in scene.objects:
-        mesh = object_mesh(scene, obj, width, height, shader or scene.shader)
+        mesh = object_mesh(scene, obj, width, height, model)
         p, n = _place(mesh, object_model(obj, time))
         items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
     for i, (model, colour) in enumerate(lamps(scene, time)):
@@ -192,38 +197,21 @@ def rasterize(setup: FrameSetup, packed: Packed):
 
 
 def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) -> np.ndarray:
-    """Colour the visibility buffer with `model` at the stage it asks for."""
-    kernels.compile_check(model)
-    k = kernels.module_for(model)
-    out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
-    lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
-    if model.stage is Stage.PIXEL:
-        k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
-                       packed.face_obj, packed.face_normals, setup.eye, packed.materials,
-                       packed.unlit, lights, setup.background, out)
-    elif model.stage is Stage.VERTEX:
-        colours = np.empty((len(packed.positions), 3))
-        k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
-                         packed.materials, packed.unlit, lights, colours)
-        raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
-    else:
-        colours = np.empty((len(packed.faces), 3))
-        k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
-                      setup.eye, packed.materials, packed.unlit, lights, colours)
-        raster.resolve_faces(tri_id, colours, setup.background, out)
-    return out
+    """Colour the visibility buffer with `model`'s shading pass (at the stage it asks for)."""
+    return kernels.pass_for(model).shade(setup, packed, tri_id, bary)
 
 
-def render_setup(setup: FrameSetup, shader: str | ShadingModel = "phong") -> np.ndarray:
+def render_setup(setup: FrameSetup, model: ShadingModel) -> np.ndarray:
     packed = pack(setup.items)
     _, tri_id, bary = rasterize(setup, packed)
-    return shade(setup, packed, tri_id, bary, get_shader(shader))
+    return shade(setup, packed, tri_id, bary, model)
 
 
 def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | None = None,
            time: float = 0.0) -> np.ndarray:
-    """The frame as float32 (height, width, 3), linear and unclamped."""
+    """The frame as float32 (height, width, 3), linear and unclamped; `shader` is a name or a
+    ShadingModel, by default the scene's own."""
     if width < 1 or height < 1:
         raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
-    shader = shader or scene.shader
-    return render_setup(prepare(scene, width, height, time, shader), shader)
+    model = shader if isinstance(shader, ShadingModel) else get_shader(shader or scene.shader)
+    return render_setup(prepare(scene, width, height, model, time), model)

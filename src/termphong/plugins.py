@@ -28,11 +28,15 @@ class PluginError:
                 f"{self.error}")
 
 
-class UnknownShader(LookupError):
-    pass
+class ShaderError(Exception):
+    """A shader that cannot be used: unknown, failed to load, or failed to compile."""
 
 
-class ShaderCompileError(UnknownShader):
+class UnknownShader(ShaderError, LookupError):
+    """No working shader of that name (a broken plugin's report says why)."""
+
+
+class ShaderCompileError(ShaderError):
     """A plugin that imported but that numba cannot compile; it is now listed as broken."""
 
     def __init__(self, error: PluginError) -> None:
@@ -41,11 +45,13 @@ class ShaderCompileError(UnknownShader):
 
 
 def report_broken(model: ShadingModel, error: str) -> PluginError:
-    """Move `model` from the working plugins to the broken ones (for this process)."""
+    """Move `model` from the working plugins to the broken ones (for this process); reporting
+    the same failure again lists it once."""
     models, errors = discover()
     models.pop(model.name, None)
     broken = PluginError(model.name, model.distribution or "?", error, "compile")
-    errors.append(broken)
+    if broken not in errors:
+        errors.append(broken)
     return broken
 
 
@@ -84,9 +90,11 @@ def shaders() -> list[ShadingModel]:
     return list(discover()[0].values())
 
 
-def get_shader(name: str | ShadingModel) -> ShadingModel:
-    if isinstance(name, ShadingModel):
-        return name
+def get_shader(name: str) -> ShadingModel:
+    """The one resolver of a shader name, called at the edges (CLI, viewer, `render()`);
+    below them only the ShadingModel travels."""
+    if not isinstance(name, str):
+        raise TypeError(f"a shader name is a str, not {type(name).__name__}")
     models, errors = discover()
     if name in models:
         return models[name]

@@ -2,7 +2,8 @@
 
 This file is also a template. numba cannot cache a kernel that takes a plugin's function as
 an argument (it recompiles on every start), so `kernels.py` writes a copy of this module per
-plugin with the import line below replaced, and numba caches each copy like any module.
+plugin with the marked import line below replaced, and numba caches each copy like any module.
+That line is a placeholder (`kernels.MARKER`): generation fails loudly if it is changed.
 As it stands, the module is the copy for the built-in Phong lighting.
 """
 
@@ -10,6 +11,7 @@ import math
 
 from numba import njit
 
+# placeholder: kernels.py replaces this exact line with the plugin's import
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
 
 EPS = 1e-12

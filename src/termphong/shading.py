@@ -39,6 +39,15 @@ class ShadingModel:
     distribution: str = ""  # filled in by discovery: which package provided it
 
 
+def expect_model(model: object) -> ShadingModel:
+    """`model`, checked: below the edges (CLI, viewer, `render()`) only ShadingModels travel,
+    so a name arriving here is a caller's mistake, not something to look up again."""
+    if not isinstance(model, ShadingModel):
+        raise TypeError(f"expected a ShadingModel, not {type(model).__name__} {model!r} "
+                        "(resolve a name once with termphong.plugins.get_shader)")
+    return model
+
+
 # --- small vector helpers (tuples of float64, so numba keeps them in registers) ---
 
 

@@ -32,8 +32,7 @@ import math
 
 import numpy as np
 
-from termphong.plugins import get_shader
-from termphong.shading import ShadingModel, Stage
+from termphong.shading import ShadingModel, Stage, expect_model
 
 MIN_SEGMENTS = 8  # rings
 MAX_SEGMENTS = 256  # rings (sectors up to 2 * MAX_SEGMENTS)
@@ -84,16 +83,6 @@ def _intensity(scene, obj) -> float:
     return float(np.max(np.abs(varying)))
 
 
-def _stage(scene, shader) -> Stage:
-    """The stage of `shader` (a ShadingModel or a name), or of the scene's own shader."""
-    if isinstance(shader, ShadingModel):
-        return shader.stage
-    try:
-        return get_shader(shader if shader is not None else scene.shader).stage
-    except Exception:  # an unknown name: the pipeline will report it; pick for per-pixel
-        return Stage.PIXEL
-
-
 def silhouette_sectors(radius_px: float) -> int:
     """Fewest sides whose inscribed polygon stays within SILHOUETTE_PX of the circle."""
     if radius_px <= SILHOUETTE_PX:
@@ -103,7 +92,7 @@ def silhouette_sectors(radius_px: float) -> int:
 
 def shading_rings(stage: Stage, intensity: float, threshold: float) -> int:
     """Fewest rings whose predicted mean error is under `threshold`."""
-    c, p = ERROR_FIT.get(stage, ERROR_FIT[Stage.PIXEL])
+    c, p = ERROR_FIT[stage]
     if intensity <= 0.0:
         return 1
     return math.ceil((intensity / FIT_INTENSITY * c / threshold) ** (1.0 / p))
@@ -115,14 +104,12 @@ def _on_ladder(rings: int) -> int:
 
 
 def auto_segments(scene, obj, width: int, height: int,
-                  shader: str | ShadingModel | None = None) -> tuple[int, int]:
-    """Coarsest (rings, sectors) meeting the silhouette and shading criteria (module docstring).
-
-    `shader` is the model that will draw the frame; None means the scene's own `shader`.
-    """
+                  model: ShadingModel) -> tuple[int, int]:
+    """Coarsest (rings, sectors) meeting the silhouette and shading criteria (module docstring)
+    for the `model` that will draw the frame."""
     r = projected_radius_px(scene, obj, height)
     rings = max(math.ceil(silhouette_sectors(r) / SECTORS_PER_RING),
-                shading_rings(_stage(scene, shader), _intensity(scene, obj),
+                shading_rings(expect_model(model).stage, _intensity(scene, obj),
                               shading_threshold(r)))
     rings = _on_ladder(min(max(rings, MIN_SEGMENTS), MAX_SEGMENTS))
     return rings, SECTORS_PER_RING * rings

@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from termphong import pipeline, reference
-from termphong.plugins import get_shader
 from termphong.scene import Scene
-from termphong.shading import ShadingModel
+from termphong.shading import ShadingModel, expect_model
 
 PROCEDURAL_KINDS = ("cube", "pyramid", "sphere")
 
@@ -65,16 +64,15 @@ def geometry(scene: Scene, width: int, height: int,
 
 
 def shade_reference(scene: Scene, prims: list[reference.Primitive], gbuf: reference.GBuffer,
-                    model: str | ShadingModel) -> ReferenceFrame:
+                    model: ShadingModel) -> ReferenceFrame:
     """Light a ray-cast G-buffer with `model`'s own illuminate, per pixel, in float64."""
-    m = get_shader(model)
     rgb = reference.shade(gbuf, prims, np.asarray(scene.camera.position, np.float64),
                           scene.lights_array(), np.asarray(scene.background, np.float64),
-                          m.illuminate)
+                          expect_model(model).illuminate)
     return ReferenceFrame(rgb, gbuf.object_id >= 0, gbuf)
 
 
-def reference_frame(scene: Scene, width: int, height: int, model: str | ShadingModel,
+def reference_frame(scene: Scene, width: int, height: int, model: ShadingModel,
                     time: float = 0.0) -> ReferenceFrame:
     """The true-surface frame of `scene` lit by `model` (one call: ray cast + shade)."""
     prims, gbuf = geometry(scene, width, height, time)
@@ -116,11 +114,11 @@ def measure(frame: np.ndarray, covered: np.ndarray, ref: ReferenceFrame) -> Erro
 
 
 def render_with_coverage(setup: pipeline.FrameSetup,
-                         model: str | ShadingModel) -> tuple[np.ndarray, np.ndarray]:
+                         model: ShadingModel) -> tuple[np.ndarray, np.ndarray]:
     """Our frame and its coverage mask (which pixels a triangle drew)."""
     packed = pipeline.pack(setup.items)
     _, tri_id, bary = pipeline.rasterize(setup, packed)
-    return pipeline.shade(setup, packed, tri_id, bary, get_shader(model)), tri_id >= 0
+    return pipeline.shade(setup, packed, tri_id, bary, model), tri_id >= 0
 
 
 # --- OpenGL, optional ------------------------------------------------------------------------

@@ -171,15 +171,16 @@ def highlight_peaks(rings: int, sectors: int, width: int, height: int, model: Sh
 def measure_one(model: ShadingModel, scene: Scene, width: int, height: int,
                 ref: references.ReferenceFrame, plan: Plan, gl) -> Row:
     """Time and error of one configuration (no stability)."""
-    setup = pipeline.prepare(scene, width, height)
+    setup = pipeline.prepare(scene, width, height, model)
     frame, covered = references.render_with_coverage(setup, model)
     err = references.measure(frame, covered, ref)
     ms, ms_min = time_frames(scene, width, height, model, plan.repeats, plan.time_budget_s)
     seg = scene.objects[0].segments
     if isinstance(seg, tuple):
         rings, sectors = seg
-    else:  # what the pipeline picked: it asks auto_segments with the scene's shader
-        rings, sectors = tessellation.auto_segments(scene, scene.objects[0], width, height)
+    else:  # what the pipeline picked for the model that draws the frame
+        rings, sectors = tessellation.auto_segments(scene, scene.objects[0], width, height,
+                                                    model)
     row = Row(model.name, model.distribution, model.stage.value,
               "fixed" if isinstance(seg, tuple) else "auto", rings, sectors, setup.triangles,
               width, height, width * height, ms, ms_min, err.mean, err.max, err.silhouette_px,
@@ -218,7 +219,6 @@ def run(plan: Plan, models: list[ShadingModel], progress: bool = True) -> list[R
             true_peak = float(hl_ref.rgb.mean(axis=2)[hl_ref.covered].max())
             for rings in [*plan.rings, None]:
                 scene = bench_scene(rings)
-                scene.shader = model.name  # auto picks for the model that draws the frame
                 row = measure_one(model, scene, width, height, ref, plan, gl)
                 if row.tessellation == "auto":
                     row.auto_threshold = tessellation.shading_threshold(

@@ -26,7 +26,7 @@ from textual.widgets import Footer, Label, Static
 from termphong.image import save_image
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
-from termphong.shading import ShadingModel
+from termphong.shading import ShadingModel, expect_model
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.view import (
@@ -200,7 +200,7 @@ class TermphongApp(App[int]):
     ]
 
     def __init__(self, scene: Scene, *, models: list[ShadingModel] | None = None,
-                 shader: str | None = None, color_mode: str = "truecolor",
+                 shader: ShadingModel | None = None, color_mode: str = "truecolor",
                  color_reason: str = "", bits: int = 8, fps: float = 60.0,
                  fps_reason: str = "", meter: LinkMeter | None = None,
                  exit_after: float | None = None, export_dir: str | Path = ".",
@@ -216,9 +216,11 @@ class TermphongApp(App[int]):
         self.models = models if models is not None else list(discover()[0].values())
         if not self.models:
             raise SceneError("no shading plugins are installed (termphong shaders lists them)")
-        self.shaders = [self._model(shader or scene.shader).name, ""]
-        self.shaders[1] = self._compare_partner(self.shaders[0])
-        self._good = list(self.shaders)  # the last shaders that drew a frame
+        # The models the view draws (left, right): resolved here, at the edge (run.py resolves
+        # --shader); from here down only ShadingModels travel.
+        left = expect_model(shader) if shader is not None else self._model(scene.shader)
+        self.drawing = [left, self._compare_partner(left)]
+        self._good = list(self.drawing)  # the last models that drew a frame
         self.compare = False
         self.dirty = False
         self.color_mode, self.color_reason = color_mode, color_reason or color_mode
@@ -279,13 +281,13 @@ class TermphongApp(App[int]):
     def _warm_kernels(self) -> None:
         """Load (or compile) every shader's kernels now, so a later key press is instant;
         the current shader first, as the render thread needs it for the first frame."""
-        from termphong.kernels import compile_check
-        from termphong.plugins import UnknownShader
+        from termphong.kernels import pass_for
+        from termphong.plugins import ShaderError
 
-        for model in sorted(self.models, key=lambda m: m.name != self.shaders[0]):
+        for model in sorted(self.models, key=lambda m: m is not self.drawing[0]):
             try:
-                compile_check(model)
-            except (UnknownShader, ImportError, OSError) as exc:
+                pass_for(model).compile_check()  # each model's own (illuminate, stage) pass
+            except (ShaderError, ImportError, OSError) as exc:
                 self.call_from_thread(self.notify, str(exc), title="shading plugin",
                                       severity="warning", timeout=8)
 
@@ -311,38 +313,42 @@ class TermphongApp(App[int]):
 
     # shaders -------------------------------------------------------------------------------
 
-    def _model(self, name: str) -> ShadingModel:
-        for m in self.models:
-            if m.name == name:
-                return m
-        return self.models[0]
+    @property
+    def shaders(self) -> list[str]:
+        """The names of the models drawn (left, right): for labels, the panel and saving."""
+        return [m.name for m in self.drawing]
 
-    def _compare_partner(self, left: str) -> str:
+    def _model(self, name: str) -> ShadingModel:
+        """The offered model called `name` (a name picked in the panel or saved in the scene);
+        the first offered one if this installation lacks it."""
+        return next((m for m in self.models if m.name == name), self.models[0])
+
+    def _compare_partner(self, left: ShadingModel) -> ShadingModel:
         names = [m.name for m in self.models]
         for name in (COMPARE_DEFAULT[1], COMPARE_DEFAULT[0], *names):
-            if name in names and name != left:
-                return name
+            if name in names and name != left.name:
+                return self._model(name)
         return left
 
     def _redraw(self) -> None:
         """Hand the view a copy of the scene as it is now."""
-        shown = self.shaders if self.compare else self.shaders[:1]
-        self.view.show(self.scene, tuple(self._model(n) for n in shown))
-        self.query_one("#left-label", Label).update(f"◀ {self._model(self.shaders[0]).title}")
-        self.query_one("#right-label", Label).update(f"{self._model(self.shaders[1]).title} ▶")
+        shown = self.drawing if self.compare else self.drawing[:1]
+        self.view.show(self.scene, tuple(shown))
+        self.query_one("#left-label", Label).update(f"◀ {self.drawing[0].title}")
+        self.query_one("#right-label", Label).update(f"{self.drawing[1].title} ▶")
         self._update_status()
 
-    def set_shader(self, name: str, index: int = 0) -> None:
-        self.shaders[index] = self._model(name).name
-        if index == 0 and self.shaders[1] == self.shaders[0] and not self.compare:
-            self.shaders[1] = self._compare_partner(self.shaders[0])
+    def set_shader(self, model: ShadingModel, index: int = 0) -> None:
+        self.drawing[index] = model
+        if index == 0 and self.drawing[1].name == self.drawing[0].name and not self.compare:
+            self.drawing[1] = self._compare_partner(self.drawing[0])
         self._redraw()
         self._panel_call("show_shader", self.shaders[0])
 
     def action_shader(self, index: int) -> None:
         """1..9 pick a shader in `termphong shaders` order (the left half in compare mode)."""
         if index < len(self.models):
-            self.set_shader(self.models[index].name)
+            self.set_shader(self.models[index])
 
     def action_next_shader(self, step: int = 1) -> None:
         self._cycle(0, step)
@@ -354,14 +360,15 @@ class TermphongApp(App[int]):
 
     def _cycle(self, index: int, step: int) -> None:
         names = [m.name for m in self.models]
-        i = names.index(self.shaders[index]) if self.shaders[index] in names else 0
-        self.set_shader(names[(i + step) % len(names)], index)
+        name = self.drawing[index].name
+        i = names.index(name) if name in names else 0
+        self.set_shader(self.models[(i + step) % len(names)], index)
 
     def action_compare(self) -> None:
         self.compare = not self.compare
         if self.compare and set(self.shaders[:1]) <= set(COMPARE_DEFAULT) and all(
                 n in [m.name for m in self.models] for n in COMPARE_DEFAULT):
-            self.shaders = list(COMPARE_DEFAULT)  # opens as Phong | Blinn, as the report
+            self.drawing = [self._model(n) for n in COMPARE_DEFAULT]  # Phong | Blinn, as the report
         self.query_one("#viewport").set_class(self.compare, "-compare")
         self._redraw()
         self._panel_call("show_shader", self.shaders[0])
@@ -369,13 +376,12 @@ class TermphongApp(App[int]):
     @on(ShadedView.Failed)
     def _shader_failed(self, message: ShadedView.Failed) -> None:
         fallback = self._good[message.index]
-        if fallback == message.shader:
-            fallback = next((m.name for m in self.models if m.name != message.shader),
-                            message.shader)
-        self.notify(f"{message.shader}: {message.error}. Back to {fallback}.",
+        if fallback.name == message.shader:
+            fallback = next((m for m in self.models if m.name != message.shader), fallback)
+        self.notify(f"{message.shader}: {message.error}. Back to {fallback.name}.",
                     title="shader failed", severity="error", timeout=8)
-        if fallback != message.shader:
-            self.shaders[message.index] = fallback
+        if fallback.name != message.shader:
+            self.drawing[message.index] = fallback
             self._redraw()
             self._panel_call("show_shader", self.shaders[0])
 
@@ -383,7 +389,7 @@ class TermphongApp(App[int]):
     def _frame_shown(self, message: ShadedView.FrameShown) -> None:
         self.stats.add(message.frame)
         for i, model in enumerate(message.frame.state.shaders):
-            self._good[i] = model.name
+            self._good[i] = model
 
     # camera --------------------------------------------------------------------------------
 
@@ -444,7 +450,7 @@ class TermphongApp(App[int]):
         self._redraw()
 
     def on_panel_shader_picked(self, message) -> None:
-        self.set_shader(message.name)
+        self.set_shader(self._model(message.name))
 
     def scene_edited(self) -> None:
         """Call after editing `self.scene` in place from code (what the panel's message does)."""

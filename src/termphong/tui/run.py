@@ -90,12 +90,11 @@ def run_viewer(args: Any) -> int:
         return _error(str(exc))
     if mode == DUMB:
         return _error(NOT_A_TERMINAL.format(reason=reason, scene=opt.get("scene") or "SCENE"))
-    from termphong.plugins import UnknownShader, get_shader
+    from termphong.plugins import ShaderError, get_shader
 
-    shader = opt.get("shader")
-    try:
-        get_shader(shader or scene.shader)
-    except UnknownShader as exc:
+    try:  # resolved here, once: the app and everything below it take the ShadingModel
+        shader = get_shader(opt.get("shader") or scene.shader)
+    except ShaderError as exc:
         return _error(str(exc))
 
     # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,

@@ -121,7 +121,7 @@ def export_size(state: ViewState) -> tuple[int, int]:
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square."""
-    setup = pipeline.prepare(scene, width, height, t, model, pixel_aspect)
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect)
     return pipeline.render_setup(setup, model), setup.triangles
 
 
