@@ -146,12 +146,13 @@ def _load(path: str):
         raise UsageError(str(exc)) from None
 
 
-def _shader(name: str | None, scene) -> str:
-    from termphong.plugins import UnknownShader, get_shader
+def _shader(name: str | None, scene):
+    """The ShadingModel `--shader` (or else the scene) names: resolved here, once."""
+    from termphong.plugins import ShaderError, get_shader
 
     try:
-        return get_shader(name or scene.shader).name
-    except UnknownShader as exc:
+        return get_shader(name or scene.shader)
+    except ShaderError as exc:
         raise UsageError(str(exc)) from None
 
 
@@ -194,7 +195,7 @@ def cmd_render(argv: list[str]) -> int:
     from termphong.image import save_animation, save_image, to_rgb8
     from termphong.meshes import MeshError
     from termphong.pipeline import render
-    from termphong.plugins import UnknownShader
+    from termphong.plugins import ShaderError
 
     show_progress = bool(args.frames) and sys.stderr.isatty()
 
@@ -214,7 +215,7 @@ def cmd_render(argv: list[str]) -> int:
             for i in range(count):
                 path = out.with_name(f"{out.stem}_{i:04d}{out.suffix}") if args.frames else out
                 save_image(frame(i), path, scene.gamma)
-    except (MeshError, UnknownShader) as exc:  # a broken mesh, or a plugin that won't compile
+    except (MeshError, ShaderError) as exc:  # a broken mesh, or a plugin that won't compile
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None
