@@ -19,11 +19,11 @@ from textual.widget import Widget
 from textual.widgets import Button, Checkbox, Input, OptionList, RadioButton, Select
 
 import termphong
+from termphong.camera import FOV_RANGE
 from termphong.materials import PRESETS, Material, mix
 from termphong.scene import Light, MaterialSpec, Scene, SceneObject
 from termphong.tui.color_editor import ColorEditor
 from termphong.tui.panel import (
-    FOV_RANGE,
     Choice,
     Panel,
     merge_colour,

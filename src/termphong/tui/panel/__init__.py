@@ -1,0 +1,161 @@
+"""The side panel: pick the shader and edit materials, lights and the view, live.
+
+The panel's editors change the `Scene` it was given IN PLACE (data flows one way: panel ->
+scene -> next frame) and post `SceneEdited` after every edit, so the app can render again.
+Picking a shader posts `ShaderPicked`; the app owns the current shader and reports changes
+made elsewhere back with `show_shader`. Outside the panel only these two messages appear:
+the child widgets' own messages stop in the editor that holds them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from textual import on
+from textual.app import ComposeResult
+from textual.containers import VerticalScroll
+from textual.widgets import Collapsible
+
+from termphong.scene import Light, Scene, SceneObject
+from termphong.shading import ShadingModel
+from termphong.tui.panel.editor import Choice, SceneEdited, ShaderPicked, merge_colour
+from termphong.tui.panel.light_editor import LightEditor
+from termphong.tui.panel.material_editor import MaterialEditor, nearest_preset
+from termphong.tui.panel.scalars import SCALARS, position_limit
+from termphong.tui.panel.shader_list import ShaderList
+from termphong.tui.panel.view_settings import ViewSettings
+
+__all__ = [
+    "SCALARS",
+    "Choice",
+    "LightEditor",
+    "MaterialEditor",
+    "Panel",
+    "SceneEdited",
+    "ShaderList",
+    "ShaderPicked",
+    "ViewSettings",
+    "merge_colour",
+    "nearest_preset",
+    "position_limit",
+]
+
+
+class Panel(VerticalScroll, can_focus=False):
+    """A vertically scrolling column of editors for a Scene: shader, object, lights, scene."""
+
+    DEFAULT_CSS = """
+    Panel {
+        width: 40;
+        height: 1fr;
+        background: $surface;
+        scrollbar-size-vertical: 1;
+        scrollbar-gutter: stable;
+
+        & > Collapsible {
+            padding: 0;
+            & > Contents { padding: 0 1 1 1; }
+        }
+        & .field {
+            width: 1fr;
+            margin-top: 1;
+            color: $foreground-muted;
+        }
+        & .note { width: 1fr; color: $text-warning; }
+        & Vertical { height: auto; }
+        & .row { height: auto; width: 1fr; }
+        & Select { width: 1fr; }
+        & .row > Button { width: auto; min-width: 3; margin-left: 1; }
+        & RadioSet.inline {
+            layout: horizontal;
+            & > RadioButton { width: auto; margin-right: 1; }
+        }
+        & ColorEditor { margin-top: 1; }
+        & ContentSwitcher { height: auto; }
+        & #lamp { width: auto; }
+        & #shininess { margin-top: 1; }
+    }
+    """
+
+    SceneEdited = SceneEdited
+    ShaderPicked = ShaderPicked
+
+    def __init__(
+        self,
+        scene: Scene,
+        models: Sequence[ShadingModel],
+        *,
+        shader: str,
+        id: str | None = "panel",
+        classes: str | None = None,
+    ) -> None:
+        """Initialise the panel.
+
+        Args:
+            scene: The scene to edit in place.
+            models: The shading models to offer, in `termphong shaders` order.
+            shader: The name of the shader in use.
+            id: The ID of the widget in the DOM.
+            classes: The CSS classes of the widget.
+        """
+        super().__init__(id=id, classes=classes)
+        self.scene = scene
+        self.shader_list = ShaderList(models, shader)
+        self.material_editor = MaterialEditor(scene)
+        self.light_editor = LightEditor(scene)
+        self.view_settings = ViewSettings(scene)
+
+    @property
+    def shader(self) -> str:
+        """The name of the shader marked as in use."""
+        return self.shader_list.current
+
+    @property
+    def current_object(self) -> SceneObject | None:
+        """The object the Object section edits, if the scene has any."""
+        return self.material_editor.subject
+
+    @property
+    def current_light(self) -> Light | None:
+        """The light the Lights section edits, if the scene has any."""
+        return self.light_editor.subject
+
+    def sync_from_scene(self, scene: Scene) -> None:
+        """Show `scene` (a new one, or the same one edited elsewhere) without posting anything.
+
+        The picked object and light stay picked where they still exist.
+        """
+        self.scene = scene
+        for editor in (self.material_editor, self.light_editor, self.view_settings):
+            editor.sync_from_scene(scene)
+        self._show_lights_title()
+
+    def show_shader(self, name: str) -> None:
+        """Mark `name` as the shader in use (picked elsewhere) without posting ShaderPicked."""
+        self.shader_list.current = name
+
+    def compose(self) -> ComposeResult:
+        with Collapsible(title="Shader", collapsed=False, id="shader-section"):
+            yield self.shader_list
+        with Collapsible(title="Object", collapsed=False, id="object-section"):
+            yield self.material_editor
+        with Collapsible(title=self._lights_title(), collapsed=False, id="lights-section"):
+            yield self.light_editor
+        with Collapsible(title="Scene", collapsed=False, id="scene-section"):
+            yield self.view_settings
+
+    def _lights_title(self) -> str:
+        return f"Lights ({len(self.scene.lights)})"
+
+    def _show_lights_title(self) -> None:
+        if self.is_mounted:
+            self.query_one("#lights-section", Collapsible).title = self._lights_title()
+
+    @on(SceneEdited)
+    def _scene_edited(self) -> None:
+        self._show_lights_title()  # a light may have come or gone; the message goes on up
+
+    # The sections' own messages stay inside the panel too.
+    @on(Collapsible.Toggled)
+    def _section_toggled(self, event: Collapsible.Toggled) -> None:
+        event.stop()
