@@ -20,6 +20,7 @@ from termphong.plugins import discover
 from termphong.shading import ShadingModel, Stage
 from termphong.terminal import cell_colors, read_screen_cell
 from termphong.tui.app import TermphongApp
+from termphong.tui.options import ViewerOptions
 
 SCENES = Path(termphong.__file__).parent / "scenes"
 SIZE = (64, 20)
@@ -40,7 +41,7 @@ def seed() -> termphong.Scene:
 def make_app(scene=None, **kw) -> TermphongApp:
     kw.setdefault("paused", True)
     kw.setdefault("color_reason", "truecolor: test")
-    return TermphongApp(scene or seed(), **kw)
+    return TermphongApp(scene or seed(), ViewerOptions(**kw))
 
 
 async def settle(pilot, app: TermphongApp, timeout: float = 60.0) -> None:

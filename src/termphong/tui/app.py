@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import time
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-from pyglm import glm
 from rich.color import ColorSystem
+from rich.console import Console
 from textual import on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
@@ -23,12 +22,15 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 
+from termphong.camera import FOV_RANGE, fly, orbit, zoom
 from termphong.image import save_image
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
+from termphong.tui.options import ViewerOptions
+from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
 from termphong.tui.view import (
     LINK_POLL,
     Clock,
@@ -39,13 +41,7 @@ from termphong.tui.view import (
     render_part,
 )
 
-try:  # the side panel is built in parallel; the app runs without it
-    from termphong.tui.panel import Panel
-except ImportError:  # pragma: no cover - depends on the checkout
-    Panel = None  # type: ignore[assignment,misc]
-
 MIN_SIZE = (30, 10)  # terminal columns, rows below which the view gives way to a message
-FOV_RANGE = (5.0, 120.0)  # degrees: always renders, never inside-out
 ORBIT_STEP = 5.0  # degrees per arrow press
 DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twice as tall)
 COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
@@ -55,61 +51,15 @@ _COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_B
                   "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
 
-# ------------------------------------------------------------------------------------------
-# Camera navigation: pure functions on the Camera dataclass.
+def _use_color_system(console: Console, mode: str) -> None:
+    """Make `console` downgrade styles to the view's colour mode.
 
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v / n if n > 1e-12 else v
-
-
-def _basis(cam: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(right, up, forward) unit vectors of the camera."""
-    forward = _unit(np.subtract(cam.target, cam.position))
-    right = _unit(np.cross(forward, cam.up))
-    return right, np.cross(right, forward), forward
-
-
-def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
-    """v rotated about a unit axis (pyglm's rotate)."""
-    r = glm.rotate(glm.dvec3(*v), math.radians(degrees), glm.dvec3(*axis))
-    return np.array([r.x, r.y, r.z])
-
-
-def _vec(v: np.ndarray) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))
-
-
-def fly(cam: Camera, right: float, up: float, forward: float) -> Camera:
-    """Move eye and target together along the camera's axes (the original demo's keys)."""
-    r, u, f = _basis(cam)
-    distance = float(np.linalg.norm(np.subtract(cam.target, cam.position)))
-    step = max(0.05, 0.04 * distance)
-    d = step * (right * r + up * u + forward * f)
-    return dataclasses.replace(cam, position=_vec(np.add(cam.position, d)),
-                               target=_vec(np.add(cam.target, d)))
-
-
-def orbit(cam: Camera, yaw: float, pitch: float) -> Camera:
-    """Move the eye about the target: positive yaw to the right, positive pitch up (within
-    +-89 degrees, so lookAt never degenerates)."""
-    world_up = _unit(np.asarray(cam.up, dtype=float))
-    offset = np.subtract(cam.position, cam.target)
-    offset = _rotate(offset, world_up, yaw)
-    length = float(np.linalg.norm(offset))
-    elevation = math.degrees(math.asin(max(-1.0, min(1.0, np.dot(offset, world_up) / length))))
-    new = max(-89.0, min(89.0, elevation + pitch))
-    axis = _unit(np.cross(world_up, offset))
-    if np.linalg.norm(axis) > 0.5:
-        offset = _rotate(offset, axis, -(new - elevation))
-    return dataclasses.replace(cam, position=_vec(np.add(cam.target, offset)))
-
-
-def zoom(cam: Camera, steps: int) -> Camera:
-    """Each wheel step narrows (negative) or widens the field of view by 10 %, clamped."""
-    fov = cam.fov * (1.1 ** steps)
-    return dataclasses.replace(cam, fov=float(min(max(fov, FOV_RANGE[0]), FOV_RANGE[1])))
+    Textual downgrades every style to its console's colour system, per colour and slowly: as
+    the view's mode, the view's already-quantised colours pass untouched. Neither has a public
+    way to do it: Rich's `Console.color_system` is read-only, and Textual builds its console
+    from TEXTUAL_COLOR_SYSTEM, read when textual is imported (usually too early to set).
+    """
+    console._color_system = _COLOR_SYSTEMS[mode]  # noqa: SLF001
 
 
 # ------------------------------------------------------------------------------------------
@@ -153,10 +103,20 @@ def export_names(folder: Path, size: tuple[int, int], now: datetime | None = Non
 
 
 class _ViewerScreen(Screen):
-    """The default screen; the App never sees Resize (Textual stops it), the screen does."""
+    """The default screen; it sees Resize (the App never does: Textual stops it there), so it
+    gives way to a message when the terminal is too small for the view."""
 
     def on_resize(self) -> None:
-        self.app._check_size()
+        self.check_size()
+
+    def check_size(self) -> None:
+        width, height = self.app.size
+        small = width < MIN_SIZE[0] or height < MIN_SIZE[1]
+        self.set_class(small, "-too-small")
+        if small:
+            self.query_one("#too-small", Static).update(
+                f"The terminal is too small for the view: {width}x{height}; "
+                f"it needs at least {MIN_SIZE[0]}x{MIN_SIZE[1]}. Make it larger, or press q.")
 
 
 class TermphongApp(App[int]):
@@ -199,53 +159,48 @@ class TermphongApp(App[int]):
         ("mouse wheel", f"Zoom (field of view {FOV_RANGE[0]:g}-{FOV_RANGE[1]:g} degrees)"),
     ]
 
-    def __init__(self, scene: Scene, *, models: list[ShadingModel] | None = None,
-                 shader: str | None = None, color_mode: str = "truecolor",
-                 color_reason: str = "", bits: int = 8, fps: float = 60.0,
-                 fps_reason: str = "", meter: LinkMeter | None = None,
-                 exit_after: float | None = None, export_dir: str | Path = ".",
-                 export_size: tuple[int, int] = (1920, 1080), paused: bool = False,
-                 start_time: float = 0.0, show_panel: bool = False, tty_fd: int | None = None,
-                 **kwargs) -> None:
+    def __init__(self, scene: Scene, options: ViewerOptions | None = None,
+                 **kwargs: Any) -> None:
+        """`kwargs` go to Textual's App (run.py passes its metered `driver_class`)."""
         super().__init__(**kwargs)
-        # Textual downgrades every style to its console's colour system, per colour and slowly:
-        # make it the view's mode, so the view's already-quantised colours pass untouched.
-        # (TEXTUAL_COLOR_SYSTEM is read when textual is imported, usually too early to set.)
-        self.console._color_system = _COLOR_SYSTEMS[color_mode]
+        options = options or ViewerOptions()
+        self.options = options
+        _use_color_system(self.console, options.color_mode)
         self.scene = scene
+        models = options.models
         self.models = models if models is not None else list(discover()[0].values())
         if not self.models:
             raise SceneError("no shading plugins are installed (termphong shaders lists them)")
-        self.shaders = [self._model(shader or scene.shader).name, ""]
+        self.shaders = [self._model(options.shader or scene.shader).name, ""]
         self.shaders[1] = self._compare_partner(self.shaders[0])
         self._good = list(self.shaders)  # the last shaders that drew a frame
         self.compare = False
         self.dirty = False
-        self.color_mode, self.color_reason = color_mode, color_reason or color_mode
-        if color_mode == "truecolor" and bits < 8:
-            self.color_reason += f", {bits} bits"
-        # default_fps's reason, "30 fps cap: SSH session": the status bar shows "29/30 fps: SSH
-        # session" (the cap, and why when it is not the local default)
-        self.fps_cap = fps
-        self.fps_reason = fps_reason.partition(": ")[2]
-        # The output meter (run.py wires it into the driver); without one, nothing is measured
-        # and the link is never behind.
-        self.meter = meter or LinkMeter(fps)
+        self.color_mode, self.color_reason = options.color_mode, options.color_label
+        # The status bar shows "29/30 fps: SSH session" (the cap, and why when it is not the
+        # local default)
+        self.fps_cap = options.fps
+        self.fps_reason = options.fps_reason.partition(": ")[2]
+        # Without a meter nothing is measured, and the link is never behind.
+        self.meter = options.meter or LinkMeter(options.fps)
         self._status_gate = StatusGate()
         self._skips = (time.monotonic(), 0)  # (when, meter.skipped) at the last look
         self._behind = False
-        self.exit_after = exit_after
-        self.export_dir = Path(export_dir)
-        self.export_size = export_size
+        self.exit_after = options.exit_after
+        self.export_dir = Path(options.export_dir)
+        self.export_size = options.export_size
         self.stats = Stats()
         self.stopped_at: float | None = None
         self._initial_camera = copy.deepcopy(scene.camera)
-        self._show_panel = show_panel and Panel is not None
-        self._tty_fd = tty_fd
+        self._show_panel = options.show_panel
+        self._tty_fd = options.tty_fd
         self.status = Static(id="status")
-        self.view = ShadedView(id="view", mode=color_mode, bits=bits, fps=fps,
-                               clock=Clock(start_time, time.monotonic(), not paused),
+        self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
+                               fps=options.fps,
+                               clock=Clock(options.start_time, time.monotonic(),
+                                           not options.paused),
                                aspect=self._pixel_aspect, link_ready=self.meter.ready)
+        self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel")
 
     # layout --------------------------------------------------------------------------------
 
@@ -256,8 +211,7 @@ class TermphongApp(App[int]):
                     yield Label(id="left-label")
                     yield Label(id="right-label")
                 yield self.view
-            if Panel is not None:
-                yield Panel(self.scene, self.models, shader=self.shaders[0], id="panel")
+            yield self.panel
         yield self.status
         yield Static(id="too-small")
         yield Footer()
@@ -265,7 +219,8 @@ class TermphongApp(App[int]):
     def on_mount(self) -> None:
         self.view.focus()
         self.set_class(self._show_panel, "-panel")
-        self._check_size()
+        if isinstance(self.screen, _ViewerScreen):
+            self.screen.check_size()
         self._redraw()
         self.set_interval(STATUS_PERIOD, self._update_status)
         self._update_status()
@@ -300,15 +255,6 @@ class TermphongApp(App[int]):
     def get_default_screen(self) -> Screen:
         return _ViewerScreen()
 
-    def _check_size(self) -> None:
-        width, height = self.size
-        small = width < MIN_SIZE[0] or height < MIN_SIZE[1]
-        self.screen.set_class(small, "-too-small")
-        if small:
-            self.query_one("#too-small", Static).update(
-                f"The terminal is too small for the view: {width}x{height}; "
-                f"it needs at least {MIN_SIZE[0]}x{MIN_SIZE[1]}. Make it larger, or press q.")
-
     # shaders -------------------------------------------------------------------------------
 
     def _model(self, name: str) -> ShadingModel:
@@ -337,7 +283,7 @@ class TermphongApp(App[int]):
         if index == 0 and self.shaders[1] == self.shaders[0] and not self.compare:
             self.shaders[1] = self._compare_partner(self.shaders[0])
         self._redraw()
-        self._panel_call("show_shader", self.shaders[0])
+        self.panel.show_shader(self.shaders[0])
 
     def action_shader(self, index: int) -> None:
         """1..9 pick a shader in `termphong shaders` order (the left half in compare mode)."""
@@ -364,7 +310,7 @@ class TermphongApp(App[int]):
             self.shaders = list(COMPARE_DEFAULT)  # opens as Phong | Blinn, as the report
         self.query_one("#viewport").set_class(self.compare, "-compare")
         self._redraw()
-        self._panel_call("show_shader", self.shaders[0])
+        self.panel.show_shader(self.shaders[0])
 
     @on(ShadedView.Failed)
     def _shader_failed(self, message: ShadedView.Failed) -> None:
@@ -377,7 +323,7 @@ class TermphongApp(App[int]):
         if fallback != message.shader:
             self.shaders[message.index] = fallback
             self._redraw()
-            self._panel_call("show_shader", self.shaders[0])
+            self.panel.show_shader(self.shaders[0])
 
     @on(ShadedView.FrameShown)
     def _frame_shown(self, message: ShadedView.FrameShown) -> None:
@@ -391,7 +337,7 @@ class TermphongApp(App[int]):
         self.scene.camera = cam
         self._redraw()
         if self._show_panel:  # a hidden panel catches up when it is shown
-            self._panel_call("sync_from_scene", self.scene)
+            self.panel.sync_from_scene(self.scene)
 
     def action_fly(self, right: float, up: float, forward: float) -> None:
         self._camera(fly(self.scene.camera, right, up, forward))
@@ -424,31 +370,25 @@ class TermphongApp(App[int]):
     # the side panel ------------------------------------------------------------------------
 
     def action_toggle_panel(self) -> None:
-        self._show_panel = Panel is not None and not self._show_panel
+        self._show_panel = not self._show_panel
         self.set_class(self._show_panel, "-panel")
-        if Panel is None:
-            self.notify("the side panel is not installed in this build", severity="warning")
-        elif self._show_panel:
-            self._panel_call("sync_from_scene", self.scene)
+        if self._show_panel:
+            self.panel.sync_from_scene(self.scene)
         else:
             self.view.focus()
 
-    def _panel_call(self, method: str, *args) -> None:
-        if Panel is None:
-            return
-        for panel in self.query("#panel"):
-            getattr(panel, method, lambda *a: None)(*args)
+    @on(SceneEdited)
+    def _panel_edited(self) -> None:
+        self.scene_edited()
 
-    def on_panel_scene_edited(self, message) -> None:
-        self.dirty = True
-        self._redraw()
-
-    def on_panel_shader_picked(self, message) -> None:
+    @on(ShaderPicked)
+    def _panel_picked(self, message: ShaderPicked) -> None:
         self.set_shader(message.name)
 
     def scene_edited(self) -> None:
-        """Call after editing `self.scene` in place from code (what the panel's message does)."""
-        self.on_panel_scene_edited(None)
+        """Call after editing `self.scene` in place (what the panel's SceneEdited says)."""
+        self.dirty = True
+        self._redraw()
 
     # export and save -----------------------------------------------------------------------
 

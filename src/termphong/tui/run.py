@@ -102,15 +102,17 @@ def run_viewer(args: Any) -> int:
     # its and our frame cap, beat against each other and drop frames: let the cap be ours.
     os.environ.setdefault("TEXTUAL_FPS", str(int(min(max(2 * fps, 60), 240))))
     from termphong.tui.app import TermphongApp
+    from termphong.tui.options import ViewerOptions
 
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode))
     driver = _metered_driver(meter)
-    app = TermphongApp(
-        scene, shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
+    options = ViewerOptions(
+        shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
         fps_reason=fps_reason, meter=meter, exit_after=opt.get("exit_after"),
-        export_dir=opt.get("export_dir") or ".", export_size=export_size,
-        tty_fd=sys.stdout.fileno(), driver_class=driver,
+        export_dir=Path(opt.get("export_dir") or "."), export_size=export_size,
+        tty_fd=sys.stdout.fileno(),
     )
+    app = TermphongApp(scene, options, driver_class=driver)
     status = app.run()
     if opt.get("exit_after") is not None:
         stats = app.stats.summary(driver.written, app.stopped_at)
