@@ -24,6 +24,7 @@ from termphong.materials import PRESETS, Material, mix
 from termphong.scene import Light, MaterialSpec, Scene, SceneObject
 from termphong.tui.color_editor import ColorEditor
 from termphong.tui.panel import (
+    SCALARS,
     Choice,
     Panel,
     merge_colour,
@@ -424,6 +425,60 @@ async def test_background_gamma_and_fov() -> None:
         assert (fov.min, fov.max) == FOV_RANGE
         await press_on(pilot, fov, "right")
         assert scene.camera.fov == 45.5 and app.edits[2:] == ["fov"]
+        assert app.leaked == []
+
+
+# --------------------------------------------------------------------------------------------
+# The scalar slider table.
+
+# Written out here, independently of the table: the scene field each slider must change (seed's
+# first object, "cube", and first light) and the edit it reports.
+SCALAR_FIELDS: dict[str, tuple[Callable[[Scene], float], str]] = {
+    **{f"object-{axis}": ((lambda s, i=i: s.objects[0].position[i]), "cube: position")
+       for i, axis in enumerate("xyz")},
+    "size": (lambda s: s.objects[0].scale[0], "cube: size"),
+    "spin": (lambda s: s.objects[0].spin, "cube: spin"),
+    "mix-t": (lambda s: s.objects[0].material.t, "cube: mix t"),
+    "shininess": (lambda s: s.objects[0].material.custom.shininess, "cube: shininess"),
+    **{f"light-{axis}": ((lambda s, i=i: s.lights[0].position[i]), "light 1: position")
+       for i, axis in enumerate("xyz")},
+    "fov": (lambda s: s.camera.fov, "fov"),
+}
+MODE_FOR = {  # sliders shown only in one material mode
+    "mix-t": MaterialSpec("mix", mix_a="gold", mix_b="ruby"),
+    "shininess": MaterialSpec("custom", custom=PRESETS["ruby"]),
+}
+
+
+def _read(field: Callable[[Scene], float], scene: Scene) -> float | None:
+    try:
+        return field(scene)
+    except AttributeError:  # the shininess of a material that is not custom
+        return None
+
+
+@run_async
+async def test_the_slider_table_drives_every_scalar_slider() -> None:
+    assert set(SCALARS) == set(SCALAR_FIELDS)
+    app = PanelApp()
+    async with app.run_test(size=(PANEL_WIDTH, 60)) as pilot:
+        await settle(pilot)
+        for id, (field, what) in SCALAR_FIELDS.items():
+            scene = seed()
+            if id in MODE_FOR:
+                scene.objects[0].material = MODE_FOR[id]
+            app.panel.sync_from_scene(scene)
+            await settle(pilot)
+            slider = app.get(f"#{id}", Slider)
+            assert slider.value == field(scene), id  # shown from the scene
+            before = copy.deepcopy(scene)
+            app.edits.clear()
+            await press_on(pilot, slider, "right")
+            assert field(scene) == slider.value == pytest.approx(field(before) + slider.step), id
+            assert app.edits == [what]
+            for other, (other_field, _) in SCALAR_FIELDS.items():  # and nothing else
+                if other != id:
+                    assert _read(other_field, scene) == _read(other_field, before), (id, other)
         assert app.leaked == []
 
 
