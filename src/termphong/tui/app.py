@@ -2,6 +2,7 @@
 
 Data flows one way: keys, mouse and the side panel edit `self.scene` on the UI thread; the
 app then gives the view a fresh copy (`ShadedView.show`), and the render thread draws that.
+How it runs (colour mode, fps cap, export folder, ...) comes in one `ViewerOptions`.
 """
 
 from __future__ import annotations
