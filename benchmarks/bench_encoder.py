@@ -106,7 +106,7 @@ def encode_and_render(encoder: HalfBlockEncoder, frames: list[np.ndarray], mode:
 
 
 def real_frames(profile: bool) -> None:
-    seed = termphong.load_scene(Path(termphong.__file__).parent / "scenes" / "seed.toml")
+    seed = termphong.load_scene(termphong.scene.scenes_dir() / "seed.toml")
     close_up = termphong.load_scene(CLOSE_UP)
     scenes = {"seed": scene_frames(seed, 60), "close-up": scene_frames(close_up, 240)}
     print(f"\nRenderer frames, {WIDTH}x{HEIGHT // 2} cells, one encoder over consecutive frames")

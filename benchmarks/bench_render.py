@@ -23,7 +23,7 @@ import gl_oracle  # noqa: E402
 import termphong  # noqa: E402
 from termphong import pipeline  # noqa: E402
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 BUNNY = HERE.parent.parent / "shared" / "meshes" / "stanford-bunny.obj"
 MODELS = ("flat", "gouraud", "phong", "blinn")
 

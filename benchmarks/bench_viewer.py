@@ -25,7 +25,7 @@ import termphong  # noqa: E402
 from ptyterm import DrainSession, child_env  # noqa: E402
 
 COLS, ROWS = 200, 60
-SEED = Path(termphong.__file__).parent / "scenes" / "seed.toml"
+SEED = termphong.scene.scenes_dir() / "seed.toml"
 CLOSE_UP = Path(__file__).with_name("close-up.toml")  # every cell changes each frame
 
 

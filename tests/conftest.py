@@ -12,7 +12,7 @@ import termphong
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 MESHES = SHARED / "meshes"
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 BUILTIN = ("flat", "gouraud", "phong", "blinn")
 
 

@@ -9,7 +9,6 @@ import asyncio
 import functools
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +20,7 @@ from termphong.shading import ShadingModel, Stage
 from termphong.terminal import cell_colors, read_screen_cell
 from termphong.tui.app import TermphongApp
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 SIZE = (64, 20)
 
 

@@ -7,7 +7,6 @@ import asyncio
 import copy
 import functools
 from collections.abc import Callable, Coroutine
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -32,7 +31,7 @@ from termphong.tui.panel import (
 )
 from termphong.tui.slider import Slider
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 PANEL_WIDTH = 40
 
 

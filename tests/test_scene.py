@@ -1,4 +1,4 @@
-"""Scene model, TOML loader/validator and saver (scene.py) and the bundled scenes."""
+"""Scene model, TOML loader/validator and saver (the scene package) and the bundled scenes."""
 
 from __future__ import annotations
 
@@ -22,14 +22,15 @@ from termphong.scene import (
     Scene,
     SceneError,
     SceneObject,
-    _normalise,
     bundled_scene_path,
     bundled_scenes,
     default_scene,
     load_scene,
     save_scene,
     scene_from_mesh,
+    scenes_dir,
 )
+from termphong.scene.validate import normalise
 
 BUNDLED = ["seed", "mix", "materials", "spot", "lights"]
 SHARED_MESHES = Path("/work/shared/meshes")
@@ -96,7 +97,69 @@ ASPECTS = [200 / 120, 4 / 3, 16 / 9]
 
 
 def test_bundled_list() -> None:
-    assert sorted(BUNDLED) == bundled_scenes()
+    listed = bundled_scenes()
+    assert [name for name, _ in listed] == sorted(BUNDLED)
+    for name, title in listed:
+        assert title == load_scene(bundled_scene_path(name)).title and title
+
+
+def test_bundled_scenes_live_at_the_top_level() -> None:
+    """One copy: the checkout's scenes/ (a wheel carries it as termphong/scenes)."""
+    root = Path(__file__).resolve().parents[1]
+    assert scenes_dir().resolve() == root / "scenes"
+    assert not (root / "src" / "termphong" / "scenes").exists()
+
+
+def test_bundled_name_loads_the_bundled_scene(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    for name in ("mix", "mix.toml"):
+        scene = load_scene(name)
+        assert scene.path == (scenes_dir() / "mix.toml").resolve()
+        assert scene == load_scene(scenes_dir() / "mix.toml")
+
+
+def test_existing_path_wins_over_a_bundled_name(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mix.toml").write_text('title = "my own mix"\n')
+    (tmp_path / "seed").write_text('title = "my own seed"\n')
+    assert load_scene("mix.toml").title == "my own mix"
+    assert load_scene("seed").title == "my own seed"
+    assert load_scene("seed").path == (tmp_path / "seed").resolve()
+    assert load_scene("mix").title == "mix(emerald, jade)"  # "mix" itself is not a file here
+
+
+@pytest.mark.parametrize("name, message", [
+    ("mxi", 'no such file or bundled scene "mxi"; did you mean "mix"?'),
+    ("spt.toml", 'no such file or bundled scene "spt.toml"; did you mean "spot"?'),
+    ("zzzz", 'no such file or bundled scene "zzzz" (bundled: lights, materials, mix, seed, '
+             'spot)'),
+])
+def test_unknown_name_suggests_the_closest(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                           name: str, message: str) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SceneError) as info:
+        load_scene(name)
+    assert str(info.value) == message
+
+
+def test_a_path_is_never_taken_for_a_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    for path in ("sub/mix", "./mix", "mix.obj"):
+        with pytest.raises(SceneError) as info:
+            load_scene(path)
+        assert str(info.value) == f"{path}: no such file"
+
+
+def test_no_scene_points_at_design_md(tmp_path: Path) -> None:
+    """A user has termphong's docs, not the project's DESIGN.md."""
+    save_scene(default_scene(), tmp_path / "x.toml")
+    text = (tmp_path / "x.toml").read_text()
+    assert "DESIGN.md" not in text
+    assert "termphong's docs/scene-format.md" in text.splitlines()[0]
+    for name in BUNDLED:
+        assert "DESIGN.md" not in bundled_scene_path(name).read_text()
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -321,7 +384,19 @@ def test_custom_material_errors(tmp_path: Path) -> None:
 
 def test_missing_mesh_file_names_resolved_path(tmp_path: Path) -> None:
     msg = error_of(tmp_path, '[[objects]]\nmesh = "meshes/nothere.obj"\n')
-    assert f"objects[0].mesh: no such mesh file {tmp_path.resolve() / 'meshes/nothere.obj'}" in msg
+    missing = tmp_path.resolve() / "meshes/nothere.obj"
+    assert msg == f"{tmp_path / 'bad.toml'}: objects[0].mesh: {missing}: no such mesh file"
+
+
+def test_broken_mesh_in_a_scene_names_scene_key_and_mesh(tmp_path: Path) -> None:
+    """The one mesh loader's MeshError becomes a SceneError at the object's key path."""
+    (tmp_path / "nan.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 1 0\nf 1 2 4\nf 1 3 4\n")
+    msg = error_of(tmp_path, '[[objects]]\nmesh = "cube"\n[[objects]]\nmesh = "nan.obj"\n')
+    assert msg == (f"{tmp_path / 'bad.toml'}: objects[1].mesh: {tmp_path.resolve() / 'nan.obj'}: "
+                   "1 vertex has NaN or infinite coordinates")
+    with pytest.raises(SceneError) as info:
+        load_scene(tmp_path / "nan.obj")
+    assert str(info.value) == f"{tmp_path / 'nan.obj'}: 1 vertex has NaN or infinite coordinates"
 
 
 @pytest.mark.parametrize("name, data", [
@@ -495,7 +570,7 @@ material = st.one_of(
     st.builds(lambda a, d, s, sh: MaterialSpec("custom", custom=Material(a, d, s, sh)),
               colour, colour, colour, unit),
 )
-axis = vec.filter(lambda v: math.sqrt(sum(c * c for c in v)) > 1e-3).map(_normalise)
+axis = vec.filter(lambda v: math.sqrt(sum(c * c for c in v)) > 1e-3).map(normalise)
 scale = st.one_of(positive.map(lambda s: (s, s, s)), st.tuples(positive, positive, positive))
 
 

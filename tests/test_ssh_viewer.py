@@ -29,7 +29,7 @@ from ptyterm import COLOUR_NAMES, TermSession
 from sshbox import ssh_server_fixture
 from termphong.terminal.quantize import decode, quantize
 
-SEED = Path(termphong.__file__).parent / "scenes" / "seed.toml"
+SEED = termphong.scene.scenes_dir() / "seed.toml"
 CHROME_ROWS = 2  # the status bar and the footer below the view
 START_TIMEOUT = 90.0  # the first start may compile kernels
 FRAME_TIMEOUT = 20.0

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from termphong.plugins import get_shader
 from termphong.tui.app import FOV_RANGE, export_names, fly, orbit, zoom
 from termphong.tui.view import Clock, RenderThread, ViewState, export_size, render_state
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""The `termphong` command: the viewer, and `render`, `shaders`, `materials`, `bench`.
+"""The `termphong` command: the viewer, and `render`, `shaders`, `materials`, `scenes`, `bench`.
 
 Exit status: 0 done, 2 bad input (one clear message, no traceback), 1 a fault of our own.
 Heavy modules (numba kernels, Textual) are imported only by the subcommand that needs them.
@@ -11,7 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-COMMANDS = ("render", "shaders", "materials", "bench")
+COMMANDS = ("render", "shaders", "materials", "scenes", "bench")
 MAX_PIXELS = 8192 * 8192
 MAX_FRAMES = 100_000
 
@@ -61,8 +61,9 @@ def _viewer_parser() -> argparse.ArgumentParser:
         "Blinn-Phong, live. Other commands: " + ", ".join(COMMANDS) + " (termphong CMD --help).",
         epilog="Inside the viewer press ? for every key binding.",
     )
-    p.add_argument("scene", nargs="?", help="a scene (.toml) or mesh file (OBJ, STL, PLY, GLB, "
-                   "OFF); default: the bundled demo scene")
+    p.add_argument("scene", nargs="?", help="a scene (.toml), a mesh file (OBJ, STL, PLY, GLB, "
+                   "OFF) or a bundled scene's name (termphong scenes lists them); default: the "
+                   "bundled demo scene, seed")
     p.add_argument("--shader", help="the shader to start with (termphong shaders lists them)")
     p.add_argument("--fps", type=_positive(float), help="frame cap (default 60; 30 over SSH)")
     p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",
@@ -83,7 +84,7 @@ def _render_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="termphong render",
                                 description="Render a scene or mesh to PNG or NPY, no terminal "
                                 "needed.")
-    p.add_argument("scene", help="a scene (.toml) or mesh file")
+    p.add_argument("scene", help="a scene (.toml), a mesh file or a bundled scene's name")
     p.add_argument("-o", "--output", required=True,
                    help="OUT.png (8-bit, display-encoded) or OUT.npy (the float32 linear frame)")
     p.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] in COMMANDS:
             return {"render": cmd_render, "shaders": cmd_shaders, "materials": cmd_materials,
-                    "bench": cmd_bench}[argv[0]](argv[1:])
+                    "scenes": cmd_scenes, "bench": cmd_bench}[argv[0]](argv[1:])
         return cmd_view(argv)
     except UsageError as exc:
         print(f"termphong: {exc}", file=sys.stderr)
@@ -206,6 +207,20 @@ def cmd_materials(argv: list[str]) -> int:
     for name, m in PRESETS.items():
         print(f"{name:<15} {rgb(m.ambient):<26} {rgb(m.diffuse):<26} {rgb(m.specular):<26} "
               f"{m.shininess:.8g}")
+    return 0
+
+
+def cmd_scenes(argv: list[str]) -> int:
+    argparse.ArgumentParser(prog="termphong scenes",
+                            description="List the bundled scenes: name and title. A name works "
+                            "wherever a scene path does (termphong mix, termphong render seed "
+                            "-o seed.png); an existing file of that name wins.").parse_args(argv)
+    from termphong.scene import bundled_scenes
+
+    scenes = bundled_scenes()
+    width = max((len(name) for name, _ in scenes), default=0)
+    for name, title in scenes:
+        print(f"{name:<{width}}  {title}".rstrip())
     return 0
 
 

@@ -1,7 +1,9 @@
 """Meshes: the original demo's procedural cube, pyramid and UV sphere, and files via trimesh.
 
-Every mesh is a `Mesh` of contiguous float64 object-space arrays, built once and cached by
-the pipeline; per frame only the model matrix changes.
+Every mesh is a `Mesh` of contiguous read-only float64 object-space arrays, built once and
+cached; per frame only the model matrix changes. `load_file` is THE mesh file loader: the scene
+loader (which validates a scene's meshes) and the renderer both go through it, so a file gets
+one set of checks and one error type, `MeshError`.
 """
 
 from __future__ import annotations
@@ -18,7 +20,12 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 
 
 class MeshError(ValueError):
-    """A mesh file that cannot be used; the message names the file and the reason."""
+    """A mesh file that cannot be used. str() is "path: reason", one line for the user."""
+
+    def __init__(self, path: object, reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.path = path
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -96,13 +103,27 @@ def sphere(rings: int, sectors: int) -> Mesh:
     return _make(normals * 0.5, normals, faces)
 
 
-def load_file(path: Path, smooth: bool = True) -> Mesh:
-    """Load OBJ/STL/PLY/GLB/OFF with trimesh; file normals where present, else smooth ones."""
+def load_file(path: str | Path, smooth: bool = True) -> Mesh:
+    """Load OBJ/STL/PLY/GLB/glTF/OFF; the file's own normals where it has them, else smooth ones.
+
+    Cached by path, `smooth` and the file's modification time and size, so the scene loader's
+    check and the renderer's first frame read a file once, and an edited file is read again.
+    """
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        raise MeshError(path, "no such mesh file") from None
+    if not path.is_file():
+        raise MeshError(path, "not a mesh file (it is a directory or a device)")
+    return _load_cached(path, smooth, stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=16)
+def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
+    """load_file's work; `mtime_ns` and `size` only key the cache."""
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
-    path = Path(path)
-    if not path.is_file():
-        raise MeshError(f"{path}: no such mesh file")
     file_normals = None
     try:
         if path.suffix.lower() == ".obj":
@@ -115,7 +136,8 @@ def load_file(path: Path, smooth: bool = True) -> Mesh:
     except MeshError:
         raise
     except Exception as exc:  # trimesh raises many types for corrupt files
-        raise MeshError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise MeshError(path, f"cannot read mesh: {first}") from None
     return build(path, positions, faces, file_normals, smooth)
 
 
@@ -143,7 +165,7 @@ def _load_obj(path: Path):
         faces.append(f.reshape(-1, 3) + offset)
         offset += len(v)
     if not positions:
-        raise MeshError(f"{path}: the file has no triangles")
+        raise MeshError(path, "the mesh has no faces")
     return (np.concatenate(positions), np.concatenate(faces),
             np.concatenate(normals) if has_normals and normals else None)
 
@@ -156,18 +178,19 @@ def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     bad = int(np.count_nonzero(~np.isfinite(positions).all(axis=1)))
     if bad:
-        raise MeshError(f"{source}: {bad} vertices have NaN or infinite coordinates")
+        raise MeshError(source, f"{bad} {'vertex has' if bad == 1 else 'vertices have'} NaN "
+                                "or infinite coordinates")
     if faces.size == 0:
-        raise MeshError(f"{source}: the mesh has no triangles")
+        raise MeshError(source, "the mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(positions):
-        raise MeshError(f"{source}: faces refer to vertices that do not exist")
+        raise MeshError(source, "faces refer to vertices that do not exist")
     tri = positions[faces]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     scale = max(float(np.ptp(positions, axis=0).max()), 1e-300)
     keep = area2 > (scale * 1e-12) ** 2
     faces = faces[keep]
     if faces.size == 0:
-        raise MeshError(f"{source}: every triangle is degenerate (zero area)")
+        raise MeshError(source, "every triangle is degenerate (zero area)")
     face_normals = np.cross(tri[keep, 1] - tri[keep, 0], tri[keep, 2] - tri[keep, 0])
     face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
     if not smooth:  # unshare vertices: three per face, each with the face normal

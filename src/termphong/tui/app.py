@@ -117,16 +117,16 @@ def zoom(cam: Camera, steps: int) -> Camera:
 
 
 def save_target(scene: Scene, fallback: Path) -> Path:
-    """A scene file saves in place; a mesh (or a bundled scene) gets a new file beside it."""
-    import termphong
+    """A scene file saves in place; a mesh gets a new file beside it, a bundled scene (or none)
+    a new file in `fallback`, the export folder."""
+    from termphong.scene import scenes_dir
 
     path = scene.path
-    bundled = Path(termphong.__file__).parent / "scenes"
     if path is None:
         return _free(fallback / "scene.toml")
     if path.suffix.lower() in MESH_EXTENSIONS:
         return _free(path.with_suffix(".toml"))
-    if path.parent == bundled.resolve():
+    if path.parent == scenes_dir().resolve():
         return _free(fallback / path.name)
     return path
 

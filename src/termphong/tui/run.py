@@ -9,11 +9,9 @@ from __future__ import annotations
 import json
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
-import termphong
-from termphong.scene import SceneError
+from termphong.scene import SceneError, default_scene, load_scene
 from termphong.terminal.link import (
     LinkMeter,
     MeteredFile,
@@ -77,8 +75,7 @@ def run_viewer(args: Any) -> int:
 
     opt = vars(args)
     try:
-        path = opt.get("scene") or Path(termphong.__file__).parent / "scenes" / "seed.toml"
-        scene = termphong.load_scene(path)
+        scene = load_scene(opt["scene"]) if opt.get("scene") else default_scene()
         export_size = _size(opt.get("export_size") or "1920x1080")
         fps, fps_reason = default_fps(os.environ, opt.get("fps"))
         if not 0 < fps <= 1000:

@@ -1,0 +1,213 @@
+"""The scene schema: one `_Section` table per TOML section, keys named after dataclass fields.
+
+Parsing, saving (only keys that differ from the dataclass defaults) and the defaults themselves
+all come from these tables, so they cannot disagree. A mesh file an object names is loaded here
+(through `meshes.load_file`, cached), so a broken mesh is reported at its key path.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import MISSING, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from termphong.meshes import MeshError, load_file
+from termphong.scene import validate as v
+from termphong.scene.model import (
+    GAMMAS,
+    MAX_COORD,
+    MAX_EXPONENT,
+    MAX_LIGHT,
+    Camera,
+    Light,
+    MaterialSpec,
+    Scene,
+    SceneObject,
+)
+
+
+@dataclass
+class Context:
+    base: Path  # the directory mesh paths are relative to
+
+
+def _plain(value: Any) -> Any:
+    """Model value -> TOML value (tuples become arrays)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+@dataclass(frozen=True)
+class _Key:
+    parse: Callable[[Any, str, Context], Any]
+    dump: Callable[[Any, Context], Any] = lambda value, ctx: _plain(value)
+    always: bool = False  # written on save even when it equals the default
+
+
+def _simple(parse: Callable[[Any, str], Any], **kw: Any) -> _Key:
+    return _Key(lambda value, where, ctx: parse(value, where), **kw)
+
+
+@dataclass(frozen=True)
+class _Section:
+    cls: type
+    keys: dict[str, _Key]
+    finish: Callable[[Any, dict[str, Any], str, Context], None] | None = None
+    finish_dump: Callable[[Any, dict[str, Any], Context], None] | None = None
+
+
+def _defaults(cls: type) -> dict[str, Any]:
+    out = {}
+    for f in fields(cls):
+        if f.default is not MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+def parse_table(raw: Any, where: str, section: _Section, ctx: Context) -> Any:
+    if not isinstance(raw, dict):
+        raise v.expected(where, "a table", raw)
+    v.check_keys(raw, where, section.keys)
+    values = {k: section.keys[k].parse(v, _join(where, k), ctx) for k, v in raw.items()}
+    obj = section.cls(**values)
+    if section.finish is not None:
+        section.finish(obj, raw, where, ctx)
+    return obj
+
+
+def dump_table(obj: Any, section: _Section, ctx: Context) -> dict[str, Any]:
+    defaults = _defaults(section.cls)
+    out: dict[str, Any] = {}
+    for key, spec in section.keys.items():
+        value = getattr(obj, key)
+        if spec.always or value != defaults.get(key, MISSING):
+            out[key] = spec.dump(value, ctx)
+    if section.finish_dump is not None:
+        section.finish_dump(obj, out, ctx)
+    return out
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _table_key(section: _Section, always: bool = False) -> _Key:
+    return _Key(lambda value, where, ctx: parse_table(value, where, section, ctx),
+                lambda value, ctx: dump_table(value, section, ctx), always=always)
+
+
+def _array_key(section: _Section, always: bool = False) -> _Key:
+    def parse(value: Any, where: str, ctx: Context) -> list[Any]:
+        if not isinstance(value, list):
+            raise v.expected(where, f"an array of tables ([[{where}]])", value)
+        return [parse_table(item, f"{where}[{i}]", section, ctx)
+                for i, item in enumerate(value)]
+
+    return _Key(parse, lambda value, ctx: [dump_table(v, section, ctx) for v in value],
+                always=always)
+
+
+def _finish_camera(cam: Camera, raw: dict[str, Any], where: str, ctx: Context) -> None:
+    if not cam.near < cam.far:
+        raise v.Invalid(where, f"near ({v.fmt(cam.near)}) must be less than far "
+                               f"({v.fmt(cam.far)})")
+    view = np.subtract(cam.target, cam.position)
+    if np.linalg.norm(view) < 1e-9:
+        raise v.Invalid(_join(where, "target"), "the camera's target equals its position")
+    if np.linalg.norm(np.cross(view / np.linalg.norm(view), cam.up)) < 1e-6:
+        raise v.Invalid(_join(where, "up"), "up is zero or parallel to the view direction")
+
+
+def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Context) -> None:
+    if "name" not in raw:
+        obj.name = Path(obj.mesh).stem if obj.is_mesh_file else obj.mesh
+    if "segments" in raw and obj.mesh != "sphere":
+        raise v.Invalid(_join(where, "segments"),
+                        f'only spheres have segments (this mesh is "{obj.mesh}")')
+    if "smooth" in raw and not obj.is_mesh_file:
+        raise v.Invalid(_join(where, "smooth"),
+                        f'only mesh files have smooth (this mesh is "{obj.mesh}")')
+    if obj.is_mesh_file:
+        resolved = (ctx.base / Path(obj.mesh).expanduser()).resolve()
+        try:
+            load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
+        except MeshError as e:
+            raise v.Invalid(_join(where, "mesh"), str(e)) from None
+        obj.mesh_path = resolved
+
+
+def _finish_dump_object(obj: SceneObject, out: dict[str, Any], ctx: Context) -> None:
+    if obj.mesh_path is not None:
+        try:
+            out["mesh"] = Path(os.path.relpath(obj.mesh_path, ctx.base)).as_posix()
+        except ValueError:  # another drive (Windows): keep it absolute
+            out["mesh"] = obj.mesh_path.as_posix()
+
+
+def _dump_material(spec: MaterialSpec) -> Any:
+    if spec.kind == "preset":
+        return spec.preset
+    if spec.kind == "mix":
+        return {"mix": [spec.mix_a, spec.mix_b], "t": spec.t}
+    m = spec.resolve()
+    return {"ambient": list(m.ambient), "diffuse": list(m.diffuse),
+            "specular": list(m.specular), "shininess": m.shininess}
+
+
+_CAMERA = _Section(Camera, {
+    "position": _simple(v.vector, always=True),
+    "target": _simple(v.vector, always=True),
+    "up": _simple(v.vector),
+    "fov": _simple(v.number(v.Range(1.0, 170.0))),
+    "near": _simple(v.number(v.Range(0.0, MAX_COORD, lo_open=True))),
+    "far": _simple(v.number(v.Range(0.0, MAX_COORD, lo_open=True))),
+}, finish=_finish_camera)
+
+_LIGHT = _Section(Light, {
+    "position": _simple(v.vector, always=True),
+    "ambient": _simple(v.colour(MAX_LIGHT)),
+    "diffuse": _simple(v.colour(MAX_LIGHT)),
+    "specular": _simple(v.colour(MAX_LIGHT)),
+    "lamp": _simple(v.number(v.Range(0.0, MAX_COORD, hi_open=True))),
+})
+
+_OBJECT = _Section(SceneObject, {
+    "name": _simple(v.text(nonempty=True), always=True),
+    "mesh": _simple(v.mesh, always=True),
+    "material": _Key(lambda value, where, ctx: v.material(value, where),
+                     lambda value, ctx: _dump_material(value), always=True),
+    "position": _simple(v.vector),
+    "scale": _Key(lambda value, where, ctx: v.scale(value, where),
+                  lambda s, ctx: s[0] if s[0] == s[1] == s[2] else list(s)),
+    "axis": _simple(v.axis),
+    "angle": _simple(v.number(v.COORD)),
+    "spin": _simple(v.number(v.COORD)),
+    "segments": _simple(v.segments),
+    "smooth": _simple(v.boolean),
+}, finish=_finish_object, finish_dump=_finish_dump_object)
+
+
+def _finish_scene(scene: Scene, raw: dict[str, Any], where: str, ctx: Context) -> None:
+    for i, obj in enumerate(scene.objects):
+        exponent = obj.material.resolve().shininess * scene.shininess_scale
+        if exponent > MAX_EXPONENT:
+            raise v.Invalid(f"objects[{i}].material",
+                            f"exponent shininess * shininess_scale = {v.fmt(exponent)} "
+                            f"exceeds {v.fmt(MAX_EXPONENT)}")
+
+
+SCENE = _Section(Scene, {
+    "title": _simple(v.text()),
+    "background": _simple(v.colour(1.0)),
+    "shininess_scale": _simple(v.number(v.Range(0.0, MAX_EXPONENT, lo_open=True))),
+    "gamma": _simple(v.choice(GAMMAS)),
+    "shader": _simple(v.text(nonempty=True)),
+    "camera": _table_key(_CAMERA, always=True),
+    "lights": _array_key(_LIGHT, always=True),
+    "objects": _array_key(_OBJECT),
+}, finish=_finish_scene)

@@ -1,0 +1,68 @@
+"""A TOML emitter for this small format: floats by repr, so a save/load round trip is exact.
+
+tomllib only reads; the format is small enough (scalars, arrays, one level of tables, arrays
+of tables, inline tables below that) that a writer of our own is shorter than a dependency.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from typing import Any
+
+HEADER = "# termphong scene (the format: termphong's docs/scene-format.md)"
+
+
+def _toml_string(s: str) -> str:
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def toml_value(value: Any, lenient: bool = False) -> str:
+    """One TOML value. `lenient` renders anything (for error messages) instead of raising."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v, lenient) for v in value) + "]"
+    if isinstance(value, dict):
+        body = ", ".join(f"{_toml_key(k)} = {toml_value(v, lenient)}" for k, v in value.items())
+        return "{ " + body + " }" if body else "{}"
+    if lenient:
+        return repr(value)
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_key(key: str) -> str:
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
+
+
+def _is_table_array(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+
+
+def toml_document(doc: dict[str, Any]) -> str:
+    """Top-level values, then [tables], then [[arrays of tables]]; deeper tables go inline."""
+    lines = [HEADER]
+    for key, value in doc.items():
+        if not isinstance(value, dict) and not _is_table_array(value):
+            lines.append(f"{_toml_key(key)} = {toml_value(value)}")
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            lines += ["", f"[{_toml_key(key)}]"]
+            lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in value.items()]
+    for key, value in doc.items():
+        if _is_table_array(value):
+            for item in value:
+                lines += ["", f"[[{_toml_key(key)}]]"]
+                lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in item.items()]
+    return "\n".join(lines) + "\n"
