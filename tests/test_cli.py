@@ -66,9 +66,38 @@ def test_shaders_and_materials_list():
 
 
 def test_help():
-    for args in ([], ["render"], ["shaders"], ["materials"]):
+    for args in ([], ["render"], ["shaders"], ["materials"], ["scenes"]):
         proc = run(*args, "--help")
         assert proc.returncode == 0 and "usage:" in proc.stdout
+    assert "scenes" in run("--help").stdout
+
+
+def test_scenes_lists_name_and_title():
+    proc = run("scenes")
+    assert proc.returncode == 0, proc.stderr
+    rows = [line.split(None, 1) for line in proc.stdout.splitlines()]
+    assert rows == [[name, termphong.load_scene(SCENES / f"{name}.toml").title]
+                    for name in ("lights", "materials", "mix", "seed", "spot")]
+
+
+def test_render_a_bundled_scene_by_name(tmp_path, seed_scene, warm_shaders):
+    proc = run("render", "seed", "-o", "seed.png", "--size", "64x48", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    expect = termphong.to_rgb8(termphong.render(seed_scene, 64, 48))
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "seed.png")), expect)
+
+
+def test_an_existing_file_wins_over_a_bundled_name(tmp_path, warm_shaders):
+    (tmp_path / "seed.toml").write_text("background = [1.0, 0.0, 0.0]\n")  # no objects: all red
+    proc = run("render", "seed.toml", "-o", "x.png", "--size", "8x6", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (np.asarray(Image.open(tmp_path / "x.png")) == [255, 0, 0]).all()
+
+
+def test_unknown_name_suggests_the_closest(tmp_path):
+    proc = run("render", "mxi", "-o", "x.png", cwd=tmp_path)
+    assert_user_error(proc, 'no such file or bundled scene "mxi"; did you mean "mix"?')
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_missing_scene(tmp_path):
@@ -109,7 +138,8 @@ def test_corrupt_and_nan_meshes(tmp_path):
     nan.write_text("v 0 0 0\nv 1 0 0\nv 0 nan 0\nv 0 1 0\nf 1 2 4\nf 1 3 4\n")
     scene = tmp_path / "s.toml"
     scene.write_text('[[objects]]\nmesh = "nan.obj"\n')
-    assert_user_error(run("render", str(scene), "-o", str(tmp_path / "x.png")), "NaN")
+    proc = run("render", str(scene), "-o", str(tmp_path / "x.png"))
+    assert_user_error(proc, f"{scene}: objects[0].mesh: {nan.resolve()}: 1 vertex has NaN")
     assert not (tmp_path / "x.png").exists()
 
 

@@ -152,6 +152,16 @@ def test_a_path_is_never_taken_for_a_name(tmp_path: Path, monkeypatch: pytest.Mo
         assert str(info.value) == f"{path}: no such file"
 
 
+def test_a_bundled_scene_saves_a_new_file_in_the_export_folder(tmp_path: Path) -> None:
+    from termphong.tui.app import save_target
+
+    assert save_target(load_scene("seed"), tmp_path) == tmp_path / "seed.toml"
+    (tmp_path / "seed.toml").write_text("")
+    assert save_target(load_scene("seed"), tmp_path) == tmp_path / "seed-2.toml"
+    own = load_scene(tmp_path / "seed.toml")  # a file of one's own saves in place
+    assert save_target(own, tmp_path / "elsewhere") == (tmp_path / "seed.toml").resolve()
+
+
 def test_no_scene_points_at_design_md(tmp_path: Path) -> None:
     """A user has termphong's docs, not the project's DESIGN.md."""
     save_scene(default_scene(), tmp_path / "x.toml")

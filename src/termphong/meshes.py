@@ -202,10 +202,9 @@ def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
     normals = np.array(normals, dtype=np.float64)
     length = np.linalg.norm(normals, axis=1)
     zero = length < 1e-12
-    if zero.any():  # unused or cancelling vertices: borrow an adjacent face's normal
-        owner = np.zeros((len(positions), 3))
+    if zero.any():  # cancelling vertices borrow an adjacent face's normal; unused ones +z
+        owner = np.tile([0.0, 0.0, 1.0], (len(positions), 1))
         owner[faces.ravel()] = np.repeat(face_normals, 3, axis=0)
         normals[zero] = owner[zero]
         length = np.linalg.norm(normals, axis=1)
-        length[length < 1e-12] = 1.0
     return _make(positions, normals / length[:, None], faces)
