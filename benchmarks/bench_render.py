@@ -24,7 +24,7 @@ import termphong  # noqa: E402
 from termphong import pipeline  # noqa: E402
 from termphong.plugins import get_shader  # noqa: E402
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 BUNNY = HERE.parent / "tests" / "meshes" / "stanford-bunny.obj"
 MODELS = ("flat", "gouraud", "phong", "blinn")
 

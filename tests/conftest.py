@@ -12,7 +12,7 @@ import termphong
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / "tests" / "meshes"  # shipped copies; tests/meshes/README.md says whose
 DOCS = ROOT / "docs"
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 BUILTIN = ("flat", "gouraud", "phong", "blinn")
 
 
