@@ -441,12 +441,27 @@ def test_binary_file_as_scene(tmp_path: Path) -> None:
 # ---------------------------------------------------------------------------- mesh files
 
 
-@pytest.mark.parametrize("mesh", ["spot.obj", "stanford-bunny.obj", "fandisk.obj", "suzanne.obj"])
-@pytest.mark.parametrize("aspect", ASPECTS)
-def test_mesh_file_default_scene_frames_it(mesh: str, aspect: float) -> None:
+def _far_part(folder: Path) -> Path:
+    """A creased part far from the origin, with no normals in the file (what fandisk tested)."""
     import trimesh
 
-    path = SPOT if mesh == "spot.obj" else mesh_file(mesh)
+    part = trimesh.creation.annulus(r_min=3.0, r_max=7.0, height=2.0, sections=24)
+    part.apply_translation((480.0, -260.0, 150.0))
+    path = folder / "far-part.obj"
+    path.write_text(trimesh.exchange.obj.export_obj(part, include_normals=False))
+    return path
+
+
+@pytest.mark.parametrize("mesh", ["spot.obj", "stanford-bunny.obj", "far-part.obj",
+                                  "suzanne.obj"])
+@pytest.mark.parametrize("aspect", ASPECTS)
+def test_mesh_file_default_scene_frames_it(mesh: str, aspect: float, tmp_path: Path) -> None:
+    import trimesh
+
+    if mesh == "far-part.obj":
+        path = _far_part(tmp_path)
+    else:
+        path = SPOT if mesh == "spot.obj" else mesh_file(mesh)
     scene = load_scene(path)
     (obj,) = scene.objects
     assert obj.mesh_path == path.resolve() and obj.mesh == mesh
