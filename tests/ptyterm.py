@@ -61,6 +61,10 @@ ALT_SCREEN_MODES = (47, 1047, 1049)
 
 _CSI = re.compile(rb"\x1b\[([\x30-\x3f]*)([\x20-\x2f]*)([\x40-\x7e])")
 _PARTIAL_CSI = re.compile(rb"\x1b(\[[\x30-\x3f]*[\x20-\x2f]*)?\Z")
+# DCS / APC strings (terminal queries such as DECRQSS, XTGETTCAP, kitty graphics): pyte would
+# draw their text, a real terminal never does.
+_STRING = re.compile(rb"\x1b[P_][^\x1b]*\x1b\\")
+_PARTIAL_STRING = re.compile(rb"\x1b[P_][^\x1b]*\x1b?\Z")
 
 
 class Cell(NamedTuple):
@@ -148,6 +152,11 @@ class ModeTracker:
     def feed(self, data: bytes) -> bytes:
         """Record mode changes in *data*; return the bytes to hand to pyte."""
         data = self._pending + data
+        held = _PARTIAL_STRING.search(data)
+        if held:
+            data, self._pending = data[:held.start()], data[held.start():]
+            return _CSI.sub(self._handle, _STRING.sub(b"", data))
+        data = _STRING.sub(b"", data)
         partial = _PARTIAL_CSI.search(data[-64:])
         if partial:
             cut = len(data) - (len(data[-64:]) - partial.start())

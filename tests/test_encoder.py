@@ -148,9 +148,9 @@ def test_property_truecolor_round_trip(frame, merge):
 
 @pytest.mark.parametrize(
     ("mode", "pixel_bound", "block_bound"),
-    # Measured on this gradient: 256 15.2 / 2.4, 16 51.3 / 7.8 (mean abs error per channel, of
+    # Measured on this gradient: 256 17.3 / 1.1, 16 56.6 / 2.8 (mean abs error per channel, of
     # pixels and of 8x8-block means). Dithering trades pixel error for a faithful local mean.
-    [("256", 18.0, 3.5), ("16", 56.0, 10.0)],
+    [("256", 18.0, 1.5), ("16", 60.0, 3.5)],
 )
 def test_palette_modes_are_close_to_the_input(mode, pixel_bound, block_bound):
     frame = gradient(64, 64)
@@ -430,7 +430,7 @@ def test_kernels_release_the_gil_and_are_cached():
         for obj in vars(module).values()
         if hasattr(obj, "targetoptions") and hasattr(obj, "py_func")
     ]
-    assert len(kernels) >= 9
+    assert len(kernels) >= 8
     for kernel in kernels:
         assert kernel.targetoptions.get("nogil") is True, kernel.__name__
         assert type(kernel._cache).__name__ != "NullCache", kernel.__name__

@@ -1,4 +1,5 @@
-"""Terminal output: colour-mode detection, quantisation and the half-block encoder.
+"""Terminal output: colour-mode detection (and the start-up probe), quantisation and the
+half-block encoder.
 
 The quantiser function is ``termphong.terminal.quantize.quantize``; it is not re-exported here,
 because the name would hide the ``quantize`` module itself.
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 # Public name -> the submodule that defines it.
 _EXPORTS = {
+    "ColorMode": "colors",
     "DUMB": "colors",
     "VIEW_MODES": "colors",
     "detect_color_mode": "colors",
@@ -28,20 +30,25 @@ _EXPORTS = {
     "PALETTE_16": "quantize",
     "PALETTE_256": "quantize",
     "decode": "quantize",
+    "TerminalReport": "probe",
+    "probe_terminal": "probe",
 }
 
 __all__ = [
     "DUMB",
+    "ColorMode",
     "MODES",
     "PALETTE_16",
     "PALETTE_256",
     "VIEW_MODES",
+    "TerminalReport",
     "HalfBlockEncoder",
     "bytes_written",
     "cell_colors",
     "color_rgb",
     "decode",
     "detect_color_mode",
+    "probe_terminal",
     "quantize",  # the module
     "read_screen_cell",
     "strip_cells",
@@ -65,7 +72,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from . import quantize
-    from .colors import DUMB, VIEW_MODES, detect_color_mode
+    from .colors import DUMB, VIEW_MODES, ColorMode, detect_color_mode
     from .encode import (
         HalfBlockEncoder,
         bytes_written,
@@ -74,4 +81,5 @@ if TYPE_CHECKING:
         read_screen_cell,
         strip_cells,
     )
+    from .probe import TerminalReport, probe_terminal
     from .quantize import MODES, PALETTE_16, PALETTE_256, decode

@@ -1,6 +1,8 @@
 """Which colour mode the terminal can show, and a short reason for the status bar.
 
-Modes the view can draw: ``truecolor``, ``256``, ``16`` and ``mono`` (no colour at all).
+Modes the view can draw: ``truecolor``, ``256``, ``16`` and ``mono`` (no colour at all), the
+members of :class:`ColorMode`, which also holds every fact that depends on the mode (Rich colour
+system, palette size, dithering, encoder run length, SSH byte budget): one table, not eight.
 A fifth answer, ``dumb``, means "this is no terminal a full-screen view can run in" (TERM=dumb,
 or output that is not a TTY); it is returned rather than raised so that the caller can print the
 reason and exit (or fall back to writing an image) in its own words.
@@ -12,18 +14,94 @@ Order of precedence, first match wins:
 3. NO_COLOR set and non-empty -> ``mono``  (https://no-color.org)
 4. TEXTUAL_COLOR_SYSTEM (truecolor / 256 / standard / windows), as Textual itself obeys it
 5. COLORTERM=truecolor or 24bit -> ``truecolor``
-6. TERM: ``*-direct`` -> truecolor, ``*256color`` -> 256, anything else -> 16
+6. TERM=``*-direct`` -> truecolor
+7. the terminal (or tmux) answered that it draws 24-bit colour (``terminal.probe``) -> truecolor
+8. TERM: ``*256color`` -> 256, anything else -> 16
+
+Rules 1-6 decide without asking the terminal (:func:`decided_without_asking`); only when none
+does is the probe worth its start-up round trip. OpenSSH forwards TERM but not COLORTERM, which
+is why rule 7 exists.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import TYPE_CHECKING
 
-VIEW_MODES = ("truecolor", "256", "16", "mono")
+from rich.color import ColorSystem
+
+if TYPE_CHECKING:
+    from .probe import TerminalReport
+
+
+@dataclass(frozen=True)
+class _Facts:
+    label: str  # for the status bar
+    system: ColorSystem  # the Rich colour system of the view's console
+    palette: int  # colours (mono: shade levels)
+    dithered: bool  # whether quantising to it dithers at 8 bits
+    long_run: int  # solid cells that pay for a segment of their own (encoder)
+    ssh_budget: float  # average output cap over SSH, bytes/s
+
+
+_FACTS = {
+    "truecolor": _Facts("truecolor", ColorSystem.TRUECOLOR, 1 << 24, False, 10, 1_000_000.0),
+    "256": _Facts("256 colours", ColorSystem.EIGHT_BIT, 240, True, 7, 300_000.0),
+    "16": _Facts("16 colours", ColorSystem.STANDARD, 16, True, 4, 300_000.0),
+    "mono": _Facts("no colour", ColorSystem.STANDARD, 5, True, 0, 300_000.0),
+}
+_RICH_NAMES = {ColorSystem.TRUECOLOR: "truecolor", ColorSystem.EIGHT_BIT: "256",
+               ColorSystem.STANDARD: "standard"}
+
+
+class ColorMode(StrEnum):
+    """A colour mode the view draws in; equal to its string ("256" == ColorMode.C256)."""
+
+    TRUECOLOR = "truecolor"
+    C256 = "256"
+    C16 = "16"
+    MONO = "mono"
+
+    @property
+    def label(self) -> str:
+        return _FACTS[self].label
+
+    @property
+    def system(self) -> ColorSystem:
+        return _FACTS[self].system
+
+    @property
+    def system_name(self) -> str:
+        """The colour system's name as Rich's ``Console(color_system=...)`` takes it."""
+        return _RICH_NAMES[self.system]
+
+    @property
+    def palette_size(self) -> int:
+        return _FACTS[self].palette
+
+    @property
+    def dithered(self) -> bool:
+        return _FACTS[self].dithered
+
+    @property
+    def long_run(self) -> int:
+        return _FACTS[self].long_run
+
+    @property
+    def ssh_budget(self) -> float:
+        return _FACTS[self].ssh_budget
+
+
+VIEW_MODES = tuple(m.value for m in ColorMode)
 DUMB = "dumb"
 
-_LABELS = {"truecolor": "truecolor", "256": "256 colours", "16": "16 colours", "mono": "no colour"}
-_TEXTUAL_SYSTEMS = {"truecolor": "truecolor", "256": "256", "standard": "16", "windows": "16"}
+# TEXTUAL_COLOR_SYSTEM values (Textual's names) -> the mode they mean.
+_TEXTUAL_SYSTEMS = {
+    **{m.system_name: m for m in (ColorMode.TRUECOLOR, ColorMode.C256, ColorMode.C16)},
+    "windows": ColorMode.C16,
+}
 
 
 def _where(env: Mapping[str, str]) -> str:
@@ -36,12 +114,11 @@ def _where(env: Mapping[str, str]) -> str:
     return ""
 
 
-def detect_color_mode(
+def decided_without_asking(
     env: Mapping[str, str], requested: str = "auto", is_tty: bool = True
-) -> tuple[str, str]:
-    """Return (mode, reason): the colour mode to draw with and why, e.g. "256 colours: ...".
+) -> tuple[str, str] | None:
+    """(mode, reason) when rules 1-6 decide; None when asking the terminal could change it.
 
-    ``mode`` is one of VIEW_MODES, or ``"dumb"`` when no full-screen view is possible.
     Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
     """
     if requested != "auto" and requested not in VIEW_MODES:
@@ -54,18 +131,39 @@ def detect_color_mode(
     if term == "dumb":
         return DUMB, "not a terminal: TERM=dumb"
     if requested != "auto":
-        return requested, f"{_LABELS[requested]}: --colors {requested}"
+        return requested, f"{ColorMode(requested).label}: --colors {requested}"
     if env.get("NO_COLOR", ""):
-        return "mono", "no colour: NO_COLOR is set"
+        return ColorMode.MONO.value, "no colour: NO_COLOR is set"
     system = env.get("TEXTUAL_COLOR_SYSTEM", "").strip().lower()
     if system in _TEXTUAL_SYSTEMS:
         mode = _TEXTUAL_SYSTEMS[system]
-        return mode, f"{_LABELS[mode]}: TEXTUAL_COLOR_SYSTEM={system}"
+        return mode.value, f"{mode.label}: TEXTUAL_COLOR_SYSTEM={system}"
     colorterm = env.get("COLORTERM", "").strip().lower()
     if colorterm in ("truecolor", "24bit"):
         return "truecolor", f"truecolor: COLORTERM={colorterm}"
     if term.endswith("-direct"):
         return "truecolor", f"truecolor: TERM={term}"
+    return None
+
+
+def detect_color_mode(
+    env: Mapping[str, str],
+    requested: str = "auto",
+    is_tty: bool = True,
+    report: TerminalReport | None = None,
+) -> tuple[str, str]:
+    """Return (mode, reason): the colour mode to draw with and why, e.g. "256 colours: ...".
+
+    ``mode`` is one of VIEW_MODES, or ``"dumb"`` when no full-screen view is possible.
+    ``report`` is what the terminal answered at start-up (``terminal.probe``), if it was asked.
+    Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
+    """
+    decided = decided_without_asking(env, requested, is_tty)
+    if decided is not None:
+        return decided
+    if report is not None and report.truecolor:
+        return "truecolor", f"truecolor: {report.why}"
+    term = env.get("TERM", "").strip().lower()
     if term.endswith("256color"):
         return "256", f"256 colours: {_where(env)}COLORTERM not set"
     if not term:

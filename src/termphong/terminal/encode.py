@@ -44,6 +44,7 @@ from rich.style import Style
 from textual.geometry import Region
 from textual.strip import Strip
 
+from .colors import ColorMode
 from .quantize import MODES, MONO_LEVELS, PALETTE_256, quantize
 
 if TYPE_CHECKING:
@@ -63,15 +64,6 @@ SHORT_TEXTS = [
     "".join(CELL_CHARS[(low >> 2 * k) & 3] for k in range(low >> 6)) for low in range(256)
 ]
 MONO_RAMP = " ░▒▓█"  # coverage 0, 1/4, 1/2, 3/4, 1 for levels 0..MONO_LEVELS-1
-# Solid cells that pay for a segment of their own: ~ bytes of a background-only escape / 2.
-LONG_RUN = {"truecolor": 10, "256": 7, "16": 4, "mono": 0}
-_COLOR_SYSTEMS = {"truecolor": "truecolor", "256": "256", "16": "standard", "mono": "standard"}
-_SYSTEMS = {
-    "truecolor": ColorSystem.TRUECOLOR,
-    "256": ColorSystem.EIGHT_BIT,
-    "16": ColorSystem.STANDARD,
-    "mono": ColorSystem.STANDARD,
-}
 
 
 @njit(cache=True, nogil=True)
@@ -260,7 +252,7 @@ class HalfBlockEncoder:
         self.dither = dither
         self.merge = merge
         self.changed_rows: list[int] = []
-        self._system = _SYSTEMS[mode]
+        self._system: ColorSystem = ColorMode(mode).system
         self._styles: dict[int, Style] = _Cache(self._make_style)
         self._segments: dict[int, Segment] = _Cache(self._make_segment)
         self._colors: dict[int, tuple[Color | None, str, str]] = _Cache(self._make_color)
@@ -318,7 +310,8 @@ class HalfBlockEncoder:
         seg_fg = np.empty(cells, dtype=np.uint32)
         seg_bg = np.empty(cells, dtype=np.uint32)
         n = _segment_kernel(
-            top, bot, self.merge, LONG_RUN[self.mode], chars, row_start, bounds, seg_fg, seg_bg
+            top, bot, self.merge, ColorMode(self.mode).long_run, chars, row_start, bounds, seg_fg,
+            seg_bg,
         )
         ids = np.empty(n, dtype=np.uint64)
         long_keys = np.empty(n, dtype=np.uint64)
@@ -467,7 +460,8 @@ def bytes_written(strips: list[Strip], mode: str) -> int:
     matching colour system). Cursor moves (~8 bytes a line) are not counted.
     """
     console = Console(
-        file=StringIO(), force_terminal=True, color_system=_COLOR_SYSTEMS[mode], width=1000
+        file=StringIO(), force_terminal=True, color_system=ColorMode(mode).system_name,
+        width=1000,
     )
     fresh = (Strip(list(strip), strip.cell_length) for strip in strips)  # no cached renders
     return sum(len(strip.render(console).encode()) for strip in fresh)

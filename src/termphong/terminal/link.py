@@ -44,12 +44,14 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol, TextIO
 
+from .colors import ColorMode
+
 SSH_VARIABLES = ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT")
 LOCAL_FPS = 60.0
 SSH_FPS = 30.0
 DEFAULT_QUALITY = 8
-#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults.
-SSH_BUDGET = {"truecolor": 1_000_000.0, "256": 300_000.0, "16": 300_000.0, "mono": 300_000.0}
+#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults (ColorMode holds them).
+SSH_BUDGET = {m.value: m.ssh_budget for m in ColorMode}
 #: A write that took longer than this (seconds) waited for the link, not for memory.
 BLOCKED = 0.004
 
@@ -92,7 +94,7 @@ def default_quality(env: Mapping[str, str], mode: str, requested: int | None) ->
 def default_budget(env: Mapping[str, str], mode: str) -> float | None:
     """Average output cap in bytes/s: None locally; over SSH 1 MB/s in truecolor, 300 KB/s
     in the indexed modes (the issue's goals; the seed scene needs a quarter of that)."""
-    return SSH_BUDGET.get(mode, SSH_BUDGET["256"]) if is_ssh(env) else None
+    return ColorMode(mode).ssh_budget if is_ssh(env) else None
 
 
 def should_send(changed_rows: Sequence[int], forced: bool = False) -> bool:

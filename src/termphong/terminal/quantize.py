@@ -7,9 +7,12 @@ Every function here turns an 8-bit RGB frame (H, W, 3) into one uint32 "colour c
 - ``16``: an index 0..15 into the standard xterm 16-colour palette;
 - ``mono``: a luminance level 0..MONO_LEVELS-1.
 
-Dithering is ordered: the threshold comes from an 8x8 Bayer matrix indexed by the pixel's (x, y),
-so a static image quantises identically every frame (no flicker), and a flat area averages to
-its true colour (no crushed dark shades, unlike Rich's per-colour nearest match).
+The indexed modes dither between the four palette entries around a colour (a tetrahedron of the
+palette, cut where perceptual dither noise is least: see :class:`Tetrahedra`), so the mean of a
+small area is the true colour, not the nearest entry's (a teal that a nearest match turns grey
+stays teal). Dithering is ordered: the threshold comes from an 8x8 Bayer matrix indexed by the
+pixel's (x, y), over half-block pixels (square in a 1:2 cell), so a still picture quantises
+identically every frame (no flicker).
 
 The kernels are numba ``njit(cache=True)``; palettes and lookup tables are passed in as
 arguments (module globals would be frozen into the cached machine code).
@@ -17,12 +20,16 @@ arguments (module globals would be frozen into the cached machine code).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 from numba import njit
 
-MODES = ("truecolor", "256", "16", "mono")
+from .colors import VIEW_MODES as MODES
+
+NEIGHBOUR = 12.0  # only entries this close (8-bit units) to one kept are dropped
+SLACK = 3.0  # 8-bit units a dither's mean may miss its colour by to save a colour (see below)
 MONO_LEVELS = 5  # ' ', '░', '▒', '▓', '█'
 
 
@@ -79,18 +86,6 @@ def _palette_256() -> np.ndarray:
 PALETTE_256 = _palette_256()
 
 
-def _grey_ladder() -> tuple[np.ndarray, np.ndarray]:
-    """All neutral greys of the 256 palette (ramp 232..255 plus the cube's diagonal), sorted."""
-    values = [8 + 10 * i for i in range(24)] + [int(c) for c in CUBE_LEVELS]
-    index = list(range(232, 256)) + [16 + 43 * k for k in range(6)]
-    order = np.argsort(values, kind="stable")
-    return (
-        np.ascontiguousarray(np.array(values, dtype=np.float64)[order]),
-        np.ascontiguousarray(np.array(index, dtype=np.uint32)[order]),
-    )
-
-
-GREY_VALUES, GREY_INDEX = _grey_ladder()
 
 
 def _check(rgb8: np.ndarray) -> np.ndarray:
@@ -120,130 +115,197 @@ def _truecolor_kernel(rgb, bits, thresholds, out):
             out[y, x] = code
 
 
-def _ladder_table(ladder: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """For each value: [index of the ladder step at or below it, fraction towards the next step].
+def _oklab(rgb8: np.ndarray) -> np.ndarray:
+    """sRGB bytes (..., 3) to OKLab (Ottosson 2020)."""
+    c = np.asarray(rgb8, dtype=np.float64) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    lms = lin @ np.array([[0.4122214708, 0.2119034982, 0.0883024619],
+                          [0.5363325363, 0.6806995451, 0.2817188376],
+                          [0.0514459929, 0.1073969566, 0.6299787005]])
+    return np.cbrt(lms) @ np.array([[0.2104542553, 1.9779984951, 0.0259040371],
+                                    [0.7936177850, -2.4285922050, 0.7827717662],
+                                    [-0.0040720468, 0.4505937099, -0.8086757660]])
 
-    Precomputed so the 256-colour kernel does table look-ups instead of searches.
+
+def _perceptual_map() -> np.ndarray:
+    """OKLab's Jacobian at mid-grey: a linear map of RGB under which distances are perceptual.
+
+    Linear on purpose: an affine map keeps barycentric weights, so tetrahedra chosen in this
+    space still mix to the exact RGB colour.
     """
-    lo = np.clip(np.searchsorted(ladder, values, side="right") - 1, 0, len(ladder) - 2)
-    frac = np.clip((values - ladder[lo]) / (ladder[lo + 1] - ladder[lo]), 0.0, 1.0)
-    return np.ascontiguousarray(np.stack([lo.astype(np.float64), frac], axis=1))
+    h = 1.0
+    grey = np.full(3, 128.0)
+    cols = [(_oklab(grey + h * e) - _oklab(grey - h * e)) / (2 * h) for e in np.eye(3)]
+    return np.stack(cols, axis=0)  # rgb @ M: row vector convention
 
 
-#: Per channel value 0..255: position between two cube levels.
-CUBE_TABLE = _ladder_table(CUBE_LEVELS, np.arange(256, dtype=np.float64))
-#: Per channel sum r+g+b (0..765): position of the mean between two greys.
-GREY_TABLE = _ladder_table(GREY_VALUES, np.arange(766, dtype=np.float64) / 3.0)
+@dataclass(frozen=True)
+class Tetrahedra:
+    """A palette cut into tetrahedra: the dither mixes a colour from the four around it.
+
+    The cut is the Delaunay tetrahedralisation in the perceptual map's space: among all ways to
+    mix a colour exactly from palette entries, Delaunay's minimises the mean squared distance of
+    the mixed entries from the colour (the lifting argument), i.e. the visible dither noise.
+    """
+
+    colors: np.ndarray  # (n, 3) float64 RGB of the entries
+    codes: np.ndarray  # (n,) uint32 terminal colour index of each entry
+    simplices: np.ndarray  # (s, 4) int64 entry ids, darkest first (the dither's order)
+    neighbors: np.ndarray  # (s, 4) int64 the tetrahedron opposite each vertex (-1: none)
+    inverse: np.ndarray  # (s, 3, 3) float64 barycentric coordinates of vertices 1..3
+    start: np.ndarray  # (32, 32, 32) int64 a tetrahedron at or near each 8x8x8 RGB cell
+
+
+def _tetrahedra(colors: np.ndarray, codes: np.ndarray) -> Tetrahedra:
+    from scipy.spatial import Delaunay  # only the indexed modes need it (~0.3 s to import)
+
+    colors = np.asarray(colors, dtype=np.float64)
+    space = colors @ _perceptual_map()
+    tri = Delaunay(space)
+    simplices = tri.simplices.astype(np.int64)
+    neighbors = tri.neighbors.astype(np.int64)
+    lum = colors @ np.array([0.2126, 0.7152, 0.0722])
+    order = np.argsort(lum[simplices], axis=1, kind="stable")
+    simplices = np.take_along_axis(simplices, order, axis=1)
+    neighbors = np.take_along_axis(neighbors, order, axis=1)
+    v = colors[simplices]  # (s, 4, 3)
+    edges = np.transpose(v[:, 1:] - v[:, :1], (0, 2, 1))  # columns v1-v0, v2-v0, v3-v0
+    keep = np.abs(np.linalg.det(edges)) > 1e-6
+    inverse = np.zeros_like(edges)
+    inverse[keep] = np.linalg.inv(edges[keep])
+    centres = np.stack(np.meshgrid(*[np.arange(32) * 8.0 + 3.5] * 3, indexing="ij"), axis=-1)
+    centres = centres.reshape(-1, 3)
+    start = tri.find_simplex(centres @ _perceptual_map())
+    outside = start < 0
+    if outside.any():  # outside the palette's hull (16 colours): start at the nearest face
+        hull = np.flatnonzero((neighbors < 0).any(axis=1) & keep)
+        middle = v[hull].mean(axis=1)
+        near = np.argmin(((centres[outside, None] - middle[None]) ** 2).sum(-1), axis=1)
+        start[outside] = hull[near]
+    return Tetrahedra(
+        colors=np.ascontiguousarray(colors), codes=np.ascontiguousarray(codes, dtype=np.uint32),
+        simplices=np.ascontiguousarray(simplices), neighbors=np.ascontiguousarray(neighbors),
+        inverse=np.ascontiguousarray(inverse),
+        start=np.ascontiguousarray(start.reshape(32, 32, 32).astype(np.int64)),
+    )
+
+
+@lru_cache(maxsize=2)
+def tetrahedra(mode: str) -> Tetrahedra:
+    """The tetrahedra of the ``256`` palette (the 6x6x6 cube and the 24 greys: the 16 system
+    colours vary with the theme) or of the ``16`` palette, built once per process."""
+    if mode == "256":
+        return _tetrahedra(PALETTE_256[16:], np.arange(16, 256))
+    if mode == "16":
+        return _tetrahedra(PALETTE_16, np.arange(16))
+    raise ValueError(f"no palette tetrahedra for mode {mode!r}")
 
 
 @njit(cache=True, nogil=True)
-def _pick(table, v, t):
-    """Ladder step below or above v, chosen by dither threshold t (t=0.5: the nearest)."""
-    lo = int(table[v, 0])
-    return lo + 1 if table[v, 1] > t else lo
+def _mix_without(wt, k, s, colors, simplices, c0, c1, c2):
+    """How far (8-bit units, worst channel) the mix misses c once entry k is dropped."""
+    rest = 1.0 - wt[k]
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    for j in range(4):
+        if j != k and wt[j] > 0.0:
+            v = simplices[s, j]
+            m0 += wt[j] * colors[v, 0]
+            m1 += wt[j] * colors[v, 1]
+            m2 += wt[j] * colors[v, 2]
+    return max(abs(m0 / rest - c0), abs(m1 / rest - c1), abs(m2 / rest - c2))
 
 
 @njit(cache=True, nogil=True)
-def _xterm256_kernel(rgb, thresholds, cube, cube_table, grey_values, grey_table, grey_index, out):
+def _drop_light(wt, s, c0, c1, c2, colors, simplices, slack, neighbour):
+    """Zero light weights (renormalising) while the mix stays within slack of c; only entries
+    within ``neighbour`` of one kept go (a grey next to a grey, not the colour's one tint)."""
+    for _round in range(3):
+        k = -1
+        for j in range(4):
+            if wt[j] <= 0.0 or wt[j] >= 1.0 or (k >= 0 and wt[j] >= wt[k]):
+                continue
+            vj = simplices[s, j]
+            near = 1e30
+            for i in range(4):
+                if i != j and wt[i] > 0.0:
+                    v = simplices[s, i]
+                    near = min(near, max(abs(colors[v, 0] - colors[vj, 0]),
+                                         abs(colors[v, 1] - colors[vj, 1]),
+                                         abs(colors[v, 2] - colors[vj, 2])))
+            if near <= neighbour and _mix_without(wt, j, s, colors, simplices,
+                                                  c0, c1, c2) <= slack:
+                k = j
+        if k < 0:
+            return
+        rest = 1.0 - wt[k]
+        wt[k] = 0.0
+        for j in range(4):
+            wt[j] /= rest
+
+
+@njit(cache=True, nogil=True)
+def _tetra_kernel(rgb, thresholds, colors, codes, simplices, neighbors, inverse, start, slack,
+                  neighbour, out):
+    """Ordered dither between the four palette entries around each pixel's colour.
+
+    Walks from the tetrahedron the 32^3 table names to the one holding the colour (a step or
+    two), takes the colour's barycentric weights there, and picks the entry whose share of the
+    cumulative weights (darkest first) holds the pixel's threshold: over the threshold matrix
+    each entry appears in proportion to its weight, so the mean is the colour itself.
+    A colour outside the palette's hull gets its weights clamped (the nearest mix there is).
+
+    Then the lightest-weighted entries are dropped while the mix of the rest stays within
+    ``slack`` (8-bit units, every channel) of the colour: each extra colour in a dither breaks
+    the encoder's two-colour runs, and a 6% share of a grey 10 levels away is not worth a
+    segment in every few cells.
+    """
     h, w, _ = rgb.shape
+    wt = np.empty(4)
     for y in range(h):
         for x in range(w):
+            c0 = float(rgb[y, x, 0])
+            c1 = float(rgb[y, x, 1])
+            c2 = float(rgb[y, x, 2])
+            s = start[rgb[y, x, 0] >> 3, rgb[y, x, 1] >> 3, rgb[y, x, 2] >> 3]
+            for _step in range(64):
+                v0 = simplices[s, 0]
+                d0 = c0 - colors[v0, 0]
+                d1 = c1 - colors[v0, 1]
+                d2 = c2 - colors[v0, 2]
+                total = 0.0
+                for k in range(3):
+                    wk = inverse[s, k, 0] * d0 + inverse[s, k, 1] * d1 + inverse[s, k, 2] * d2
+                    wt[k + 1] = wk
+                    total += wk
+                wt[0] = 1.0 - total
+                worst = 0
+                for k in range(1, 4):
+                    if wt[k] < wt[worst]:
+                        worst = k
+                if wt[worst] >= -1e-9:
+                    break
+                n = neighbors[s, worst]
+                if n < 0:  # outside the hull: clamp
+                    total = 0.0
+                    for k in range(4):
+                        wt[k] = max(wt[k], 0.0)
+                        total += wt[k]
+                    for k in range(4):
+                        wt[k] /= total
+                    break
+                s = n
+            _drop_light(wt, s, c0, c1, c2, colors, simplices, slack, neighbour)
             t = thresholds[y & 7, x & 7]
-            r = int(rgb[y, x, 0])
-            g = int(rgb[y, x, 1])
-            b = int(rgb[y, x, 2])
-            # Which subset represents this colour better, the cube or the grey line? Decided on
-            # the undithered colour so that a flat area never mixes the two.
-            cr = cube[_pick(cube_table, r, 0.5)]
-            cg = cube[_pick(cube_table, g, 0.5)]
-            cb = cube[_pick(cube_table, b, 0.5)]
-            err_cube = (r - cr) ** 2 + (g - cg) ** 2 + (b - cb) ** 2
-            s = r + g + b
-            gv = grey_values[_pick(grey_table, s, 0.5)]
-            err_grey = (r - gv) ** 2 + (g - gv) ** 2 + (b - gv) ** 2
-            if err_grey < err_cube:
-                out[y, x] = grey_index[_pick(grey_table, s, t)]
-            else:
-                ri = _pick(cube_table, r, t)
-                gi = _pick(cube_table, g, t)
-                bi = _pick(cube_table, b, t)
-                out[y, x] = 16 + 36 * ri + 6 * gi + bi
-
-
-@njit(cache=True, nogil=True)
-def _pair_lut_kernel(palette, noise_weight, lut):
-    """For each 8x8x8 RGB cell, the two palette colours whose ordered mix best matches it.
-
-    Cost of mixing a and b in ratio r: |v - mix|^2 + noise_weight * r(1-r)|b-a|^2 (the second
-    term is the variance of the dithered pixels, so far-apart pairs are avoided).
-    """
-    n = palette.shape[0]
-    for i in range(32):
-        for j in range(32):
-            for k in range(32):
-                v0 = i * 8.0 + 4.0
-                v1 = j * 8.0 + 4.0
-                v2 = k * 8.0 + 4.0
-                best = 1e30
-                ba = 0
-                bb = 0
-                for a in range(n):
-                    a0 = float(palette[a, 0])
-                    a1 = float(palette[a, 1])
-                    a2 = float(palette[a, 2])
-                    for b in range(a, n):
-                        d0 = palette[b, 0] - a0
-                        d1 = palette[b, 1] - a1
-                        d2 = palette[b, 2] - a2
-                        dd = d0 * d0 + d1 * d1 + d2 * d2
-                        r = 0.0
-                        if dd > 0.0:
-                            r = ((v0 - a0) * d0 + (v1 - a1) * d1 + (v2 - a2) * d2) / dd
-                            r = min(max(r, 0.0), 1.0)
-                        e0 = a0 + r * d0 - v0
-                        e1 = a1 + r * d1 - v1
-                        e2 = a2 + r * d2 - v2
-                        cost = e0 * e0 + e1 * e1 + e2 * e2 + noise_weight * r * (1.0 - r) * dd
-                        if cost < best:
-                            best = cost
-                            ba = a
-                            bb = b
-                lut[i, j, k, 0] = ba
-                lut[i, j, k, 1] = bb
-
-
-@lru_cache(maxsize=1)
-def pair_lut_16() -> np.ndarray:
-    """(32, 32, 32, 2) uint8 table of dithering pairs for the 16-colour palette (built once)."""
-    lut = np.zeros((32, 32, 32, 2), dtype=np.uint8)
-    _pair_lut_kernel(PALETTE_16.astype(np.float64), 0.1, lut)
-    return lut
-
-
-@njit(cache=True, nogil=True)
-def _xterm16_kernel(rgb, thresholds, palette, lut, out):
-    h, w, _ = rgb.shape
-    for y in range(h):
-        for x in range(w):
-            v0 = float(rgb[y, x, 0])
-            v1 = float(rgb[y, x, 1])
-            v2 = float(rgb[y, x, 2])
-            a = lut[rgb[y, x, 0] >> 3, rgb[y, x, 1] >> 3, rgb[y, x, 2] >> 3, 0]
-            b = lut[rgb[y, x, 0] >> 3, rgb[y, x, 1] >> 3, rgb[y, x, 2] >> 3, 1]
-            code = a
-            if a != b:
-                d0 = palette[b, 0] - palette[a, 0]
-                d1 = palette[b, 1] - palette[a, 1]
-                d2 = palette[b, 2] - palette[a, 2]
-                dd = d0 * d0 + d1 * d1 + d2 * d2
-                r = (
-                    (v0 - palette[a, 0]) * d0
-                    + (v1 - palette[a, 1]) * d1
-                    + (v2 - palette[a, 2]) * d2
-                ) / dd
-                if r > thresholds[y & 7, x & 7]:
-                    code = b
-            out[y, x] = code
+            pick = 3
+            acc = 0.0
+            for k in range(4):
+                acc += wt[k]
+                if t < acc:
+                    pick = k
+                    break
+            out[y, x] = codes[simplices[s, pick]]
 
 
 @njit(cache=True, nogil=True)
@@ -270,12 +332,10 @@ def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True) ->
         if not 4 <= bits <= 8:
             raise ValueError(f"bits must be in 4..8, got {bits}")
         _truecolor_kernel(rgb8, int(bits), thresholds, out)
-    elif mode == "256":
-        _xterm256_kernel(
-            rgb8, thresholds, CUBE_LEVELS, CUBE_TABLE, GREY_VALUES, GREY_TABLE, GREY_INDEX, out
-        )
-    elif mode == "16":
-        _xterm16_kernel(rgb8, thresholds, PALETTE_16.astype(np.float64), pair_lut_16(), out)
+    elif mode in ("256", "16"):
+        t = tetrahedra(mode)
+        _tetra_kernel(rgb8, thresholds, t.colors, t.codes, t.simplices, t.neighbors, t.inverse,
+                      t.start, SLACK, NEIGHBOUR, out)
     elif mode == "mono":
         _mono_kernel(rgb8, MONO_LEVELS, thresholds, out)
     else:

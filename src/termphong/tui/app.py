@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 from pyglm import glm
-from rich.color import ColorSystem
 from textual import on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
@@ -27,6 +26,7 @@ from termphong.image import save_image
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel
+from termphong.terminal.colors import ColorMode
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.view import (
@@ -51,8 +51,6 @@ DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twi
 COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
-_COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
-                  "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
 
 # ------------------------------------------------------------------------------------------
@@ -211,7 +209,7 @@ class TermphongApp(App[int]):
         # Textual downgrades every style to its console's colour system, per colour and slowly:
         # make it the view's mode, so the view's already-quantised colours pass untouched.
         # (TEXTUAL_COLOR_SYSTEM is read when textual is imported, usually too early to set.)
-        self.console._color_system = _COLOR_SYSTEMS[color_mode]
+        self.console._color_system = ColorMode(color_mode).system
         self.scene = scene
         self.models = models if models is not None else list(discover()[0].values())
         if not self.models:

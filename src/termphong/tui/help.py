@@ -2,12 +2,29 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
+
 from rich.table import Table
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Label, Static
+
+from termphong.terminal.link import is_ssh
+
+SSH_COLOUR_HINT = (
+    "256 colours over SSH: OpenSSH does not forward COLORTERM. If your terminal draws 24-bit "
+    "colour, forward it: on the client `SendEnv COLORTERM` in ~/.ssh/config and on the server "
+    "`AcceptEnv COLORTERM` in sshd_config; or, with OpenSSH 7.8+, only on the client: "
+    "`SetEnv COLORTERM=truecolor`. Or start termphong with --colors truecolor."
+)
+
+
+def colour_hint(mode: str, env: Mapping[str, str]) -> str | None:
+    """How to get more colours, when there is a known way: 256 colours in an SSH session."""
+    return SSH_COLOUR_HINT if mode == "256" and is_ssh(env) else None
 
 
 class HelpScreen(ModalScreen[None]):
@@ -28,6 +45,9 @@ class HelpScreen(ModalScreen[None]):
         with VerticalScroll(id="help"):
             yield Label("termphong: keys and mouse", classes="title")
             yield Static(table)
+            hint = colour_hint(getattr(self.app, "color_mode", ""), os.environ)
+            if hint:
+                yield Static(hint, id="colour-hint", markup=False)
             yield Label("escape, q or ? closes this", classes="hint")
 
     def action_dismiss(self) -> None:

@@ -73,7 +73,8 @@ def _metered_driver(meter: LinkMeter) -> type:
 
 def run_viewer(args: Any) -> int:
     """Run the viewer for an argparse Namespace (see cli.py); returns the exit status."""
-    from termphong.terminal.colors import DUMB, detect_color_mode
+    from termphong.terminal.colors import DUMB, decided_without_asking, detect_color_mode
+    from termphong.terminal.probe import probe_terminal
 
     opt = vars(args)
     try:
@@ -83,8 +84,11 @@ def run_viewer(args: Any) -> int:
         fps, fps_reason = default_fps(os.environ, opt.get("fps"))
         if not 0 < fps <= 1000:
             raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps:g}")
-        mode, reason = detect_color_mode(os.environ, opt.get("colors") or "auto",
-                                         sys.stdout.isatty())
+        requested, is_tty = opt.get("colors") or "auto", sys.stdout.isatty()
+        report = None
+        if decided_without_asking(os.environ, requested, is_tty) is None and sys.stdin.isatty():
+            report = probe_terminal(sys.stdin.fileno(), sys.stdout.fileno(), os.environ)
+        mode, reason = detect_color_mode(os.environ, requested, is_tty, report)
         bits = default_quality(os.environ, mode, opt.get("quality"))
     except (SceneError, ValueError) as exc:
         return _error(str(exc))
