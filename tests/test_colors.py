@@ -2,7 +2,13 @@
 
 import pytest
 
-from termphong.terminal.colors import detect_color_mode
+from termphong.terminal.colors import (
+    VIEW_MODES,
+    ColorMode,
+    decided_without_asking,
+    detect_color_mode,
+)
+from termphong.terminal.probe import TerminalReport
 
 TABLE = [
     # (env, requested, is_tty, mode, reason)
@@ -123,3 +129,50 @@ def test_unknown_request_is_rejected():
 
 def test_reasons_fit_a_status_bar():
     assert max(len(detect_color_mode(env, req, tty)[1]) for env, req, tty, *_ in TABLE) <= 45
+
+
+YES = TerminalReport(truecolor=True, why="the terminal says so", answered=True)
+NO = TerminalReport(truecolor=False, why="the terminal maps 24-bit colour", answered=True)
+TMUX_YES = TerminalReport(truecolor=True, why="tmux says so", answered=True)
+
+
+@pytest.mark.parametrize(
+    ("env", "requested", "report", "mode", "reason"),
+    [
+        # OpenSSH: TERM arrives, COLORTERM does not; the terminal's answer decides.
+        ({"TERM": "xterm-256color"}, "auto", YES, "truecolor", "truecolor: the terminal says so"),
+        ({"TERM": "xterm"}, "auto", YES, "truecolor", "truecolor: the terminal says so"),
+        ({"TERM": "tmux-256color", "TMUX": "/tmp/t,1,0"}, "auto", TMUX_YES, "truecolor",
+         "truecolor: tmux says so"),
+        # no answer, or a "no": today's rules
+        ({"TERM": "xterm-256color"}, "auto", TerminalReport(), "256",
+         "256 colours: COLORTERM not set"),
+        ({"TERM": "xterm-256color"}, "auto", NO, "256", "256 colours: COLORTERM not set"),
+        ({"TERM": "xterm"}, "auto", NO, "16", "16 colours: TERM=xterm"),
+        # the environment and --colors still win when they say so
+        ({"TERM": "xterm-256color"}, "256", YES, "256", "256 colours: --colors 256"),
+        ({"TERM": "xterm-256color", "NO_COLOR": "1"}, "auto", YES, "mono",
+         "no colour: NO_COLOR is set"),
+        ({"COLORTERM": "truecolor"}, "auto", NO, "truecolor", "truecolor: COLORTERM=truecolor"),
+        ({"TERM": "dumb"}, "auto", YES, "dumb", "not a terminal: TERM=dumb"),
+    ],
+)
+def test_the_terminals_answer(env, requested, report, mode, reason):
+    assert detect_color_mode(env, requested, True, report) == (mode, reason)
+
+
+def test_probe_only_when_the_environment_does_not_decide():
+    assert decided_without_asking({"TERM": "xterm-256color"}) is None
+    assert decided_without_asking({"TERM": "xterm"}) is None
+    for env, requested in [({"COLORTERM": "truecolor"}, "auto"), ({"TERM": "x"}, "16"),
+                           ({"NO_COLOR": "1"}, "auto"), ({"TERM": "xterm-direct"}, "auto"),
+                           ({"TEXTUAL_COLOR_SYSTEM": "256"}, "auto"), ({"TERM": "dumb"}, "auto")]:
+        assert decided_without_asking(env, requested) is not None
+
+
+def test_color_mode_is_one_table():
+    assert [m.value for m in ColorMode] == list(VIEW_MODES)
+    assert ColorMode("256") == "256" and ColorMode.C256.palette_size == 240
+    assert ColorMode.TRUECOLOR.ssh_budget == 1_000_000.0
+    assert {m.system_name for m in ColorMode} == {"truecolor", "256", "standard"}
+    assert not ColorMode.TRUECOLOR.dithered and ColorMode.C16.dithered

@@ -41,8 +41,10 @@ def _bayer(n: int) -> np.ndarray:
     return m
 
 
-#: Dither thresholds in (0, 1), indexed [y & 7, x & 7]; their mean is exactly 0.5.
-BAYER8 = np.ascontiguousarray((_bayer(8) + 0.5) / 64.0)
+#: Dither thresholds in (0, 1), indexed [y & 7, x & 7]; their mean is exactly 0.5. Transposed,
+#: so that the matrix's weaker balance (up to a third of a palette step between 2-pixel bands)
+#: lies across rows: no vertical stripes.
+BAYER8 = np.ascontiguousarray((_bayer(8).T + 0.5) / 64.0)
 
 #: Standard xterm values for the 16 system colours (terminal themes may differ).
 PALETTE_16 = np.array(

@@ -1,0 +1,60 @@
+"""The start-up probe: replies parsed, and a terminal that answers nothing costs one timeout."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+from termphong.terminal.colors import detect_color_mode
+from termphong.terminal.probe import QUERIES, exchange, parse_replies, probe_terminal
+
+XTERM = (b"\x1bP1$r0;38:2::1:2:3m\x1b\\\x1bP0+r524742\x1b\\\x1bP0+r5463\x1b\\"
+         b"\x1b[?64;1;2;6;9;15;16;17;18;21;22;28c")
+
+
+def test_xterms_reply_means_truecolor():
+    report = parse_replies(XTERM)
+    assert report.truecolor is True and report.why == "the terminal says so"
+    assert report.answered and not report.sixel and report.attributes[0] == 64
+
+
+def test_a_palette_answer_and_the_other_replies():
+    report = parse_replies(b"\x1bP1$r0;38;5;16m\x1b\\\x1b_Gi=31;OK\x1b\\\x1b[6;14;7t"
+                           b"\x1b[?62;4c")
+    assert report.truecolor is False
+    assert report.kitty_graphics is True and report.cell_pixels == (7, 14) and report.sixel
+    assert parse_replies(b"\x1bP1+r524742=\x1b\\\x1b[?1;2c").truecolor is True  # XTGETTCAP RGB
+    assert parse_replies(b"\x1b[?6c") == parse_replies(b"\x1b[?6c")
+    assert parse_replies(b"").truecolor is None and not parse_replies(b"").answered
+
+
+def test_a_pty_that_answers_nothing_falls_back_after_the_timeout():
+    master, slave = os.openpty()
+    try:
+        report = probe_terminal(slave, slave, {"TERM": "xterm-256color"}, timeout=0.1)
+        assert os.read(master, 4096) == QUERIES.encode()  # everything asked in one write
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert not report.answered and report.truecolor is None
+    assert detect_color_mode({"TERM": "xterm-256color"}, "auto", True, report)[0] == "256"
+
+
+def test_a_terminal_that_answers_ends_the_wait_at_its_da1_reply():
+    master, slave = os.openpty()
+
+    def terminal() -> None:
+        asked = b""
+        while not asked.endswith(b"\x1b[c"):
+            asked += os.read(master, 4096)
+        os.write(master, XTERM)
+
+    thread = threading.Thread(target=terminal, daemon=True)
+    thread.start()
+    try:
+        data = exchange(slave, slave, timeout=30.0)  # returns at the DA1 reply, not at 30 s
+    finally:
+        thread.join(5)
+        os.close(master)
+        os.close(slave)
+    assert parse_replies(data).truecolor is True
