@@ -176,3 +176,28 @@ def test_color_mode_is_one_table():
     assert ColorMode.TRUECOLOR.ssh_budget == 1_000_000.0
     assert {m.system_name for m in ColorMode} == {"truecolor", "256", "standard"}
     assert not ColorMode.TRUECOLOR.dithered and ColorMode.C16.dithered
+
+
+def test_help_says_how_to_forward_colorterm_over_ssh(monkeypatch):
+    import asyncio
+
+    import termphong
+    from termphong.tui.app import TermphongApp
+    from termphong.tui.help import colour_hint
+
+    ssh = {"SSH_CONNECTION": "127.0.0.1 5 127.0.0.1 22"}
+    assert "SendEnv COLORTERM" in colour_hint("256", ssh)
+    assert "SetEnv COLORTERM=truecolor" in colour_hint("256", ssh)
+    assert colour_hint("256", {}) is None and colour_hint("truecolor", ssh) is None
+
+    monkeypatch.setenv("SSH_CONNECTION", ssh["SSH_CONNECTION"])
+    scene = termphong.load_scene(termphong.__file__.rsplit("/", 1)[0] + "/scenes/seed.toml")
+
+    async def run() -> str:
+        app = TermphongApp(scene, color_mode="256", paused=True)
+        async with app.run_test(size=(100, 40)) as pilot:
+            await pilot.press("question_mark")
+            await pilot.pause()
+            return str(app.screen.query_one("#colour-hint").render())
+
+    assert "AcceptEnv COLORTERM" in asyncio.run(run())

@@ -29,7 +29,9 @@ spinning at 120x40 cells, bytes of the changed rows per frame, times 30 fps)::
     truecolor 5 bits dithered  ~17  KB/frame   ~507 KB/s
     truecolor 4 bits dithered  ~9.7 KB/frame   ~290 KB/s
     truecolor 5 bits plain     ~4.5 KB/frame   ~136 KB/s   (dither=False)
-    256 colours (dithered)     ~4.3 KB/frame   ~129 KB/s
+    256 colours (dithered)     ~6.4 KB/frame   ~193 KB/s   (mean-keeping tetrahedral dither;
+                                                           a nearest-match dither that lost
+                                                           the colours sent ~4.5 KB)
 
 8 bits already meets the SSH goals (1 MB/s truecolor, 300 KB/s in 256 colours) with a wide
 margin, and ordered dithering at 5-6 bits *costs* bytes (each dithered pixel is a new colour
