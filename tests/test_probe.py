@@ -58,3 +58,35 @@ def test_a_terminal_that_answers_ends_the_wait_at_its_da1_reply():
         os.close(master)
         os.close(slave)
     assert parse_replies(data).truecolor is True
+
+
+def test_in_tmux_tmux_is_asked(tmp_path):
+    """Inside tmux the answer comes from tmux's own settings, not from the terminal behind it."""
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    import pytest
+
+    if not shutil.which("tmux"):
+        pytest.skip("tmux is not installed")
+    sock = str(tmp_path / "tmux.sock")
+    out = tmp_path / "out.txt"
+    code = ("import os; from termphong.terminal.probe import probe_terminal; "
+            f"open({str(out)!r}, 'w').write(probe_terminal(0, 1, os.environ).why)")
+    base = ["tmux", "-S", sock, "-f", "/dev/null"]
+    env = dict(os.environ)
+    env.pop("TMUX", None)
+    subprocess.run([*base, "new-session", "-d", "-x", "80", "-y", "24", "sleep 60"], check=True,
+                   env=env)
+    try:
+        subprocess.run([*base, "set", "-g", "terminal-features", "*:RGB"], check=True, env=env)
+        subprocess.run([*base, "new-window", f"{sys.executable} -c {code!r}"], check=True,
+                       env=env)
+        deadline = time.monotonic() + 20
+        while not (out.exists() and out.read_text()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert out.read_text() == "tmux says so"
+    finally:
+        subprocess.run([*base, "kill-server"], env=env)
