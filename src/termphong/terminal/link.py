@@ -29,7 +29,9 @@ spinning at 120x40 cells, bytes of the changed rows per frame, times 30 fps)::
     truecolor 5 bits dithered  ~17  KB/frame   ~507 KB/s
     truecolor 4 bits dithered  ~9.7 KB/frame   ~290 KB/s
     truecolor 5 bits plain     ~4.5 KB/frame   ~136 KB/s   (dither=False)
-    256 colours (dithered)     ~4.3 KB/frame   ~129 KB/s
+    256 colours (dithered)     ~6.4 KB/frame   ~193 KB/s   (mean-keeping tetrahedral dither;
+                                                           a nearest-match dither that lost
+                                                           the colours sent ~4.5 KB)
 
 8 bits already meets the SSH goals (1 MB/s truecolor, 300 KB/s in 256 colours) with a wide
 margin, and ordered dithering at 5-6 bits *costs* bytes (each dithered pixel is a new colour
@@ -44,12 +46,14 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol, TextIO
 
+from .colors import ColorMode
+
 SSH_VARIABLES = ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT")
 LOCAL_FPS = 60.0
 SSH_FPS = 30.0
 DEFAULT_QUALITY = 8
-#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults.
-SSH_BUDGET = {"truecolor": 1_000_000.0, "256": 300_000.0, "16": 300_000.0, "mono": 300_000.0}
+#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults (ColorMode holds them).
+SSH_BUDGET = {m.value: m.ssh_budget for m in ColorMode}
 #: A write that took longer than this (seconds) waited for the link, not for memory.
 BLOCKED = 0.004
 
@@ -92,7 +96,7 @@ def default_quality(env: Mapping[str, str], mode: str, requested: int | None) ->
 def default_budget(env: Mapping[str, str], mode: str) -> float | None:
     """Average output cap in bytes/s: None locally; over SSH 1 MB/s in truecolor, 300 KB/s
     in the indexed modes (the issue's goals; the seed scene needs a quarter of that)."""
-    return SSH_BUDGET.get(mode, SSH_BUDGET["256"]) if is_ssh(env) else None
+    return ColorMode(mode).ssh_budget if is_ssh(env) else None
 
 
 def should_send(changed_rows: Sequence[int], forced: bool = False) -> bool:

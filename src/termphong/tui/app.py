@@ -14,7 +14,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from rich.color import ColorSystem
 from rich.console import Console
 from textual import on, work
 from textual.app import App, ComposeResult
@@ -29,6 +28,7 @@ from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel, expect_model
+from termphong.terminal.colors import ColorMode
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
@@ -50,8 +50,6 @@ COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 TURNTABLE_FPS = 30.0  # the turntable GIF's frame rate (render's default --fps)
-_COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
-                  "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
 
 def _use_color_system(console: Console, mode: str) -> None:
@@ -62,7 +60,7 @@ def _use_color_system(console: Console, mode: str) -> None:
     way to do it: Rich's `Console.color_system` is read-only, and Textual builds its console
     from TEXTUAL_COLOR_SYSTEM, read when textual is imported (usually too early to set).
     """
-    console._color_system = _COLOR_SYSTEMS[mode]  # noqa: SLF001
+    console._color_system = ColorMode(mode).system  # noqa: SLF001
 
 
 # ------------------------------------------------------------------------------------------
