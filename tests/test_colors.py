@@ -184,6 +184,7 @@ def test_help_says_how_to_forward_colorterm_over_ssh(monkeypatch):
     import termphong
     from termphong.tui.app import TermphongApp
     from termphong.tui.help import colour_hint
+    from termphong.tui.options import ViewerOptions
 
     ssh = {"SSH_CONNECTION": "127.0.0.1 5 127.0.0.1 22"}
     assert "SendEnv COLORTERM" in colour_hint("256", ssh)
@@ -191,10 +192,10 @@ def test_help_says_how_to_forward_colorterm_over_ssh(monkeypatch):
     assert colour_hint("256", {}) is None and colour_hint("truecolor", ssh) is None
 
     monkeypatch.setenv("SSH_CONNECTION", ssh["SSH_CONNECTION"])
-    scene = termphong.load_scene(termphong.__file__.rsplit("/", 1)[0] + "/scenes/seed.toml")
+    scene = termphong.load_scene("seed")
 
     async def run() -> str:
-        app = TermphongApp(scene, color_mode="256", paused=True)
+        app = TermphongApp(scene, ViewerOptions(color_mode="256", paused=True))
         async with app.run_test(size=(100, 40)) as pilot:
             await pilot.press("question_mark")
             await pilot.pause()

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,7 +9,7 @@ import termphong
 from termphong.terminal.encode import HalfBlockEncoder, bytes_written
 from termphong.terminal.quantize import PALETTE_256, decode, quantize, tetrahedra
 
-SCENES = Path(termphong.__file__).parent / "scenes"
+SCENES = termphong.scene.scenes_dir()
 COLS, ROWS = 120, 40  # cells; half-block pixels are COLS x 2*ROWS
 
 

@@ -22,7 +22,7 @@ from sshbox import SSHServer, ssh_server_fixture
 from termphong.scene import save_scene
 from xvfb import XDisplay, xdisplay_fixture
 
-SEED = Path(termphong.__file__).parent / "scenes" / "seed.toml"
+SEED = termphong.scene.scenes_dir() / "seed.toml"
 CELL = (7, 14)  # xterm -fn 7x14: cell width, height in screen pixels
 COLS, ROWS = 120, 40
 CHROME_ROWS = 2  # status bar and footer
