@@ -163,6 +163,26 @@ def _progress(done: int, total: int, width: int = 20) -> None:
     print(f"\rframe {done}/{total} [{bar:.<{width}}]", end="", file=sys.stderr, flush=True)
 
 
+def _cleanly_on_signals(command):
+    """Run `command` so a terminating signal (SIGTERM, SIGHUP, ...) unwinds it like Ctrl-C:
+    the atomic writes under way delete their temporary files; exit status 128 + the signal."""
+    import functools
+
+    @functools.wraps(command)
+    def run(argv: list[str]) -> int:
+        from termphong.signals import Terminated, raising
+
+        try:
+            with raising():
+                return command(argv)
+        except Terminated as exc:
+            print(f"termphong: {exc}; no partial file left", file=sys.stderr)
+            return exc.exit_status
+
+    return run
+
+
+@_cleanly_on_signals
 def cmd_render(argv: list[str]) -> int:
     args = _render_parser().parse_args(argv)
     from termphong.image import ANIMATION_FORMATS, MAX_ANIMATION_BYTES

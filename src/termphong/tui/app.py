@@ -7,9 +7,15 @@ How it runs (colour mode, fps cap, export folder, ...) comes in one `ViewerOptio
 
 from __future__ import annotations
 
+import asyncio
 import copy
 import dataclasses
+import os
+import signal
+import threading
 import time
+from collections.abc import Callable, Collection, Iterator
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -26,13 +32,16 @@ from textual.worker import WorkerCancelled, get_current_worker
 
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
+from termphong.meshes import MeshError, load_file
 from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel, expect_model
+from termphong.signals import TERMINATING
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
+from termphong.tui.recovery import RecoverScreen, Recovery
 from termphong.tui.view import (
     LINK_POLL,
     Clock,
@@ -50,6 +59,11 @@ COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 TURNTABLE_FPS = 30.0  # the turntable GIF's frame rate (render's default --fps)
+SIGNAL_GRACE = 10.0  # seconds a signalled viewer has to exit before it is ended by force
+# What Textual's driver sends on exit, for the forced end: kitty keys, mouse, focus and paste
+# reports off, the main screen back, the cursor shown.
+RESTORE_TERMINAL = ("\x1b[<u\x1b[?1000l\x1b[?1002l\x1b[?1003l\x1b[?1015l\x1b[?1006l"
+                    "\x1b[?1004l\x1b[?2004l\x1b[?1049l\x1b[?25h")
 _COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
                   "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
 
@@ -84,21 +98,69 @@ def save_target(scene: Scene, fallback: Path) -> Path:
     return path
 
 
-def _free(path: Path) -> Path:
-    """`path`, or `stem-2.toml`, `stem-3.toml`, ... if it is taken."""
+def _free(path: Path, taken: Collection[Path] = ()) -> Path:
+    """`path`, or `stem-2.toml`, `stem-3.toml`, ... if it exists or is in `taken`."""
     n = 2
     candidate = path
-    while candidate.exists():
+    while candidate.exists() or candidate in taken:
         candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
         n += 1
     return candidate
 
 
-def export_names(folder: Path, size: tuple[int, int], now: datetime | None = None
-                 ) -> tuple[Path, Path]:
+def export_names(folder: Path, size: tuple[int, int], now: datetime | None = None,
+                 taken: Collection[Path] = ()) -> tuple[Path, Path]:
     stamp = (now or datetime.now()).strftime("termphong-%Y%m%d-%H%M%S")
-    view = _free(folder / f"{stamp}.png")
-    return view, _free(folder / f"{view.stem}-{size[0]}x{size[1]}.png")
+    view = _free(folder / f"{stamp}.png", taken)
+    return view, _free(folder / f"{view.stem}-{size[0]}x{size[1]}.png", taken)
+
+
+_claimed: set[Path] = set()  # names of exports being written: taken, though not on disk yet
+_claim_lock = threading.Lock()
+
+
+@contextmanager
+def claimed(pick: Callable[[Collection[Path]], tuple[Path, ...]]) -> Iterator[tuple[Path, ...]]:
+    """The names `pick(taken)` chooses, kept from every other export until the block ends.
+
+    Exports run in threads, and a name is only on disk once its file is written: five quick
+    presses of `e` would otherwise all pick the one name that was free when they started.
+    """
+    with _claim_lock:
+        paths = pick(set(_claimed))
+        _claimed.update(paths)
+    try:
+        yield paths
+    finally:
+        with _claim_lock:
+            _claimed.difference_update(paths)
+
+
+def mesh_problem(scene: Scene) -> str | None:
+    """Why a mesh file of `scene` cannot be drawn now ("path: reason"), or None.
+
+    The loader checked each file, but a file can be edited or removed while the viewer runs:
+    that is no shader's fault, and trying other shaders on it would never end.
+    """
+    for obj in scene.objects:
+        if obj.mesh_path is not None:
+            try:
+                load_file(obj.mesh_path, obj.smooth)
+            except MeshError as exc:
+                return str(exc)
+    return None
+
+
+def _tty_attrs(fd: int | None) -> list[Any] | None:
+    """The terminal's settings as they were, for a forced end to put back (None: no tty)."""
+    if fd is None:
+        return None
+    import termios
+
+    try:
+        return termios.tcgetattr(fd)
+    except (termios.error, OSError):
+        return None
 
 
 # ------------------------------------------------------------------------------------------
@@ -163,10 +225,15 @@ class TermphongApp(App[int]):
         ("mouse wheel", f"Zoom (field of view {FOV_RANGE[0]:g}-{FOV_RANGE[1]:g} degrees)"),
     ]
 
-    def __init__(self, scene: Scene, options: ViewerOptions | None = None,
-                 **kwargs: Any) -> None:
-        """`kwargs` go to Textual's App (run.py passes its metered `driver_class`)."""
+    def __init__(self, scene: Scene, options: ViewerOptions | None = None, *,
+                 recovery: Recovery | None = None, **kwargs: Any) -> None:
+        """`recovery`: where unsaved edits go when a signal ends the session, and what the
+        start offers to restore (None: neither). `kwargs` go to Textual's App (run.py passes
+        its metered `driver_class`)."""
         super().__init__(**kwargs)
+        self.recovery = recovery
+        self.ended_by: int | None = None  # the signal that ended the session
+        self.exit_note = ""  # what run.py prints once the terminal is restored
         options = options or ViewerOptions()
         self.options = options
         _use_color_system(self.console, options.color_mode)
@@ -203,6 +270,8 @@ class TermphongApp(App[int]):
         self._initial_camera = copy.deepcopy(scene.camera)
         self._show_panel = options.show_panel
         self._tty_fd = options.tty_fd
+        self._tty_attrs = _tty_attrs(options.tty_fd)  # before the driver makes it raw
+        self._failing: set[str] = set()  # shaders that failed since the last frame drawn
         self.status = Static(id="status")
         self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
                                fps=options.fps,
@@ -238,6 +307,8 @@ class TermphongApp(App[int]):
         if self.exit_after is not None:
             self.set_timer(self.exit_after, self._stop)
         self._warm_kernels()
+        if self.recovery is not None and self.recovery.exists():
+            self.push_screen(RecoverScreen(self.recovery.describe()), self._recover)
 
     @work(thread=True, exclusive=True, group="warm")
     def _warm_kernels(self) -> None:
@@ -328,19 +399,28 @@ class TermphongApp(App[int]):
 
     @on(ShadedView.Failed)
     def _shader_failed(self, message: ShadedView.Failed) -> None:
+        problem = mesh_problem(self.scene)
+        if problem is not None:  # no shader draws a broken file: keep this one, say which file
+            self.notify(problem, title="mesh failed", severity="error", timeout=8)
+            return
+        self._failing.add(message.shader)
         fallback = self._good[message.index]
-        if fallback.name == message.shader:
-            fallback = next((m for m in self.models if m.name != message.shader), fallback)
+        if fallback.name in self._failing:  # never back to one that failed since: no ping-pong
+            fallback = next((m for m in self.models if m.name not in self._failing), fallback)
+        if fallback.name in self._failing:
+            self.notify(f"{message.shader}: {message.error}. No shader draws this scene.",
+                        title="shader failed", severity="error", timeout=8)
+            return
         self.notify(f"{message.shader}: {message.error}. Back to {fallback.name}.",
                     title="shader failed", severity="error", timeout=8)
-        if fallback.name != message.shader:
-            self.drawing[message.index] = fallback
-            self._redraw()
-            self.panel.show_shader(self.shaders[0])
+        self.drawing[message.index] = fallback
+        self._redraw()
+        self.panel.show_shader(self.shaders[0])
 
     @on(ShadedView.FrameShown)
     def _frame_shown(self, message: ShadedView.FrameShown) -> None:
         self.stats.add(message.frame)
+        self._failing.clear()
         for i, model in enumerate(message.frame.state.shaders):
             self._good[i] = model
 
@@ -416,15 +496,21 @@ class TermphongApp(App[int]):
     def _export(self, frame: Frame) -> None:
         """Render the shown state again (left shader), at view size and at --export-size."""
         state = frame.state
-        small, large = export_names(self.export_dir, self.export_size)
-        try:
-            for path, (w, h) in ((small, export_size(state)), (large, self.export_size)):
-                image, _ = render_part(state.scene, w, h, state.shaders[0], frame.time)
-                save_image(image, path, state.scene.gamma)
-        except Exception as exc:  # a full disk or a bad folder must not end the session
-            self.call_from_thread(self.notify, f"export failed: {exc}", severity="error")
-            return
-        self.call_from_thread(self.notify, f"{small}\n{large}", title="exported")
+        with claimed(lambda taken: export_names(self.export_dir, self.export_size,
+                                                taken=taken)) as (small, large):
+            written: list[Path] = []
+            try:  # both rendered before either is written: a failure leaves neither file
+                images = [render_part(state.scene, w, h, state.shaders[0], frame.time)[0]
+                          for w, h in (export_size(state), self.export_size)]
+                for path, image in zip((small, large), images, strict=True):
+                    save_image(image, path, state.scene.gamma)
+                    written.append(path)
+            except Exception as exc:  # a full disk or a bad folder must not end the session
+                for path in written:
+                    path.unlink(missing_ok=True)
+                self.notify(f"export failed, nothing written: {exc}", severity="error")
+                return
+        self.notify(f"{small}\n{large}", title="exported")
 
     def action_turntable(self) -> None:
         frame = self.view.frame
@@ -442,9 +528,14 @@ class TermphongApp(App[int]):
     def _export_turntable(self, frame: Frame, size: tuple[int, int]) -> None:
         """One camera turn of the shown state (left shader) as a looping GIF, which plays
         anywhere; scene time steps at TURNTABLE_FPS if the view is playing, else stands."""
+        name = datetime.now().strftime("termphong-%Y%m%d-%H%M%S.gif")
+        with claimed(lambda taken: (_free(self.export_dir / name, taken),)) as (path,):
+            self._write_turntable(frame, size, path)
+
+    def _write_turntable(self, frame: Frame, size: tuple[int, int], path: Path) -> None:
+        """Render and write the turntable to `path`, a name claimed for it."""
         state, n, worker = frame.state, self.turntable_frames, get_current_worker()
         step = 1.0 / TURNTABLE_FPS if state.clock.playing else 0.0
-        path = _free(self.export_dir / datetime.now().strftime("termphong-%Y%m%d-%H%M%S.gif"))
         # notify is thread-safe, and unlike call_from_thread never waits on a closing app
         self.notify(f"{n} frames at {size[0]}x{size[1]}: {path.name}", title="turntable")
 
@@ -518,6 +609,80 @@ class TermphongApp(App[int]):
     def _stop(self) -> None:
         self.stopped_at = time.monotonic()
         self.exit(0)
+
+    # signals and recovery ------------------------------------------------------------------
+
+    def on_load(self) -> None:
+        """Catch the signals that end a process before the terminal enters application mode:
+        their default action would leave it in the alternate screen, cursor hidden, mouse on."""
+        loop = asyncio.get_running_loop()
+        for signum in (signal.SIGINT, *TERMINATING):
+            try:
+                loop.add_signal_handler(signum, self.end_by_signal, signum)
+            except (ValueError, RuntimeError):  # not the main thread: Python cannot catch them
+                return
+
+    def end_by_signal(self, signum: int) -> None:
+        """End the session as `q` would, without the unsaved-edits question: the edits go to
+        the recovery file instead (never silently over the scene). Exit status 128 + signum."""
+        if self.ended_by is not None:
+            return
+        self.ended_by = signum
+        self.exit_note = f"termphong: stopped by {signal.Signals(signum).name}"
+        if self.dirty:
+            self.exit_note += "; " + self._keep_edits()
+        if not self.is_headless:
+            watchdog = threading.Timer(SIGNAL_GRACE, self._force_end, (128 + signum,))
+            watchdog.daemon = True
+            watchdog.start()
+        self.stopped_at = time.monotonic()
+        self.exit(128 + signum, return_code=128 + signum)
+
+    def _keep_edits(self) -> str:
+        if self.recovery is None:
+            return "the unsaved edits are lost (no recovery file in this session)"
+        try:
+            self.recovery.keep(dataclasses.replace(self.scene, shader=self.shaders[0]))
+        except (SceneError, OSError) as exc:
+            return f"the unsaved edits are lost: {exc}"
+        where = self.recovery.origin or "the default scene"
+        return (f"the unsaved edits are kept in {self.recovery.path}; the next start on "
+                f"{where} offers them")
+
+    def _force_end(self, status: int) -> None:
+        """The last resort when a signalled session does not end (a plugin that never returns
+        holds it): restore the terminal by hand and leave."""
+        if self._tty_fd is not None:
+            try:
+                os.write(self._tty_fd, RESTORE_TERMINAL.encode())
+                if self._tty_attrs is not None:
+                    import termios
+
+                    termios.tcsetattr(self._tty_fd, termios.TCSANOW, self._tty_attrs)
+            except OSError:  # the terminal is gone (SIGHUP): nothing left to restore
+                pass
+        try:
+            os.write(2, f"{self.exit_note} (forced after {SIGNAL_GRACE:g} s)\n".encode())
+        except OSError:
+            pass
+        os._exit(status)
+
+    def _recover(self, restore: bool | None) -> None:
+        """The start-up answer about kept edits: restore them into the scene, or discard them."""
+        assert self.recovery is not None
+        if restore:
+            try:
+                kept = self.recovery.load()
+            except SceneError as exc:  # the file stays where it is, for a look by hand
+                self.notify(f"{exc}", title="edits not restored", severity="error", timeout=8)
+                return
+            for f in dataclasses.fields(Scene):  # in place: the panel edits this very object
+                setattr(self.scene, f.name, getattr(kept, f.name))
+            self.set_shader(self._model(kept.shader))
+            self.panel.sync_from_scene(self.scene)
+            self.scene_edited()
+            self.notify("ctrl+s saves them", title="edits restored")
+        self.recovery.discard()
 
     # status bar ----------------------------------------------------------------------------
 

@@ -1,7 +1,8 @@
 """`run_viewer(args)`: what `termphong [SCENE]` runs. Checks the terminal, then runs the app.
 
-Returns the exit status: 0 done, 2 bad input or no usable terminal. With --exit-after, prints
-the DESIGN.md JSON stats line to stderr once the terminal is restored.
+Returns the exit status: 0 done, 2 bad input or no usable terminal, 128 + N ended by signal N
+(unsaved edits then go to a recovery file, tui/recovery.py). With --exit-after, prints the
+DESIGN.md JSON stats line to stderr once the terminal is restored.
 """
 
 from __future__ import annotations
@@ -98,8 +99,13 @@ def run_viewer(args: Any) -> int:
     # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,
     # its and our frame cap, beat against each other and drop frames: let the cap be ours.
     os.environ.setdefault("TEXTUAL_FPS", str(int(min(max(2 * fps, 60), 240))))
-    from termphong.tui.app import TermphongApp
+    from termphong.tui.app import TermphongApp, mesh_problem
     from termphong.tui.options import ViewerOptions
+    from termphong.tui.recovery import Recovery
+
+    problem = mesh_problem(scene)  # as render would: name the file, before the terminal is taken
+    if problem is not None:
+        return _error(problem)
 
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode))
     driver = _metered_driver(meter)
@@ -111,8 +117,13 @@ def run_viewer(args: Any) -> int:
         turntable_size=opt.get("turntable_size"),
         tty_fd=sys.stdout.fileno(),
     )
-    app = TermphongApp(scene, options, driver_class=driver)
+    app = TermphongApp(scene, options, recovery=Recovery.of(scene), driver_class=driver)
     status = app.run()
+    if app.exit_note:
+        try:
+            print(app.exit_note, file=sys.stderr)
+        except OSError:  # SIGHUP: the terminal has gone
+            pass
     if opt.get("exit_after") is not None:
         stats = app.stats.summary(driver.written, app.stopped_at)
         print(json.dumps(stats), file=sys.stderr)
