@@ -69,7 +69,8 @@ def _recovery_files(cache: Path) -> list[Path]:
 # 8. Signals to the viewer.
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGINT],
+                         ids=lambda s: s.name)
 def test_a_signal_restores_the_terminal_and_saves_nothing(viewer, tmp_path, sig):
     with _viewer(tmp_path / "cache", "--export-dir", str(tmp_path)) as s:
         wait_view(s, START_TIMEOUT)
@@ -123,10 +124,44 @@ def test_a_hangup_keeps_edits_and_the_next_start_restores_them(viewer, tmp_path)
     assert termphong.load_scene(tmp_path / "seed.toml") == termphong.load_scene(kept_copy)
 
 
+# The viewer with a render thread that never stops (as one stuck in a plugin would not).
+STUCK_VIEWER = textwrap.dedent("""
+    import sys, threading
+    import termphong.tui.app as app
+    import termphong.tui.view as view
+
+    app.SIGNAL_GRACE = 1.0
+    view.RenderThread.stop = lambda self: threading.Event().wait()
+    from termphong.cli import main
+    sys.exit(main(sys.argv[1:]))
+""")
+
+
+def test_a_signalled_viewer_that_cannot_finish_is_ended_with_the_terminal_restored(viewer,
+                                                                                  tmp_path):
+    env = {"COLORTERM": "truecolor", "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    with spawn([sys.executable, "-c", STUCK_VIEWER], COLS, ROWS, env=env) as s:
+        wait_view(s, START_TIMEOUT)
+        s.proc.send_signal(signal.SIGTERM)
+        assert s.wait_exit(30) == 128 + signal.SIGTERM
+        assert s.terminal_restored(), s.mode_events[-12:]
+        assert b"stopped by SIGTERM (forced after 1 s)" in s.raw()
+
+
+@pytest.mark.parametrize("kind", ["toml", "mesh"])
+def test_a_signal_keeps_unsaved_edits_equal_to_the_scene(tmp_path, warm_shaders, kind):
+    _keeps_edits(tmp_path, kind)
+
+
 @run_async
-async def test_a_signal_keeps_unsaved_edits_equal_to_the_scene(tmp_path, warm_shaders):
-    source = tmp_path / "mine.toml"
-    termphong.save_scene(seed(), source)
+async def _keeps_edits(tmp_path: Path, kind: str) -> None:
+    """A scene file, or a mesh opened directly (its recovery file names the mesh)."""
+    if kind == "mesh":
+        source = tmp_path / "tetra.obj"
+        source.write_text(TETRAHEDRON)
+    else:
+        source = tmp_path / "mine.toml"
+        termphong.save_scene(seed(), source)
     before = source.read_bytes()
     scene = termphong.load_scene(source)
     recovery = Recovery.of(scene, tmp_path / "recovery")
@@ -202,7 +237,7 @@ HELD_RENDER = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
 @pytest.mark.parametrize("output", ["frame.png", "turn.gif"])
 def test_a_signal_during_render_frames_leaves_no_temporary_file(tmp_path, sig, output,
                                                                 warm_shaders):
