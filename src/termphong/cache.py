@@ -22,11 +22,12 @@ def _base() -> Path:
 
 
 def _sources_digest() -> str:
-    """A hash of the package's numba code: the modules whose jitted functions call each other."""
+    """A hash of the package's numba code: the modules whose jitted functions (and intrinsics,
+    compiled into their callers) call each other."""
     h = hashlib.sha256()
     for path in sorted(Path(__file__).parent.glob("*.py")):
         text = path.read_bytes()
-        if b"@njit" in text:
+        if b"@njit" in text or b"@intrinsic" in text:
             h.update(path.name.encode())
             h.update(text)
     return h.hexdigest()[:12]

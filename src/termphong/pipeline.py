@@ -7,11 +7,13 @@ it at the stage it asks for.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from termphong import camera, kernels, meshes, raster
+from termphong import camera, kernels, meshes, raster, threads
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
 from termphong.shading import ShadingModel, Stage
@@ -178,39 +180,132 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     return out
 
 
+PIECES_PER_THREAD = 4  # bands per thread: a core slowed by another process takes fewer
+MIN_BAND_ROWS = 4
+MIN_FACES = 2048  # faces per setup piece, below which a thread costs more than it saves
+
+
+def _pieces(items: int, least: int, threads: int) -> int:
+    """How many pieces to cut `items` into: none smaller than `least`, a few per thread."""
+    return 1 if threads <= 1 else max(1, min(threads * PIECES_PER_THREAD, items // least))
+
+
+def _bounds(items: int, pieces: int, i: int) -> tuple[int, int]:
+    return items * i // pieces, items * (i + 1) // pieces
+
+
+_scratch = threading.local()
+
+
+def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
+    """Triangle records and per-face (first, count), kept per calling thread from frame to
+    frame: fresh pages cost more to touch than setting up the triangles written into them."""
+    have = getattr(_scratch, "records", None)
+    if have is None or len(have[0]) < capacity or len(have[3]) < faces:
+        recs = raster.new_records(max(capacity, len(have[0]) if have else 0))
+        counts = max(faces, len(have[3]) if have else 0)
+        have = _scratch.records = (*recs, np.empty(counts, np.int64), np.empty(counts, np.int64))
+    return have[0], have[1], have[2], have[3][:faces], have[4][:faces]
+
+
 def rasterize(setup: FrameSetup, packed: Packed):
-    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles."""
-    depth, tri_id, bary = raster.new_buffers(setup.width, setup.height)
-    if packed.faces.shape[0]:
-        homo = np.empty((len(packed.positions), 4))
-        homo[:, :3] = packed.positions
-        homo[:, 3] = 1.0
-        clip = np.ascontiguousarray(homo @ (setup.proj @ setup.view).T)
-        raster.rasterize(clip, packed.faces, setup.width, setup.height, TOP_LEFT_RULE,
-                         depth, tri_id, bary)
+    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles.
+
+    Triangles are set up in parallel pieces, binned into row bands in submission order, and
+    each band is filled by one thread: every pixel sees its triangles in the same order on
+    any number of threads, so the frame is bit-identical for every count."""
+    w, h = setup.width, setup.height
+    n = threads.count()
+    depth, tri_id, bary = raster.empty_buffers(w, h)
+    faces = packed.faces
+    nf = faces.shape[0]
+    nv = len(packed.positions)
+    clip = np.empty((nv, 4))
+    codes = np.empty(nv, np.int32)
+    mvp = setup.proj @ setup.view
+    parts = _pieces(nv, MIN_FACES, n)
+
+    def clip_piece(i: int) -> None:  # in numba, not numpy: BLAS threads spin on a busy core
+        v0, v1 = _bounds(nv, parts, i)
+        raster.to_clip(packed.positions, mvp, v0, v1, clip, codes)
+
+    threads.run(clip_piece, parts, n)
+    crossing = raster.crossing_faces(codes, faces)
+    rec_i, rec_f, rec_face, first, count = _records(nf + raster.MAX_FANS * len(crossing), nf)
+    chunks = _pieces(nf, MIN_FACES, n)
+
+    def setup_piece(i: int) -> None:
+        f0, f1 = _bounds(nf, chunks, i)
+        raster.setup_faces(clip, codes, faces, f0, f1, w, h, TOP_LEFT_RULE, rec_i, rec_f,
+                           rec_face, first, count)
+
+    threads.run(setup_piece, chunks, n)
+    if len(crossing):
+        raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
+                             rec_face, first, count)
+    bands = _pieces(h, MIN_BAND_ROWS, n)
+    band_rows = -(-h // bands)
+    bands = -(-h // band_rows)
+    starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)
+
+    def fill_piece(b: int) -> None:
+        y0, y1 = b * band_rows, min(h, (b + 1) * band_rows)
+        raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
+                         bary[y0:y1], rec_i, rec_f, rec_face)
+
+    threads.run(fill_piece, bands, n)
     return depth, tri_id, bary
 
 
 def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) -> np.ndarray:
-    """Colour the visibility buffer with `model` at the stage it asks for."""
+    """Colour the visibility buffer with `model` at the stage it asks for, in row bands (and
+    vertex or face ranges) on `threads.count()` threads; each pixel is one thread's alone."""
     kernels.compile_check(model)
     k = kernels.module_for(model)
-    out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
+    h = setup.height
+    out = np.empty((h, setup.width, 3), dtype=np.float32)
     lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+    n = threads.count()
+    bands = _pieces(h, MIN_BAND_ROWS, n)
+    rows = partial(_bounds, h, bands)
     if model.stage is Stage.PIXEL:
-        k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
-                       packed.face_obj, packed.face_normals, setup.eye, packed.materials,
-                       packed.unlit, lights, setup.background, out)
-    elif model.stage is Stage.VERTEX:
-        colours = np.empty((len(packed.positions), 3))
-        k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
-                         packed.materials, packed.unlit, lights, colours)
-        raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
+        def pixels(b: int) -> None:
+            y0, y1 = rows(b)
+            k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
+                           packed.faces, packed.face_obj, packed.face_normals, setup.eye,
+                           packed.materials, packed.unlit, lights, setup.background,
+                           out[y0:y1])
+
+        threads.run(pixels, bands, n)
+        return out
+    if model.stage is Stage.VERTEX:
+        count = len(packed.positions)
+        colours = np.empty((count, 3))
+
+        def colour(a: int, b: int) -> None:
+            k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
+                             packed.vertex_obj[a:b], setup.eye, packed.materials,
+                             packed.unlit, lights, colours[a:b])
+
+        def resolve(b: int) -> None:
+            y0, y1 = rows(b)
+            raster.resolve_vertices(tri_id[y0:y1], bary[y0:y1], packed.faces, colours,
+                                    setup.background, out[y0:y1])
     else:
-        colours = np.empty((len(packed.faces), 3))
-        k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
-                      setup.eye, packed.materials, packed.unlit, lights, colours)
-        raster.resolve_faces(tri_id, colours, setup.background, out)
+        count = len(packed.faces)
+        colours = np.empty((count, 3))
+
+        def colour(a: int, b: int) -> None:
+            k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
+                          packed.face_normals[a:b], setup.eye, packed.materials,
+                          packed.unlit, lights, colours[a:b])
+
+        def resolve(b: int) -> None:
+            y0, y1 = rows(b)
+            raster.resolve_faces(tri_id[y0:y1], colours, setup.background, out[y0:y1])
+    parts = _pieces(count, MIN_FACES, n)
+    threads.run(lambda i: colour(*_bounds(count, parts, i)), parts, n)
+    threads.run(resolve, bands, n)
     return out
 
 

@@ -35,12 +35,28 @@ CLIP_PLANES = np.array(
 )
 
 
-def new_buffers(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cleared depth (1.0, as glClearDepth), triangle ids (-1) and barycentrics."""
-    depth = np.ones((height, width), dtype=np.float64)
-    tri_id = np.full((height, width), -1, dtype=np.int32)
-    bary = np.zeros((height, width, 2), dtype=np.float64)
+WIDE = 8  # columns from which a row's span is solved for instead of tested pixel by pixel
+MAX_FANS = MAX_POLY - 2  # triangles a clipped polygon fans into, at most
+# Per-triangle records, one row each, written by the setup pass and read by every band:
+# integers [x0, y0, x1, y1, x2, y2, bias0, bias1, bias2, c0, c1, r0, r1] (positive winding,
+# fixed point; the pixel box c0..c1 x r0..r1), floats [1/area, z0, z1, z2, 1/w0, 1/w1, 1/w2,
+# then the original triangle's barycentrics b1 and b2 at each of the three corners].
+REC_INTS = 13
+REC_FLOATS = 13
+
+
+def empty_buffers(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Depth, triangle ids and barycentrics, uncleared: `fill_band` clears its own rows."""
+    depth = np.empty((height, width), dtype=np.float64)
+    tri_id = np.empty((height, width), dtype=np.int32)
+    bary = np.empty((height, width, 2), dtype=np.float64)
     return depth, tri_id, bary
+
+
+def new_records(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Room for `capacity` triangle records (integers, floats, face index)."""
+    return (np.empty((capacity, REC_INTS), np.int64), np.empty((capacity, REC_FLOATS)),
+            np.empty(capacity, np.int32))
 
 
 @njit(cache=True, nogil=True)
@@ -68,69 +84,114 @@ def _clip_polygon(poly, n, plane, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _fill(sx, sy, sz, rw, bo, face, width, height, top_rule, depth, tri_id, bary):
-    """Fill one screen-space triangle (already clipped) into the visibility buffer.
-
-    sx, sy: snapped fixed-point positions (int64[3]); sz: window depth; rw: 1/w;
-    bo: (3, 3) barycentrics of each vertex relative to the original triangle.
-    """
-    x0, y0, x1, y1, x2, y2 = sx[0], sy[0], sx[1], sy[1], sx[2], sy[2]
+def _setup(v0, v1, v2, face, width, height, top_rule, rec_i, rec_f, rec_face, slot):
+    """Set up one screen-space triangle (already clipped) as record `slot`; False if it
+    covers no pixel centre's box (zero area, or off screen). Each corner is `_project`'s
+    (x, y, z, 1/w, b1, b2): snapped fixed-point position, window depth, and barycentrics
+    relative to the original triangle."""
+    x0, y0, x1, y1, x2, y2 = v0[0], v0[1], v1[0], v1[1], v2[0], v2[1]
     area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
     if area == 0:
-        return
-    i1, i2 = 1, 2
+        return False
     if area < 0:  # make the winding positive so "inside" means all edges >= 0
         x1, y1, x2, y2 = x2, y2, x1, y1
-        i1, i2 = 2, 1
+        v1, v2 = v2, v1
         area = -area
-    # Edge a->b; inside where (bx-ax)*(py-ay) - (by-ay)*(px-ax) > 0, or == 0 on a top-left edge.
-    # Bias excludes the pixel centres lying exactly on edges that do not own them.
-    ax = (x0, x1, x2)
-    ay = (y0, y1, y2)
-    bias0 = _edge_bias(x2 - x1, y2 - y1, top_rule)  # edge v1->v2, weight of v0
-    bias1 = _edge_bias(x0 - x2, y0 - y2, top_rule)  # edge v2->v0, weight of v1
-    bias2 = _edge_bias(x1 - x0, y1 - y0, top_rule)  # edge v0->v1, weight of v2
     half = SUBPIXEL // 2
-    xmin = min(ax[0], min(ax[1], ax[2]))
-    xmax = max(ax[0], max(ax[1], ax[2]))
-    ymin = min(ay[0], min(ay[1], ay[2]))
-    ymax = max(ay[0], max(ay[1], ay[2]))
+    xmin = min(x0, min(x1, x2))
+    xmax = max(x0, max(x1, x2))
+    ymin = min(y0, min(y1, y2))
+    ymax = max(y0, max(y1, y2))
     c0 = max(0, -((half - xmin) // SUBPIXEL))  # ceil((xmin - half) / SUBPIXEL)
     c1 = min(width - 1, (xmax - half) // SUBPIXEL)
     r0 = max(0, -((half - ymin) // SUBPIXEL))
     r1 = min(height - 1, (ymax - half) // SUBPIXEL)
     if c0 > c1 or r0 > r1:
-        return
-    inv_area = 1.0 / area
-    z0, z1, z2 = sz[0], sz[i1], sz[i2]
-    q0, q1, q2 = rw[0], rw[i1], rw[i2]
-    for r in range(r0, r1 + 1):
+        return False
+    ri = (x0, y0, x1, y1, x2, y2,
+          # Edge a->b; inside where (bx-ax)*(py-ay) - (by-ay)*(px-ax) > 0, or == 0 on a
+          # top-left edge. Bias excludes the pixel centres exactly on edges not owning them.
+          _edge_bias(x2 - x1, y2 - y1, top_rule),  # edge v1->v2, weight of v0
+          _edge_bias(x0 - x2, y0 - y2, top_rule),  # edge v2->v0, weight of v1
+          _edge_bias(x1 - x0, y1 - y0, top_rule),  # edge v0->v1, weight of v2
+          c0, c1, r0, r1)
+    rf = (1.0 / area, v0[2], v1[2], v2[2], v0[3], v1[3], v2[3],
+          v0[4], v1[4], v2[4], v0[5], v1[5], v2[5])
+    # Element by element: a row view would cost an atomic reference count per triangle.
+    for k in range(REC_INTS):
+        rec_i[slot, k] = ri[k]
+    for k in range(REC_FLOATS):
+        rec_f[slot, k] = rf[k]
+    rec_face[slot] = face
+    return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _span(e, d, bias, c0, c1):
+    """Narrow [c0, c1] to the columns where e + (c - c0) * d + bias >= 0 (exact integers)."""
+    if d == 0:
+        return (c0, c1) if e + bias >= 0 else (c1 + 1, c1)
+    if d > 0:
+        return max(c0, c0 - ((e + bias) // d)), c1  # c - c0 >= ceil(-(e + bias) / d)
+    return c0, min(c1, c0 + (e + bias) // (-d))  # c - c0 <= floor((e + bias) / -d)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _fill_rows(rec_i, rec_f, t, face, ra, rb, y0, depth, tri_id, bary):
+    """Fill rows ra..rb of record t into a band whose first row is frame row y0."""
+    x0, y0_, x1, y1, x2, y2 = (rec_i[t, 0], rec_i[t, 1], rec_i[t, 2], rec_i[t, 3], rec_i[t, 4],
+                               rec_i[t, 5])
+    bias0, bias1, bias2 = rec_i[t, 6], rec_i[t, 7], rec_i[t, 8]
+    c0, c1 = rec_i[t, 9], rec_i[t, 10]
+    inv_area = rec_f[t, 0]
+    z0, z1, z2 = rec_f[t, 1], rec_f[t, 2], rec_f[t, 3]
+    q0, q1, q2 = rec_f[t, 4], rec_f[t, 5], rec_f[t, 6]
+    a1, a2, a3 = rec_f[t, 7], rec_f[t, 8], rec_f[t, 9]
+    g1, g2, g3 = rec_f[t, 10], rec_f[t, 11], rec_f[t, 12]
+    half = SUBPIXEL // 2
+    d0 = -(y2 - y1) * SUBPIXEL
+    d1 = -(y0_ - y2) * SUBPIXEL
+    d2 = -(y1 - y0_) * SUBPIXEL
+    px = c0 * SUBPIXEL + half
+    wide = c1 - c0 >= WIDE  # three divisions per row pay off only on a wide row
+    for r in range(ra, rb + 1):
         py = r * SUBPIXEL + half
-        px = c0 * SUBPIXEL + half
         e0 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
-        e1 = (x0 - x2) * (py - y2) - (y0 - y2) * (px - x2)
-        e2 = (x1 - x0) * (py - y0) - (y1 - y0) * (px - x0)
-        d0 = -(y2 - y1) * SUBPIXEL
-        d1 = -(y0 - y2) * SUBPIXEL
-        d2 = -(y1 - y0) * SUBPIXEL
-        for c in range(c0, c1 + 1):
-            if e0 + bias0 >= 0 and e1 + bias1 >= 0 and e2 + bias2 >= 0:
-                l0 = e0 * inv_area
-                l1 = e1 * inv_area
-                l2 = e2 * inv_area
-                z = l0 * z0 + l1 * z1 + l2 * z2
-                if z < depth[r, c]:
-                    depth[r, c] = z
-                    tri_id[r, c] = face
-                    p0 = l0 * q0
-                    p1 = l1 * q1
-                    p2 = l2 * q2
-                    s = 1.0 / (p0 + p1 + p2)
-                    p0 *= s
-                    p1 *= s
-                    p2 *= s
-                    bary[r, c, 0] = p0 * bo[0, 1] + p1 * bo[i1, 1] + p2 * bo[i2, 1]
-                    bary[r, c, 1] = p0 * bo[0, 2] + p1 * bo[i1, 2] + p2 * bo[i2, 2]
+        e1 = (x0 - x2) * (py - y2) - (y0_ - y2) * (px - x2)
+        e2 = (x1 - x0) * (py - y0_) - (y1 - y0_) * (px - x0)
+        lo, hi = c0, c1
+        if wide:  # only the columns inside all three edges (the same ones a test admits)
+            lo, hi = _span(e0, d0, bias0, c0, c1)
+            lo1, hi1 = _span(e1, d1, bias1, c0, c1)
+            lo2, hi2 = _span(e2, d2, bias2, c0, c1)
+            lo = max(lo, max(lo1, lo2))
+            hi = min(hi, min(hi1, hi2))
+            e0 += (lo - c0) * d0
+            e1 += (lo - c0) * d1
+            e2 += (lo - c0) * d2
+        row = r - y0
+        for c in range(lo, hi + 1):
+            if not wide and (e0 + bias0 < 0 or e1 + bias1 < 0 or e2 + bias2 < 0):
+                e0 += d0
+                e1 += d1
+                e2 += d2
+                continue
+            l0 = e0 * inv_area
+            l1 = e1 * inv_area
+            l2 = e2 * inv_area
+            z = l0 * z0 + l1 * z1 + l2 * z2
+            if z < depth[row, c]:
+                depth[row, c] = z
+                tri_id[row, c] = face
+                p0 = l0 * q0
+                p1 = l1 * q1
+                p2 = l2 * q2
+                s = 1.0 / (p0 + p1 + p2)
+                p0 *= s
+                p1 *= s
+                p2 *= s
+                bary[row, c, 0] = p0 * a1 + p1 * a2 + p2 * a3
+                bary[row, c, 1] = p0 * g1 + p1 * g2 + p2 * g3
             e0 += d0
             e1 += d1
             e2 += d2
@@ -146,11 +207,14 @@ def _edge_bias(dx, dy, top_rule):
     return -1
 
 
-@njit(cache=True, nogil=True)
-def _outcodes(clip):
-    """Bit p set where vertex i is outside clip plane p (NaN counts as outside)."""
-    codes = np.zeros(clip.shape[0], dtype=np.int32)
-    for i in range(clip.shape[0]):
+@njit(cache=True, nogil=True, error_model="numpy")
+def to_clip(positions, mvp, v0, v1, clip, codes):
+    """Vertices v0..v1-1 to clip space (mvp @ [x, y, z, 1]) and their outcodes: bit p set
+    where the vertex is outside clip plane p (NaN counts as outside)."""
+    for i in range(v0, v1):
+        x, y, z = positions[i, 0], positions[i, 1], positions[i, 2]
+        for k in range(4):
+            clip[i, k] = mvp[k, 0] * x + mvp[k, 1] * y + mvp[k, 2] * z + mvp[k, 3]
         c = 0
         for p in range(CLIP_PLANES.shape[0]):
             d = (CLIP_PLANES[p, 0] * clip[i, 0] + CLIP_PLANES[p, 1] * clip[i, 1]
@@ -158,59 +222,134 @@ def _outcodes(clip):
             if not d >= 0.0:
                 c |= 1 << p
         codes[i] = c
-    return codes
+
+
+@njit(cache=True, nogil=True)
+def crossing_faces(codes, faces):
+    """The faces partly outside a clip plane (and not wholly outside one): they need clipping."""
+    n = 0
+    out = np.empty(faces.shape[0], dtype=np.int64)
+    for f in range(faces.shape[0]):
+        a, b, c = codes[faces[f, 0]], codes[faces[f, 1]], codes[faces[f, 2]]
+        if (a | b | c) and not (a & b & c):
+            out[n] = f
+            n += 1
+    return out[:n]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _emit(poly, idx, k, width, height, sx, sy, sz, rw, bo):
-    """Project polygon vertex `idx` to snapped screen coordinates as triangle corner `k`."""
-    inv_w = 1.0 / poly[idx, 3]
-    xs = (poly[idx, 0] * inv_w * 0.5 + 0.5) * width
-    ys = (0.5 - poly[idx, 1] * inv_w * 0.5) * height
-    sx[k] = np.int64(math.floor(xs * SUBPIXEL + 0.5))  # round to the nearest 1/256 pixel
-    sy[k] = np.int64(math.floor(ys * SUBPIXEL + 0.5))
-    sz[k] = poly[idx, 2] * inv_w * 0.5 + 0.5
-    rw[k] = inv_w
-    bo[k, 0] = poly[idx, 4]
-    bo[k, 1] = poly[idx, 5]
-    bo[k, 2] = poly[idx, 6]
+def _project(x, y, z, w, b1, b2, width, height):
+    """A clip-space corner to (x, y) snapped to 1/256 pixel, window depth z, 1/w, and its
+    barycentrics b1, b2 relative to the original triangle, carried along."""
+    inv_w = 1.0 / w
+    xs = (x * inv_w * 0.5 + 0.5) * width
+    ys = (0.5 - y * inv_w * 0.5) * height
+    return (np.int64(math.floor(xs * SUBPIXEL + 0.5)),  # round to the nearest 1/256 pixel
+            np.int64(math.floor(ys * SUBPIXEL + 0.5)),
+            z * inv_w * 0.5 + 0.5, inv_w, b1, b2)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _corner(poly, k, width, height):
+    """`_project` of row k of a clipped polygon [x, y, z, w, b0, b1, b2]."""
+    return _project(poly[k, 0], poly[k, 1], poly[k, 2], poly[k, 3], poly[k, 5], poly[k, 6],
+                    width, height)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def rasterize(clip, faces, width, height, top_rule, depth, tri_id, bary):
-    """Rasterize every face of `clip` (n, 4) into the buffers from `new_buffers`."""
-    codes = _outcodes(clip)
+def setup_faces(clip, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_f, rec_face,
+                first, count):
+    """Set up faces f0..f1-1 that need no clipping, face f as record f (count 1, or 0 when it
+    is culled or covers nothing). Faces that cross a plane get count -1: `setup_clipped`."""
+    for f in range(f0, f1):
+        i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
+        a, b, c = codes[i], codes[j], codes[k]
+        first[f] = f
+        if a & b & c:  # wholly outside one plane
+            count[f] = 0
+            continue
+        if a | b | c:
+            count[f] = -1
+            continue
+        v0 = _project(clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3], 0.0, 0.0, width, height)
+        v1 = _project(clip[j, 0], clip[j, 1], clip[j, 2], clip[j, 3], 1.0, 0.0, width, height)
+        v2 = _project(clip[k, 0], clip[k, 1], clip[k, 2], clip[k, 3], 0.0, 1.0, width, height)
+        ok = _setup(v0, v1, v2, f, width, height, top_rule, rec_i, rec_f, rec_face, f)
+        count[f] = 1 if ok else 0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, rec_f,
+                  rec_face, first, count):
+    """Clip each face in `crossing` and fan the polygon into records from `base` on
+    (MAX_FANS slots per face, in the order OpenGL would draw them)."""
     poly = np.empty((MAX_POLY, 7))
     tmp = np.empty((MAX_POLY, 7))
-    sx = np.empty(3, dtype=np.int64)
-    sy = np.empty(3, dtype=np.int64)
-    sz = np.empty(3)
-    rw = np.empty(3)
-    bo = np.empty((3, 3))
-    for f in range(faces.shape[0]):
-        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        if codes[a] & codes[b] & codes[c]:
-            continue  # wholly outside one plane
+    for j in range(crossing.shape[0]):
+        f = crossing[j]
         for k in range(3):
             i = faces[f, k]
-            for j in range(4):
-                poly[k, j] = clip[i, j]
+            for m in range(4):
+                poly[k, m] = clip[i, m]
             poly[k, 4] = 1.0 if k == 0 else 0.0
             poly[k, 5] = 1.0 if k == 1 else 0.0
             poly[k, 6] = 1.0 if k == 2 else 0.0
         n = 3
-        if codes[a] | codes[b] | codes[c]:  # crosses a plane: clip (the rare, slow path)
-            for p in range(CLIP_PLANES.shape[0]):
-                n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
-                poly[:n, :] = tmp[:n, :]
-                if n < 3:
-                    break
-        # Fan-triangulate the (convex) clipped polygon; an unclipped triangle is one fan.
-        for t in range(1, n - 1):
-            _emit(poly, 0, 0, width, height, sx, sy, sz, rw, bo)
-            _emit(poly, t, 1, width, height, sx, sy, sz, rw, bo)
-            _emit(poly, t + 1, 2, width, height, sx, sy, sz, rw, bo)
-            _fill(sx, sy, sz, rw, bo, f, width, height, top_rule, depth, tri_id, bary)
+        for p in range(CLIP_PLANES.shape[0]):
+            n = _clip_polygon(poly, n, CLIP_PLANES[p], tmp)
+            poly[:n, :] = tmp[:n, :]
+            if n < 3:
+                break
+        slot = base + j * MAX_FANS
+        first[f] = slot
+        m = 0
+        for t in range(1, n - 1):  # fan-triangulate the (convex) clipped polygon
+            if _setup(_corner(poly, 0, width, height), _corner(poly, t, width, height),
+                      _corner(poly, t + 1, width, height), f, width, height, top_rule,
+                      rec_i, rec_f, rec_face, slot + m):
+                m += 1
+        count[f] = m
+
+
+@njit(cache=True, nogil=True)
+def bin_rows(first, count, rec_i, band_rows, bands):
+    """Records per band of `band_rows` rows, in submission order: (starts[bands + 1], items)
+    with band b's records at items[starts[b]:starts[b + 1]]."""
+    starts = np.zeros(bands + 1, dtype=np.int64)
+    for f in range(first.shape[0]):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
+                starts[b + 1] += 1
+    for b in range(bands):
+        starts[b + 1] += starts[b]
+    items = np.empty(starts[bands], dtype=np.int64)
+    fill = starts[:bands].copy()
+    for f in range(first.shape[0]):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
+                items[fill[b]] = r
+                fill[b] += 1
+    return starts, items
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
+    """Clear a band (views of the buffers from frame row y0 on), then fill its records in
+    order: depth LESS keeps the first of equal depths, as OpenGL does."""
+    rows = depth.shape[0]
+    for r in range(rows):
+        for c in range(depth.shape[1]):
+            depth[r, c] = 1.0  # glClearDepth(1.0)
+            tri_id[r, c] = -1
+            bary[r, c, 0] = 0.0
+            bary[r, c, 1] = 0.0
+    for j in range(items.shape[0]):
+        t = items[j]
+        ra = max(rec_i[t, 11], y0)
+        rb = min(rec_i[t, 12], y0 + rows - 1)
+        _fill_rows(rec_i, rec_f, t, rec_face[t], ra, rb, y0, depth, tri_id, bary)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -10,6 +10,7 @@ import math
 
 from numba import njit
 
+from termphong.borrow import borrowed
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
 
 EPS = 1e-12
@@ -18,6 +19,7 @@ EPS = 1e-12
 @njit(cache=True, nogil=True, error_model="numpy")
 def shade_faces(positions, faces, face_obj, face_normals, eye, materials, unlit, lights, out):
     """Stage.FACE: one colour per triangle, lit at its centroid with its geometric normal."""
+    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
     for t in range(faces.shape[0]):
         o = face_obj[t]
         if unlit[o, 0] > 0.0:
@@ -37,6 +39,7 @@ def shade_faces(positions, faces, face_obj, face_normals, eye, materials, unlit,
 @njit(cache=True, nogil=True, error_model="numpy")
 def shade_vertices(positions, normals, vertex_obj, eye, materials, unlit, lights, out):
     """Stage.VERTEX: one colour per vertex, with the vertex normal."""
+    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
     for i in range(positions.shape[0]):
         o = vertex_obj[i]
         if unlit[o, 0] > 0.0:
@@ -51,7 +54,9 @@ def shade_vertices(positions, normals, vertex_obj, eye, materials, unlit, lights
 @njit(cache=True, nogil=True, error_model="numpy")
 def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals, eye,
                  materials, unlit, lights, background, out):
-    """Stage.PIXEL: interpolate position and normal at each visible pixel, then light it."""
+    """Stage.PIXEL: interpolate position and normal at each visible pixel, then light it.
+    Called per row band from several threads: the shared inputs are borrowed (see borrow)."""
+    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
     h, w = tri_id.shape
     for y in range(h):
         for x in range(w):

@@ -1,0 +1,128 @@
+"""How many threads draw a frame, and the small pool that runs a frame's bands on them.
+
+The kernels are numba functions that release the GIL (`nogil=True`), so plain Python threads
+run them on every core. Work is split into more pieces than threads and handed out one at a
+time: a core that another process keeps busy then takes fewer pieces instead of holding the
+frame back. Each piece writes its own pixels only, so frames do not depend on the count.
+
+The count comes from `use(n)` (the `--threads` option), else `TERMPHONG_THREADS`, else every
+core this process may run on. The viewer leaves one core to the UI on machines with 2 or fewer
+(`default(viewer=True)`): its own thread encodes and writes while the next frame renders.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import queue
+import threading
+from collections.abc import Callable
+
+ENV = "TERMPHONG_THREADS"
+MAX_THREADS = 256
+
+_count: int | None = None
+_pool: list[queue.SimpleQueue] = []
+_pool_lock = threading.Lock()
+
+
+def cores() -> int:
+    """The cores this process may run on (its affinity mask, not the machine's total)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def parse(text: str, source: str = ENV) -> int:
+    """A thread count from text; ValueError with a one-line message naming `source`."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise ValueError(f"{source}: expected a whole number of threads, not {text!r}") from None
+    if not 1 <= n <= MAX_THREADS:
+        raise ValueError(f"{source}: the thread count must be 1..{MAX_THREADS}, not {n}")
+    return n
+
+
+def default(viewer: bool = False) -> int:
+    """TERMPHONG_THREADS if set, else every core (the viewer: one fewer on 2 or fewer cores)."""
+    text = os.environ.get(ENV, "").strip()
+    if text:
+        return parse(text)
+    n = cores()
+    return max(1, n - 1) if viewer and n <= 2 else n
+
+
+def use(n: int | None) -> int:
+    """Draw frames with `n` threads from now on (None: the default); returns the count."""
+    global _count
+    _count = parse(str(n), "threads") if n is not None else None
+    return count()
+
+
+def count() -> int:
+    """The thread count frames are drawn with."""
+    return _count if _count is not None else default()
+
+
+def run(task: Callable[[int], None], pieces: int, threads: int | None = None) -> None:
+    """Call `task(i)` for every i in range(pieces), on up to `threads` threads (the caller's
+    among them), and return when all are done; the first exception is raised here."""
+    threads = min(count() if threads is None else threads, pieces)
+    if threads <= 1:
+        for i in range(pieces):
+            task(i)
+        return
+    job = _Job(task, pieces)
+    for q in _helpers(threads - 1):
+        q.put(job)
+    job.work()
+    job.wait()
+
+
+class _Job:
+    """One `run` call: pieces handed out by a shared counter, completion counted under a lock."""
+
+    def __init__(self, task: Callable[[int], None], pieces: int) -> None:
+        self.task = task
+        self.pieces = pieces
+        self.next = itertools.count()  # next() is atomic under the GIL
+        self.done = 0
+        self.error: BaseException | None = None
+        self.cond = threading.Condition()
+
+    def work(self) -> None:
+        while (i := next(self.next)) < self.pieces:
+            try:
+                self.task(i)
+            except BaseException as exc:  # re-raised by the caller, not lost in a helper
+                with self.cond:
+                    self.error = self.error or exc
+            with self.cond:
+                self.done += 1
+                if self.done == self.pieces:
+                    self.cond.notify_all()
+
+    def wait(self) -> None:
+        with self.cond:
+            self.cond.wait_for(lambda: self.done == self.pieces)
+        if self.error is not None:
+            raise self.error
+
+
+def _helpers(n: int) -> list[queue.SimpleQueue]:
+    """The first `n` helper threads' inboxes, started on first use (daemons: they never block
+    exit). A helper that finds a job already taken finds its counter spent and moves on."""
+    with _pool_lock:
+        while len(_pool) < n:
+            inbox: queue.SimpleQueue = queue.SimpleQueue()
+            threading.Thread(target=_helper, args=(inbox,), name=f"termphong-raster-{len(_pool)}",
+                             daemon=True).start()
+            _pool.append(inbox)
+        return _pool[:n]
+
+
+def _helper(inbox: queue.SimpleQueue) -> None:
+    while True:
+        inbox.get().work()
