@@ -76,7 +76,22 @@ def _viewer_parser() -> argparse.ArgumentParser:
     p.add_argument("--export-dir", default=".", help="where exported PNGs go (default: here)")
     p.add_argument("--export-size", type=_size, default=(1920, 1080), metavar="WxH",
                    help="size of the high-resolution export (default 1920x1080)")
+    _threads_option(p, "every core; one fewer on machines with 2 or fewer, for the UI")
     return p
+
+
+def _threads_option(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--threads", type=_positive(int), metavar="N",
+                   help=f"threads that draw a frame (default: TERMPHONG_THREADS, else {default})")
+
+
+def _use_threads(requested: int | None, viewer: bool = False) -> None:
+    from termphong import threads
+
+    try:
+        threads.use(requested if requested is not None else threads.default(viewer))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _render_parser() -> argparse.ArgumentParser:
@@ -95,6 +110,7 @@ def _render_parser() -> argparse.ArgumentParser:
                    help="write N frames OUT_0000.png ... at --fps steps of scene time")
     p.add_argument("--fps", type=_positive(float), default=30.0,
                    help="frames per second of scene time for --frames (default 30)")
+    _threads_option(p, "every core")
     return p
 
 
@@ -153,6 +169,7 @@ def cmd_render(argv: list[str]) -> int:
         raise UsageError(f"--frames: at most {MAX_FRAMES}")
     if not out.parent.is_dir():  # Path("x.png").parent is "."
         raise UsageError(f"{out}: the folder {out.parent} does not exist")
+    _use_threads(args.threads)
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
     from termphong.image import save_image
@@ -221,6 +238,7 @@ def cmd_bench(argv: list[str]) -> int:
 
 def cmd_view(argv: list[str]) -> int:
     args = _viewer_parser().parse_args(argv)
+    _use_threads(args.threads, viewer=True)
     from termphong.tui.run import run_viewer
 
     return run_viewer(args)

@@ -57,7 +57,7 @@ def default(viewer: bool = False) -> int:
 def use(n: int | None) -> int:
     """Draw frames with `n` threads from now on (None: the default); returns the count."""
     global _count
-    _count = parse(str(n), "threads") if n is not None else None
+    _count = parse(str(n), "--threads") if n is not None else None
     return count()
 
 
