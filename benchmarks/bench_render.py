@@ -1,17 +1,25 @@
 """termphong.render against Mesa's llvmpipe on the same triangles, in the same process.
 
-Prints, per scene, size and shading model, the warm median of N runs for both renderers
-and the ratio ours / llvmpipe (goal: <= 1.0 at 200x120, <= 1.5 at 640x480 and 1080p).
-llvmpipe's time includes reading the frame back, as ours includes producing it in memory.
+Prints, per scene, size and shading model, the warm median of N runs of ours on one thread
+and on --threads threads (default: every core), the scaling between them, llvmpipe's median
+(its default threads) and the ratio ours (all threads) / llvmpipe. The three are timed in turn
+within each run, so a load that comes and goes hits them alike. llvmpipe's time includes
+reading the frame back, as ours includes producing it in memory.
 
-    python benchmarks/bench_render.py [--runs 10] [--quick]
+Goals (issue 11, 2 cores): torus with 3 lights, Phong, <= 0.5x llvmpipe at 200x120 and <= 1.0x
+at 640x480 and 1920x1080; bunny <= 0.7x at 640x480; 2 threads >= 1.7x one thread at 640x480
+and 1920x1080 on a quiet machine.
+
+    python benchmarks/bench_render.py [--runs 10] [--quick] [--threads N] [--models phong,...]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
+import tempfile
 import time
 from functools import partial
 from pathlib import Path
@@ -21,51 +29,123 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 import gl_oracle  # noqa: E402
 import termphong  # noqa: E402
-from termphong import pipeline  # noqa: E402
+from termphong import pipeline, threads  # noqa: E402
 
 SCENES = Path(termphong.__file__).parent / "scenes"
-BUNNY = HERE.parent.parent / "shared" / "meshes" / "stanford-bunny.obj"
+BUNNIES = (HERE.parent / "tests" / "meshes" / "stanford-bunny.obj",
+           HERE.parent.parent / "shared" / "meshes" / "stanford-bunny.obj")
 MODELS = ("flat", "gouraud", "phong", "blinn")
 
+# Issue 11's torus: 9,216 triangles, scaled unevenly, under three coloured lights.
+TORUS_SCENE = """
+background = [0.1, 0.1, 0.12]
+shader = "phong"
+[camera]
+position = [0.0, 1.2, 4.0]
+[[lights]]
+position = [3.0, 2.0, 3.0]
+ambient = [0.1, 0.1, 0.1]
+diffuse = [1.0, 0.3, 0.3]
+lamp = 0.0
+[[lights]]
+position = [-3.0, 2.0, 2.0]
+ambient = [0.1, 0.1, 0.1]
+diffuse = [0.3, 1.0, 0.3]
+lamp = 0.0
+[[lights]]
+position = [0.0, -3.0, 3.0]
+ambient = [0.1, 0.1, 0.1]
+diffuse = [0.3, 0.3, 1.0]
+lamp = 0.0
+[[objects]]
+name = "torus"
+mesh = "torus.obj"
+material = "gold"
+scale = [1.4, 1.0, 0.7]
+axis = [1.0, 0.3, 0.0]
+angle = 60.0
+"""
 
-def median_ms(fn, runs: int) -> float:
-    fn()  # warm: compile, caches
-    times = []
+
+def torus_scene(folder: Path) -> Path:
+    import trimesh
+
+    trimesh.creation.torus(1.0, 0.35, major_sections=96, minor_sections=48).export(
+        folder / "torus.obj")
+    path = folder / "torus.toml"
+    path.write_text(TORUS_SCENE, encoding="utf-8")
+    return path
+
+
+def medians_ms(fns, runs: int) -> list[float]:
+    """Warm median of each function, timed in turn within every run."""
+    for fn in fns:
+        fn()  # warm: compile, caches
+    times: list[list[float]] = [[] for _ in fns]
     for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t) * 1000.0)
-    return statistics.median(times)
+        for fn, out in zip(fns, times, strict=True):
+            t = time.perf_counter()
+            fn()
+            out.append((time.perf_counter() - t) * 1000.0)
+    return [statistics.median(t) for t in times]
+
+
+def on_threads(n: int, fn):
+    def run():
+        threads.use(n)
+        return fn()
+    return run
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10)
-    ap.add_argument("--quick", action="store_true", help="seed scene at 200x120 and 640x480")
+    ap.add_argument("--quick", action="store_true", help="seed and torus at 200x120 and 640x480")
+    ap.add_argument("--threads", type=int, default=threads.default(),
+                    help="the thread count to compare with one (default: every core)")
+    ap.add_argument("--models", default=None,
+                    help="comma-separated models (default: all four for the seed scene, "
+                    "Phong for the torus and the bunny)")
     args = ap.parse_args()
     ok, why = gl_oracle.available()
     if not ok:
         print(f"no llvmpipe here: {why}")
         return 1
-    cases = [("seed", SCENES / "seed.toml", (200, 120)), ("seed", SCENES / "seed.toml",
-             (640, 480))]
-    if not args.quick:
-        cases += [("seed", SCENES / "seed.toml", (1920, 1080)), ("bunny", BUNNY, (640, 480))]
-    print(f"GL: {gl_oracle.gl_info()}; median of {args.runs} warm runs, ms")
-    print(f"{'scene':<6} {'size':>9} {'model':<8} {'ours':>7} {'llvmpipe':>9} {'ratio':>6}")
-    for label, path, (w, h) in cases:
-        if not Path(path).exists():
-            print(f"{label}: {path} missing, skipped")
-            continue
-        scene = termphong.load_scene(path)
-        for model in MODELS:
-            ours = median_ms(partial(termphong.render, scene, w, h, shader=model, time=1.0),
-                             args.runs)
-            s = pipeline.prepare(scene, w, h, 1.0)
-            theirs = median_ms(partial(gl_oracle.render_gl, s.items, s.view, s.proj, s.eye,
-                                       s.lights, s.background, w, h, model), args.runs)
-            print(f"{label:<6} {w:>4}x{h:<4} {model:<8} {ours:7.2f} {theirs:9.2f} "
-                  f"{ours / theirs:6.2f}")
+    chosen = tuple(args.models.split(",")) if args.models else None
+    with tempfile.TemporaryDirectory() as tmp:
+        torus = torus_scene(Path(tmp))
+        bunny = next((p for p in BUNNIES if p.exists()), BUNNIES[0])
+        seed = SCENES / "seed.toml"
+        small = [(200, 120), (640, 480)]
+        cases = [("seed", seed, s, MODELS) for s in small]
+        cases += [("torus", torus, s, ("phong",)) for s in small]
+        if not args.quick:
+            cases += [("seed", seed, (1920, 1080), MODELS),
+                      ("torus", torus, (1920, 1080), ("phong",)),
+                      ("bunny", bunny, (640, 480), ("phong", "flat"))]
+        n = args.threads
+        try:
+            load = " ".join(f"{v:.2f}" for v in os.getloadavg())
+        except OSError:
+            load = "?"
+        print(f"GL: {gl_oracle.gl_info()}; median of {args.runs} warm runs, ms; "
+              f"{threads.cores()} cores, load average {load}")
+        print(f"{'scene':<6} {'size':>9} {'model':<8} {'1 thread':>8} {f'{n} threads':>10} "
+              f"{'scaling':>7} {'llvmpipe':>9} {'ratio':>6}")
+        for label, path, (w, h), models in cases:
+            if not Path(path).exists():
+                print(f"{label}: {path} missing, skipped")
+                continue
+            scene = termphong.load_scene(path)
+            for model in chosen or models:
+                ours = partial(termphong.render, scene, w, h, shader=model, time=1.0)
+                s = pipeline.prepare(scene, w, h, 1.0)
+                theirs = partial(gl_oracle.render_gl, s.items, s.view, s.proj, s.eye,
+                                 s.lights, s.background, w, h, model)
+                one, many, gl = medians_ms([on_threads(1, ours), on_threads(n, ours), theirs],
+                                           args.runs)
+                print(f"{label:<6} {w:>4}x{h:<4} {model:<8} {one:8.2f} {many:10.2f} "
+                      f"{one / many:6.2f}x {gl:9.2f} {many / gl:6.2f}", flush=True)
     return 0
 
 

@@ -21,9 +21,18 @@ COUNTS = (1, 2, 4)
 
 
 @pytest.fixture(autouse=True)
-def restore_threads():
+def small_pieces(monkeypatch):
+    """Cut even small frames into many bands and setup pieces, so every test crosses band
+    edges; the sizes the pipeline really uses are covered by the 641x479 cases."""
+    monkeypatch.setattr(pipeline, "MIN_BAND_PIXELS", 64)
+    monkeypatch.setattr(pipeline, "MIN_BAND_ROWS", 1)
+    monkeypatch.setattr(pipeline, "MIN_FACES", 8)
     yield
     threads.use(None)
+
+
+def test_frames_are_cut_into_bands():
+    assert pipeline._bands(200, 120, 2) == 2 * pipeline.PIECES_PER_THREAD
 
 
 def on_threads(n: int, draw):
@@ -40,7 +49,11 @@ def assert_same_on_every_count(draw):
 
 @pytest.mark.parametrize("model", BUILTIN)
 @pytest.mark.parametrize("size", [(200, 120), (641, 479), (7, 3)])
-def test_seed_scene_is_bit_identical_on_any_thread_count(seed_scene, warm_shaders, model, size):
+@pytest.mark.parametrize("pieces", ["small", "real"])
+def test_seed_scene_is_bit_identical_on_any_thread_count(seed_scene, warm_shaders, monkeypatch,
+                                                         model, size, pieces):
+    if pieces == "real":
+        monkeypatch.undo()
     frame = assert_same_on_every_count(
         lambda: termphong.render(seed_scene, *size, shader=model, time=1.3))
     assert (frame != seed_scene.background).any()  # something was drawn

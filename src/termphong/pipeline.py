@@ -180,14 +180,22 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     return out
 
 
-PIECES_PER_THREAD = 4  # bands per thread: a core slowed by another process takes fewer
+# Below these sizes a piece costs more to hand out than it saves; a frame of fewer pixels than
+# one band (the viewer's 200x120 half-blocks) is drawn on the calling thread alone.
+PIECES_PER_THREAD = 4  # pieces per thread: a core slowed by another process takes fewer
+MIN_BAND_PIXELS = 32768
 MIN_BAND_ROWS = 4
-MIN_FACES = 2048  # faces per setup piece, below which a thread costs more than it saves
+MIN_FACES = 2048  # faces (or vertices) per piece
 
 
 def _pieces(items: int, least: int, threads: int) -> int:
     """How many pieces to cut `items` into: none smaller than `least`, a few per thread."""
     return 1 if threads <= 1 else max(1, min(threads * PIECES_PER_THREAD, items // least))
+
+
+def _bands(width: int, height: int, threads: int) -> int:
+    return min(_pieces(width * height, MIN_BAND_PIXELS, threads),
+               max(1, height // MIN_BAND_ROWS))
 
 
 def _bounds(items: int, pieces: int, i: int) -> tuple[int, int]:
@@ -243,7 +251,7 @@ def rasterize(setup: FrameSetup, packed: Packed):
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                              rec_face, first, count)
-    bands = _pieces(h, MIN_BAND_ROWS, n)
+    bands = _bands(w, h, n)
     band_rows = -(-h // bands)
     bands = -(-h // band_rows)
     starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)
@@ -266,7 +274,7 @@ def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) 
     out = np.empty((h, setup.width, 3), dtype=np.float32)
     lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
     n = threads.count()
-    bands = _pieces(h, MIN_BAND_ROWS, n)
+    bands = _bands(setup.width, h, n)
     rows = partial(_bounds, h, bands)
     if model.stage is Stage.PIXEL:
         def pixels(b: int) -> None:
