@@ -228,10 +228,16 @@ def rasterize(setup: FrameSetup, packed: Packed):
     faces = packed.faces
     nf = faces.shape[0]
     nv = len(packed.positions)
-    clip = np.empty((nv, 4))
-    codes = np.empty(nv, np.int32)
     mvp = setup.proj @ setup.view
     parts = _pieces(nv, MIN_FACES, n)
+    chunks = _pieces(nf, MIN_FACES, n)
+    bands = _bands(w, h, n)
+    if parts == chunks == bands == 1:  # nothing to share out: one call does it all
+        raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
+                         *_records(nf, nf))
+        return depth, tri_id, bary
+    clip = np.empty((nv, 4))
+    codes = np.empty(nv, np.int32)
 
     def clip_piece(i: int) -> None:  # in numba, not numpy: BLAS threads spin on a busy core
         v0, v1 = _bounds(nv, parts, i)
@@ -240,7 +246,6 @@ def rasterize(setup: FrameSetup, packed: Packed):
     threads.run(clip_piece, parts, n)
     crossing = raster.crossing_faces(codes, faces)
     rec_i, rec_f, rec_face, first, count = _records(nf + raster.MAX_FANS * len(crossing), nf)
-    chunks = _pieces(nf, MIN_FACES, n)
 
     def setup_piece(i: int) -> None:
         f0, f1 = _bounds(nf, chunks, i)
@@ -251,7 +256,6 @@ def rasterize(setup: FrameSetup, packed: Packed):
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                              rec_face, first, count)
-    bands = _bands(w, h, n)
     band_rows = -(-h // bands)
     bands = -(-h // band_rows)
     starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)

@@ -353,6 +353,31 @@ def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
+              rec_face, first, count):
+    """Every stage above, on the calling thread, in one call: the same records, filled in the
+    same order, as the pieces that threads run. One call releases and re-takes the GIL once
+    per frame; a UI thread holding it can make each re-take wait its switch interval."""
+    nv = positions.shape[0]
+    nf = faces.shape[0]
+    clip = np.empty((nv, 4))
+    codes = np.empty(nv, dtype=np.int32)
+    to_clip(positions, mvp, 0, nv, clip, codes)
+    crossing = crossing_faces(codes, faces)
+    need = nf + MAX_FANS * crossing.shape[0]
+    if rec_i.shape[0] < need:  # clipping made more triangles than the scratch holds
+        rec_i = np.empty((need, REC_INTS), dtype=np.int64)
+        rec_f = np.empty((need, REC_FLOATS))
+        rec_face = np.empty(need, dtype=np.int32)
+    setup_faces(clip, codes, faces, 0, nf, width, height, top_rule, rec_i, rec_f, rec_face,
+                first, count)
+    setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
+                  first, count)
+    _, items = bin_rows(first, count, rec_i, height, 1)
+    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def face_normals(positions, normals, faces, out):
     """Unit geometric normals, flipped to agree with the sum of the vertex normals."""
     for f in range(faces.shape[0]):
