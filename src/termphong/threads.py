@@ -126,3 +126,7 @@ def _helpers(n: int) -> list[queue.SimpleQueue]:
 def _helper(inbox: queue.SimpleQueue) -> None:
     while True:
         inbox.get().work()
+
+
+if hasattr(os, "register_at_fork"):  # a forked child has none of its parent's helpers
+    os.register_at_fork(after_in_child=_pool.clear)
