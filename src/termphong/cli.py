@@ -83,7 +83,22 @@ def _viewer_parser() -> argparse.ArgumentParser:
                    "at 30 fps (default 60)")
     p.add_argument("--turntable-size", type=_size, metavar="WxH",
                    help="size of the turntable GIF (default: the view's size in square pixels)")
+    _threads_option(p, "every core; one fewer on machines with 2 or fewer, for the UI")
     return p
+
+
+def _threads_option(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--threads", type=_positive(int), metavar="N",
+                   help=f"threads that draw a frame (default: TERMPHONG_THREADS, else {default})")
+
+
+def _use_threads(requested: int | None, viewer: bool = False) -> None:
+    from termphong import threads
+
+    try:
+        threads.use(requested if requested is not None else threads.default(viewer))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _render_parser() -> argparse.ArgumentParser:
@@ -109,6 +124,7 @@ def _render_parser() -> argparse.ArgumentParser:
                    help="orbit the camera one turn about its up axis through the target over "
                    "the --frames (frame i at i/N of a turn, so the loop is seamless); scene "
                    "time still steps at --fps, so a spinning scene keeps spinning")
+    _threads_option(p, "every core")
     return p
 
 
@@ -208,6 +224,7 @@ def cmd_render(argv: list[str]) -> int:
                          f"{MAX_ANIMATION_BYTES / 1e9:.1f} GB (fewer frames or a smaller --size)")
     if not out.parent.is_dir():  # Path("x.png").parent is "."
         raise UsageError(f"{out}: the folder {out.parent} does not exist")
+    _use_threads(args.threads)
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
     import dataclasses
@@ -302,6 +319,7 @@ def cmd_bench(argv: list[str]) -> int:
 
 def cmd_view(argv: list[str]) -> int:
     args = _viewer_parser().parse_args(argv)
+    _use_threads(args.threads, viewer=True)
     from termphong.tui.run import run_viewer
 
     return run_viewer(args)

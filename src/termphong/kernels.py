@@ -28,7 +28,7 @@ import numba
 import numpy as np
 from numba.core.errors import NumbaError
 
-from termphong import raster
+from termphong import raster, threads
 from termphong.image import atomic_write
 from termphong.plugins import PluginError, ShaderCompileError, report_broken
 from termphong.shading import ShadingModel, Stage, expect_model
@@ -105,22 +105,55 @@ class ShadingPass:
             self.checked = True
 
     def _run(self, k: types.ModuleType, setup, packed, tri_id, bary) -> np.ndarray:
-        out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
+        """The stage's kernels in row bands (and vertex or face ranges) on `threads.count()`
+        threads; each pixel is one thread's alone, so the frame does not depend on the count."""
+        h = setup.height
+        out = np.empty((h, setup.width, 3), dtype=np.float32)
         lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+        n = threads.count()
+        bands = threads.bands(setup.width, h, n)
+
+        def rows(b: int) -> tuple[int, int]:
+            return threads.bounds(h, bands, b)
+
         if self.stage is Stage.PIXEL:
-            k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
-                           packed.face_obj, packed.face_normals, setup.eye, packed.materials,
-                           packed.unlit, lights, setup.background, out)
-        elif self.stage is Stage.VERTEX:
-            colours = np.empty((len(packed.positions), 3))
-            k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
-                             packed.materials, packed.unlit, lights, colours)
-            raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
+            def pixels(b: int) -> None:
+                y0, y1 = rows(b)
+                k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
+                               packed.faces, packed.face_obj, packed.face_normals, setup.eye,
+                               packed.materials, packed.unlit, lights, setup.background,
+                               out[y0:y1])
+
+            threads.run(pixels, bands, n)
+            return out
+        if self.stage is Stage.VERTEX:
+            count = len(packed.positions)
+            colours = np.empty((count, 3))
+
+            def colour(a: int, b: int) -> None:
+                k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
+                                 packed.vertex_obj[a:b], setup.eye, packed.materials,
+                                 packed.unlit, lights, colours[a:b])
+
+            def resolve(b: int) -> None:
+                y0, y1 = rows(b)
+                raster.resolve_vertices(tri_id[y0:y1], bary[y0:y1], packed.faces, colours,
+                                        setup.background, out[y0:y1])
         else:
-            colours = np.empty((len(packed.faces), 3))
-            k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
-                          setup.eye, packed.materials, packed.unlit, lights, colours)
-            raster.resolve_faces(tri_id, colours, setup.background, out)
+            count = len(packed.faces)
+            colours = np.empty((count, 3))
+
+            def colour(a: int, b: int) -> None:
+                k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
+                              packed.face_normals[a:b], setup.eye, packed.materials,
+                              packed.unlit, lights, colours[a:b])
+
+            def resolve(b: int) -> None:
+                y0, y1 = rows(b)
+                raster.resolve_faces(tri_id[y0:y1], colours, setup.background, out[y0:y1])
+        parts = threads.pieces(count, threads.MIN_FACES, n)
+        threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
+        threads.run(resolve, bands, n)
         return out
 
 

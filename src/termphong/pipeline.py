@@ -10,11 +10,12 @@ it at the stage it asks for.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 
-from termphong import camera, kernels, meshes, raster
+from termphong import camera, kernels, meshes, raster, threads
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
 from termphong.shading import ShadingModel, expect_model
@@ -183,16 +184,72 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     return out
 
 
+# Below these sizes a piece costs more to hand out than it saves; a frame of fewer pixels than
+# one band (the viewer's 200x120 half-blocks) is drawn on the calling thread alone.
+_scratch = threading.local()
+
+
+def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
+    """Triangle records and per-face (first, count), kept per calling thread from frame to
+    frame: fresh pages cost more to touch than setting up the triangles written into them."""
+    have = getattr(_scratch, "records", None)
+    if have is None or len(have[0]) < capacity or len(have[3]) < faces:
+        recs = raster.new_records(max(capacity, len(have[0]) if have else 0))
+        counts = max(faces, len(have[3]) if have else 0)
+        have = _scratch.records = (*recs, np.empty(counts, np.int64), np.empty(counts, np.int64))
+    return have[0], have[1], have[2], have[3][:faces], have[4][:faces]
+
+
 def rasterize(setup: FrameSetup, packed: Packed):
-    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles."""
-    depth, tri_id, bary = raster.new_buffers(setup.width, setup.height)
-    if packed.faces.shape[0]:
-        homo = np.empty((len(packed.positions), 4))
-        homo[:, :3] = packed.positions
-        homo[:, 3] = 1.0
-        clip = np.ascontiguousarray(homo @ (setup.proj @ setup.view).T)
-        raster.rasterize(clip, packed.faces, setup.width, setup.height, TOP_LEFT_RULE,
-                         depth, tri_id, bary)
+    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles.
+
+    Triangles are set up in parallel pieces, binned into row bands in submission order, and
+    each band is filled by one thread: every pixel sees its triangles in the same order on
+    any number of threads, so the frame is bit-identical for every count."""
+    w, h = setup.width, setup.height
+    n = threads.count()
+    depth, tri_id, bary = raster.empty_buffers(w, h)
+    faces = packed.faces
+    nf = faces.shape[0]
+    nv = len(packed.positions)
+    mvp = setup.proj @ setup.view
+    parts = threads.pieces(nv, threads.MIN_FACES, n)
+    chunks = threads.pieces(nf, threads.MIN_FACES, n)
+    bands = threads.bands(w, h, n)
+    if parts == chunks == bands == 1:  # nothing to share out: one call does it all
+        raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
+                         *_records(nf, nf))
+        return depth, tri_id, bary
+    clip = np.empty((nv, 4))
+    codes = np.empty(nv, np.int32)
+
+    def clip_piece(i: int) -> None:  # in numba, not numpy: BLAS threads spin on a busy core
+        v0, v1 = threads.bounds(nv, parts, i)
+        raster.to_clip(packed.positions, mvp, v0, v1, clip, codes)
+
+    threads.run(clip_piece, parts, n)
+    crossing = raster.crossing_faces(codes, faces)
+    rec_i, rec_f, rec_face, first, count = _records(nf + raster.MAX_FANS * len(crossing), nf)
+
+    def setup_piece(i: int) -> None:
+        f0, f1 = threads.bounds(nf, chunks, i)
+        raster.setup_faces(clip, codes, faces, f0, f1, w, h, TOP_LEFT_RULE, rec_i, rec_f,
+                           rec_face, first, count)
+
+    threads.run(setup_piece, chunks, n)
+    if len(crossing):
+        raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
+                             rec_face, first, count)
+    band_rows = -(-h // bands)
+    bands = -(-h // band_rows)
+    starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)
+
+    def fill_piece(b: int) -> None:
+        y0, y1 = b * band_rows, min(h, (b + 1) * band_rows)
+        raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
+                         bary[y0:y1], rec_i, rec_f, rec_face)
+
+    threads.run(fill_piece, bands, n)
     return depth, tri_id, bary
 
 
