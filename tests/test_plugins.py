@@ -286,11 +286,13 @@ def test_the_viewer_warm_up_checks_every_models_own_pass(seed_scene, fresh_passe
     """flat, Gouraud and Phong share `phong_lighting` but compile three different passes:
     the warm-up must check all three, not one per illuminate function."""
     from termphong.tui.app import TermphongApp
+    from termphong.tui.options import ViewerOptions
 
     models = [get_shader(n) for n in ("flat", "gouraud", "phong")]
 
     async def run() -> None:
-        app = TermphongApp(seed_scene, models=models, paused=True, color_reason="test")
+        app = TermphongApp(seed_scene, ViewerOptions(models=models, paused=True,
+                                                      color_reason="test"))
         async with app.run_test(size=(60, 20)):
             await app.workers.wait_for_complete()
 

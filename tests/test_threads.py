@@ -13,9 +13,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import termphong
-from conftest import BUILTIN, SCENES, shared_mesh
+from conftest import BUILTIN, SCENES, mesh_file
 from termphong import pipeline, threads
 from termphong.pipeline import DrawItem, FrameSetup
+from termphong.plugins import get_shader
 
 COUNTS = (1, 2, 4)
 
@@ -24,15 +25,15 @@ COUNTS = (1, 2, 4)
 def small_pieces(monkeypatch):
     """Cut even small frames into many bands and setup pieces, so every test crosses band
     edges; the sizes the pipeline really uses are covered by the 641x479 cases."""
-    monkeypatch.setattr(pipeline, "MIN_BAND_PIXELS", 64)
-    monkeypatch.setattr(pipeline, "MIN_BAND_ROWS", 1)
-    monkeypatch.setattr(pipeline, "MIN_FACES", 8)
+    monkeypatch.setattr(threads, "MIN_BAND_PIXELS", 64)
+    monkeypatch.setattr(threads, "MIN_BAND_ROWS", 1)
+    monkeypatch.setattr(threads, "MIN_FACES", 8)
     yield
     threads.use(None)
 
 
 def test_frames_are_cut_into_bands():
-    assert pipeline._bands(200, 120, 2) == 2 * pipeline.PIECES_PER_THREAD
+    assert threads.bands(200, 120, 2) == 2 * threads.PIECES_PER_THREAD
 
 
 def on_threads(n: int, draw):
@@ -61,12 +62,12 @@ def test_seed_scene_is_bit_identical_on_any_thread_count(seed_scene, warm_shader
 
 @pytest.mark.parametrize("model", BUILTIN)
 def test_bunny_is_bit_identical_on_any_thread_count(warm_shaders, model):
-    bunny = termphong.load_scene(shared_mesh("stanford-bunny.obj"))
+    bunny = termphong.load_scene(mesh_file("stanford-bunny.obj"))
     assert_same_on_every_count(lambda: termphong.render(bunny, 320, 240, shader=model))
 
 
 def test_visibility_buffer_is_bit_identical_on_any_thread_count(seed_scene, warm_shaders):
-    setup = pipeline.prepare(seed_scene, 333, 222, 0.7)
+    setup = pipeline.prepare(seed_scene, 333, 222, get_shader("phong"), 0.7)
     packed = pipeline.pack(setup.items)
     buffers = [on_threads(n, lambda: pipeline.rasterize(setup, packed)) for n in COUNTS]
     for other in buffers[1:]:
@@ -103,7 +104,7 @@ def random_setup(rng: np.random.Generator, width: int, height: int, triangles: i
 def test_random_triangles_are_bit_identical_on_any_thread_count(warm_shaders, seed, width, height,
                                                                 triangles, duplicates, model):
     setup = random_setup(np.random.default_rng(seed), width, height, triangles, duplicates)
-    frame = assert_same_on_every_count(lambda: pipeline.render_setup(setup, model))
+    frame = assert_same_on_every_count(lambda: pipeline.render_setup(setup, get_shader(model)))
     assert np.isfinite(frame).all()
 
 
@@ -111,7 +112,7 @@ def test_equal_depths_keep_the_first_triangle_drawn(warm_shaders):
     """Depth LESS: of two copies of a triangle, the one submitted first stays, on every band."""
     setup = random_setup(np.random.default_rng(7), 240, 160, 40, 1)
     setup.items[0].unlit, setup.items[1].unlit = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
-    frame = assert_same_on_every_count(lambda: pipeline.render_setup(setup, "flat"))
+    frame = assert_same_on_every_count(lambda: pipeline.render_setup(setup, get_shader("flat")))
     _, tri_id, _ = pipeline.rasterize(setup, pipeline.pack(setup.items))
     drawn = tri_id >= 0
     assert drawn.sum() > 1000
