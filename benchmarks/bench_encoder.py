@@ -29,8 +29,11 @@ from rich.style import Style
 from textual.strip import Strip
 
 import termphong
-from termphong.terminal import HalfBlockEncoder, bytes_written
+from termphong.terminal import HalfBlockEncoder
 from termphong.terminal.quantize import quantize
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from screen import bytes_written  # noqa: E402  (tests/: a reader the viewer never needs)
 
 WIDTH, HEIGHT, RUNS = 200, 120, 20
 CONFIGS = [("truecolor", 8), ("truecolor", 5), ("256", 8), ("16", 8), ("mono", 8)]

@@ -16,9 +16,9 @@ import pytest
 from PIL import Image
 
 import termphong
+from screen import cell_colors, read_screen_cell
 from termphong.plugins import discover
 from termphong.shading import ShadingModel, Stage
-from termphong.terminal import cell_colors, read_screen_cell
 from termphong.tui.app import TermphongApp
 
 SCENES = Path(termphong.__file__).parent / "scenes"

@@ -14,13 +14,8 @@ from textual.app import App, ComposeResult
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong.terminal import (
-    HalfBlockEncoder,
-    bytes_written,
-    cell_colors,
-    read_screen_cell,
-    strip_cells,
-)
+from screen import bytes_written, cell_colors, read_screen_cell, strip_cells
+from termphong.terminal import HalfBlockEncoder
 from termphong.terminal import encode as encode_module
 from termphong.terminal.quantize import PALETTE_256, decode, quantize
 

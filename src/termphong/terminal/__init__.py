@@ -19,11 +19,6 @@ _EXPORTS = {
     "VIEW_MODES": "colors",
     "detect_color_mode": "colors",
     "HalfBlockEncoder": "encode",
-    "bytes_written": "encode",
-    "cell_colors": "encode",
-    "color_rgb": "encode",
-    "read_screen_cell": "encode",
-    "strip_cells": "encode",
     "MODES": "quantize",
     "PALETTE_16": "quantize",
     "PALETTE_256": "quantize",
@@ -37,14 +32,9 @@ __all__ = [
     "PALETTE_256",
     "VIEW_MODES",
     "HalfBlockEncoder",
-    "bytes_written",
-    "cell_colors",
-    "color_rgb",
     "decode",
     "detect_color_mode",
     "quantize",  # the module
-    "read_screen_cell",
-    "strip_cells",
 ]
 
 
@@ -66,12 +56,5 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:
     from . import quantize
     from .colors import DUMB, VIEW_MODES, detect_color_mode
-    from .encode import (
-        HalfBlockEncoder,
-        bytes_written,
-        cell_colors,
-        color_rgb,
-        read_screen_cell,
-        strip_cells,
-    )
+    from .encode import HalfBlockEncoder
     from .quantize import MODES, PALETTE_16, PALETTE_256, decode
