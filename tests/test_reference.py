@@ -11,14 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from termphong.reference import (
-    GBuffer,
-    Primitive,
-    raycast,
-    reference_illuminate_blinn,
-    reference_illuminate_phong,
-    shade,
-)
+from termphong.reference import GBuffer, Primitive, raycast, shade
+from termphong.shading import blinn_lighting, phong_lighting
 
 MATERIAL = np.array([0.1, 0.05, 0.02, 0.6, 0.4, 0.2, 0.9, 0.8, 0.7, 32.0])
 BACKGROUND = np.array([0.2, 0.3, 0.3])
@@ -386,7 +380,7 @@ LIGHTS = np.array(
 
 @pytest.mark.parametrize(
     ("illuminate", "blinn"),
-    [(reference_illuminate_phong, False), (reference_illuminate_blinn, True)],
+    [(phong_lighting, False), (blinn_lighting, True)],
 )
 def test_shade_centre_pixel_matches_the_formula(illuminate, blinn: bool):
     eye = np.array([0.0, 0.0, 5.0])
@@ -414,7 +408,7 @@ def test_shade_has_no_nan_and_background_where_nothing_is_hit():
     ]
     w, h = 160, 100
     g = raycast(prims, look_at(eye, (0, 0, 0), (0, 1, 0)), perspective(45, w / h, 0.1, 100), w, h)
-    image = shade(g, prims, eye, LIGHTS, BACKGROUND, reference_illuminate_phong)
+    image = shade(g, prims, eye, LIGHTS, BACKGROUND, phong_lighting)
     assert image.shape == (h, w, 3) and image.dtype == np.float64
     assert np.isfinite(image).all()
     assert set(np.unique(g.object_id)) == {-1, 0, 1, 2, 3}
@@ -430,8 +424,8 @@ def test_plain_python_illuminate_gives_the_same_image():
     eye = np.array([0.0, 1.0, 5.0])
     prims = [prim("sphere", trs(scale=2.0)), prim("pyramid", trs((1.2, 0, 0), 0.8))]
     g = raycast(prims, look_at(eye, (0, 0, 0), (0, 1, 0)), perspective(45, 1.0, 0.1, 100), 40, 40)
-    fast = shade(g, prims, eye, LIGHTS, BACKGROUND, reference_illuminate_blinn)
-    slow = shade(g, prims, eye, LIGHTS, BACKGROUND, reference_illuminate_blinn.py_func)
+    fast = shade(g, prims, eye, LIGHTS, BACKGROUND, blinn_lighting)
+    slow = shade(g, prims, eye, LIGHTS, BACKGROUND, blinn_lighting.py_func)
     np.testing.assert_allclose(slow, fast, rtol=1e-13, atol=1e-15)
 
 

@@ -3,8 +3,9 @@
 The benchmark measures how far each shading model, run on a tessellated mesh, is from the
 surface the mesh stands for. This module gives that surface exactly: every pixel centre is
 ray-cast analytically against spheres (ellipsoids after non-uniform scale), cubes (boxes) and
-pyramids (convex polyhedra), in float64, and the result is shaded with the same ``illuminate``
-contract the plugins use (DESIGN.md, "Lighting").
+pyramids (convex polyhedra), in float64, and the result is shaded by the model's OWN
+``illuminate`` (the plugin's function, evaluated in float64): no second copy of the lighting
+equations lives here, so the reference cannot drift from the model it measures.
 
 Conventions, chosen to agree with what OpenGL does with the tessellated meshes:
 
@@ -33,8 +34,6 @@ __all__ = [
     "GBuffer",
     "Primitive",
     "raycast",
-    "reference_illuminate_blinn",
-    "reference_illuminate_phong",
     "shade",
 ]
 
@@ -360,56 +359,3 @@ def shade(
         _shade_python(*args)
     out[covered] = colours
     return out.reshape(h, w, 3)
-
-
-# --- reference lighting (DESIGN.md, "Lighting") -----------------------------------------------
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _illuminate(position, normal, view, material, lights, blinn):
-    nx, ny, nz = normal
-    vx, vy, vz = view
-    e = material[9]
-    r = 0.0
-    g = 0.0
-    b = 0.0
-    for i in range(lights.shape[0]):
-        lx = lights[i, 0] - position[0]
-        ly = lights[i, 1] - position[1]
-        lz = lights[i, 2] - position[2]
-        ll = math.sqrt(lx * lx + ly * ly + lz * lz)
-        if ll > 0.0:
-            lx, ly, lz = lx / ll, ly / ll, lz / ll
-        ndl = nx * lx + ny * ly + nz * lz
-        diff = max(ndl, 0.0)
-        spec = 0.0
-        if ndl > 0.0:
-            if blinn:
-                hx, hy, hz = lx + vx, ly + vy, lz + vz
-                hl = math.sqrt(hx * hx + hy * hy + hz * hz)
-                if hl > 1e-12:
-                    spec = max((nx * hx + ny * hy + nz * hz) / hl, 0.0) ** e
-            else:
-                rx = 2.0 * ndl * nx - lx
-                ry = 2.0 * ndl * ny - ly
-                rz = 2.0 * ndl * nz - lz
-                spec = max(rx * vx + ry * vy + rz * vz, 0.0) ** e
-        r += lights[i, 3] * material[0] + lights[i, 6] * material[3] * diff \
-            + lights[i, 9] * material[6] * spec
-        g += lights[i, 4] * material[1] + lights[i, 7] * material[4] * diff \
-            + lights[i, 10] * material[7] * spec
-        b += lights[i, 5] * material[2] + lights[i, 8] * material[5] * diff \
-            + lights[i, 11] * material[8] * spec
-    return r, g, b
-
-
-@numba.njit(cache=True, error_model="numpy")
-def reference_illuminate_phong(position, normal, view, material, lights):
-    """DESIGN.md Phong lighting in float64: spec = max(R.V, 0)^e with R = 2(N.L)N - L."""
-    return _illuminate(position, normal, view, material, lights, False)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def reference_illuminate_blinn(position, normal, view, material, lights):
-    """DESIGN.md Blinn-Phong lighting in float64: spec = max(N.H, 0)^e, H = normalize(L + V)."""
-    return _illuminate(position, normal, view, material, lights, True)
