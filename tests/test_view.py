@@ -12,8 +12,10 @@ import pytest
 
 import termphong
 from termphong.plugins import get_shader
+from termphong.terminal.link import LinkMeter
 from termphong.tui.app import FOV_RANGE, export_names, fly, orbit, zoom
 from termphong.tui.view import Clock, RenderThread, ViewState, export_size, render_state
+from test_app import expected, make_app, run_async, screen_pixels, settle
 
 SCENES = Path(termphong.__file__).parent / "scenes"
 
@@ -67,7 +69,8 @@ def test_the_slot_holds_one_frame_and_merges_changed_rows(scene):
         moved.background = (0.9, 0.1, 0.1)
         thread.submit(state(moved, version=2))
         assert ready.wait(30)
-        time.sleep(0.1)  # not taken: the thread must not render further frames meanwhile
+        ready.clear()
+        assert not ready.wait(0.2)  # not taken: the thread renders no further frame meanwhile
         second = thread.take()
         assert second.state.version == 2 and second.changed == set(range(12))
         assert thread.take() is None
@@ -78,17 +81,16 @@ def test_the_slot_holds_one_frame_and_merges_changed_rows(scene):
 
 def test_a_paused_unchanged_state_renders_once(scene):
     count = []
-    thread = RenderThread(lambda: count.append(1), "256", 8, fps=1000.0)
+    ready = threading.Event()
+    thread = RenderThread(lambda: (count.append(1), ready.set()), "256", 8, fps=1000.0)
     thread.start()
     try:
         thread.submit(state(scene))
-        end = time.monotonic() + 30
-        while not count and time.monotonic() < end:
-            time.sleep(0.02)
-        for _ in range(20):
-            thread.take()
-            time.sleep(0.02)
-        assert len(count) == 1
+        assert ready.wait(30)
+        ready.clear()
+        assert thread.take() is not None
+        assert not ready.wait(0.4)  # taken, nothing moves: no second frame (at fps 1000)
+        assert len(count) == 1 and thread.take() is None
     finally:
         thread.stop()
 
@@ -130,3 +132,48 @@ def test_a_part_equals_render_for_its_own_shader_with_auto_spheres(warm_shaders)
     assert np.array_equal(frame, termphong.render(scene, 160, 120, shader="flat", time=0.5))
     _, blinn_triangles = render_part(scene, 160, 120, get_shader("blinn"), 0.5)
     assert triangles > blinn_triangles
+
+
+class GatedMeter(LinkMeter):
+    """A link that is "behind" while `gate` is clear: the render thread renders nothing."""
+
+    def __init__(self) -> None:
+        super().__init__(60.0)
+        self.gate = threading.Event()
+        self.gate.set()
+
+    def ready(self, now: float | None = None) -> bool:
+        return self.gate.is_set()
+
+
+@run_async
+async def test_the_view_shows_render_at_its_size_and_never_a_stale_frame():
+    """After start-up, a resize and a panel toggle the cells are render() at the view's content
+    size; between a resize and the frame for the new size the view is blank, not the old frame
+    cropped or padded."""
+    meter = GatedMeter()
+    app = make_app(meter=meter)
+    async with app.run_test(size=(64, 20)) as pilot:
+        await settle(pilot, app)
+        assert tuple(app.view.size) == (64, 18)  # all rows but the status bar and the footer
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        meter.gate.clear()  # the next frame waits for the link
+        await pilot.resize_terminal(80, 26)
+        end = time.monotonic() + 10
+        while tuple(app.view.size) != (80, 24) and time.monotonic() < end:
+            await pilot.pause(0.02)
+        await pilot.pause(0.05)
+        assert tuple(app.view.size) == (80, 24) and not app.view.up_to_date
+        blank = screen_pixels(app)
+        assert len(np.unique(blank.reshape(-1, 3), axis=0)) == 1  # no pixel of the old frame
+        meter.gate.set()
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        for panel in (True, False):
+            await pilot.press("f2")
+            end = time.monotonic() + 10
+            while (app.view.size.width < 80) != panel and time.monotonic() < end:
+                await pilot.pause(0.02)
+            await settle(pilot, app)
+            assert (app.view.size.width < 80) == panel
+            np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))

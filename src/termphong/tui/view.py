@@ -300,6 +300,7 @@ class ShadedView(Widget, can_focus=True):
         self._shaders: tuple[ShadingModel, ...] = ()
         self._version = 0
         self._strips: list[Strip] = []
+        self._repaint = True  # the screen shows no frame: the next one is sent whole
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
@@ -345,6 +346,9 @@ class ShadedView(Widget, can_focus=True):
         self._thread.stop()
 
     def on_resize(self, event: events.Resize) -> None:
+        # Textual repaints the whole widget at its new size now, and render_line shows no
+        # frame of the old size: the first frame for this size must be sent whole.
+        self._repaint = True
         self._submit()
 
     def on_shaded_view_ready(self, message: Ready) -> None:
@@ -357,9 +361,9 @@ class ShadedView(Widget, can_focus=True):
             return
         if frame.state.cells != (self.size.width, self.size.height):
             return  # rendered for a size we no longer have; a new one is on its way
-        full = bool(self.message) or self.frame is None or self.frame.state.cells != (
-            frame.state.cells)
+        full = bool(self.message) or self._repaint or self.frame is None
         self._strips, self.frame, self.message = frame.strips, frame, ""
+        self._repaint = False
         if should_send(frame.changed, forced=full):  # an unchanged frame sends nothing
             if full:
                 self.refresh()
@@ -386,13 +390,17 @@ class ShadedView(Widget, can_focus=True):
         return ()
 
     def render_line(self, y: int) -> Strip:
-        width = self.size.width
+        """Row y of the frame, only if it was rendered for the view's current size: between a
+        resize and the first frame for the new size the view is blank, never a cropped or
+        padded frame of the old size (what is on screen is always render() at the view's size).
+        """
+        width, height = self.size
         if self.message:
             return self._message_line(y, width)
-        if y < len(self._strips):
-            strip = self._strips[y]
-            return strip if strip.cell_length == width else strip.crop_extend(0, width, None)
-        return Strip.blank(width)
+        frame = self.frame
+        if frame is None or frame.state.cells != (width, height) or y >= len(self._strips):
+            return Strip.blank(width, self.rich_style)
+        return self._strips[y]
 
     def _message_line(self, y: int, width: int) -> Strip:
         lines = _wrap(self.message, max(width - 2, 8))
