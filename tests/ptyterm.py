@@ -206,6 +206,48 @@ def child_env(env: Mapping[str, str | None] | None = None, term: str = "xterm-25
     return out
 
 
+def half_block(char: Any, x: int = 0, y: int = 0) -> tuple[RGB | None, RGB | None]:
+    """(top, bottom) colours of a pyte ``Char`` holding ``▀``/``▄``/``█``/blank (reverse honoured);
+    ValueError for any other character (x, y only name the cell in the message)."""
+    fg, bg = decode_colour(char.fg), decode_colour(char.bg)
+    if char.reverse:
+        fg, bg = bg, fg
+    halves = {"▀": (fg, bg), "▄": (bg, fg), "█": (fg, fg), " ": (bg, bg)}
+    if char.data not in halves:
+        raise ValueError(f"cell ({x}, {y}) holds {char.data!r}, not a half block")
+    return halves[char.data]
+
+
+class PaneCapture:
+    """A still screen decoded from ``tmux capture-pane -e -p -N`` (rows x cols of the pane).
+
+    Each captured line is drawn at its own row (a cursor move before it): fed as a stream, the
+    newline after the last line would scroll a terminal of the pane's height by one row, which
+    looks exactly like the application drawing one row too high (issue 8's "one-row offset").
+    Colours carry over from line to line as tmux writes them (it emits SGR only on a change).
+    Reads like a `TermSession`: ``cols``, ``rows``, ``raw_cell``, ``half_block``, ``screen_text``.
+    """
+
+    def __init__(self, data: bytes, cols: int, rows: int) -> None:
+        self.cols, self.rows = cols, rows
+        self.screen = pyte.Screen(cols, rows)
+        stream = pyte.ByteStream(self.screen)
+        for y, line in enumerate(data.split(b"\n")[:rows]):
+            stream.feed(b"\x1b[%d;1H" % (y + 1) + line)
+
+    def raw_cell(self, x: int, y: int) -> Any:
+        return self.screen.buffer[y][x]
+
+    def half_block(self, x: int, y: int) -> tuple[RGB | None, RGB | None]:
+        return half_block(self.raw_cell(x, y), x, y)
+
+    def screen_text(self) -> list[str]:
+        return list(self.screen.display)
+
+    def text(self) -> str:
+        return "\n".join(line.rstrip() for line in self.screen_text())
+
+
 def _set_winsize(fd: int, cols: int, rows: int) -> None:
     fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
 
@@ -341,14 +383,7 @@ class TermSession:
 
         Honours the reverse attribute.  Raises ValueError for other characters.
         """
-        char = self.raw_cell(x, y)
-        fg, bg = decode_colour(char.fg), decode_colour(char.bg)
-        if char.reverse:
-            fg, bg = bg, fg
-        halves = {"▀": (fg, bg), "▄": (bg, fg), "█": (fg, fg), " ": (bg, bg)}
-        if char.data not in halves:
-            raise ValueError(f"cell ({x}, {y}) holds {char.data!r}, not a half block")
-        return halves[char.data]
+        return half_block(self.raw_cell(x, y), x, y)
 
     def cursor(self) -> tuple[int, int, bool]:
         """``(x, y, hidden)`` of pyte's cursor."""

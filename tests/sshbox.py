@@ -62,13 +62,17 @@ def _free_port() -> int:
 
 
 def remote_command(argv: Sequence[str] | str, cwd: str | os.PathLike[str] | None = None,
-                   path: str | None = None) -> str:
+                   path: str | None = None, pythonpath: str | None = None) -> str:
     """The line sshd's login shell runs: ``export PATH=..``, optional ``cd``, then *argv*.
 
     PATH is exported here because the remote login shell may rewrite it (``~/.bashrc`` is
-    sourced for ssh commands on Debian).  An argv list is quoted and ``exec``'d.
+    sourced for ssh commands on Debian).  PYTHONPATH too, when the tests run with one: the
+    remote ``python -m termphong`` must import the checkout under test, not an installed copy.
+    An argv list is quoted and ``exec``'d.
     """
     parts = [f"export PATH={shlex.quote(path)}"] if path else []
+    if pythonpath:
+        parts.append(f"export PYTHONPATH={shlex.quote(pythonpath)}")
     if cwd is not None:
         parts.append(f"cd {shlex.quote(str(cwd))}")
     parts.append(argv if isinstance(argv, str) else "exec " + shlex.join(argv))
@@ -234,7 +238,8 @@ class SSHServer:
             argv += ["-o", f"{key}={value}"]
         for name in send_env:
             argv += ["-o", f"SendEnv={name}"]
-        return [*argv, HOST, remote_command(command, cwd, self.remote_path)]
+        return [*argv, HOST, remote_command(command, cwd, self.remote_path,
+                                            os.environ.get("PYTHONPATH"))]
 
     def session(self, command: Sequence[str] | str, cols: int = 80, rows: int = 24,
                 env: Mapping[str, str] | None = None, term: str = "xterm-256color",

@@ -123,6 +123,24 @@ def wait_stable(session: TermSession, timeout: float = FRAME_TIMEOUT,
     raise TimeoutError(f"the view kept changing for {timeout}s:\n{session.text()}")
 
 
+def wait_quiet(session: TermSession, quiet: float, timeout: float = FRAME_TIMEOUT) -> None:
+    """Wait until no byte has arrived for ``quiet`` seconds."""
+    def calm(s: TermSession) -> bool:
+        chunks = s.chunks()
+        return not chunks or time.monotonic() - chunks[-1][0] >= quiet
+    session.wait_for(calm, timeout, what=f"{quiet} s without output")
+
+
+def bytes_within(session: TermSession, seconds: float) -> bytes:
+    """The first output to arrive within ``seconds`` (b"" if none: the wait times out)."""
+    start = session.bytes_received
+    try:
+        session.wait_for(lambda s: s.bytes_received > start, seconds)
+    except TimeoutError:
+        return b""
+    return session.raw_since(start)
+
+
 def status_line(session: TermSession) -> str:
     return session.screen_text()[session.rows - CHROME_ROWS]
 
@@ -161,6 +179,60 @@ def fit_time(pixels: np.ndarray, scene, shader: str, t_max: float,
                            np.linspace(max(centre - span, 0.0), centre + span, 21)]
         best = max(candidates)
     return best[1], best[0]
+
+
+def still_scene(folder: Path) -> Path:
+    """The seed scene with nothing moving (no spin, no lamp cubes), saved in ``folder``: every
+    frame of it is ``render(scene, w, h)`` at any time, so a screen compares cell for cell."""
+    scene = termphong.load_scene(SEED)
+    for obj in scene.objects:
+        obj.spin = 0.0
+    for light in scene.lights:
+        light.lamp = 0.0
+    path = folder / "still.toml"
+    termphong.save_scene(scene, path)
+    return path
+
+
+def view_width(screen) -> int:
+    """Columns of the view: up to the first column, in any view row, that is not a half block
+    (the side panel's border when it is open)."""
+    width = screen.cols
+    for y in range(view_rows(screen)):
+        for x in range(width):
+            if screen.raw_cell(x, y).data not in "▀▄█ ":
+                width = x
+                break
+    return width
+
+
+class Expected:
+    """``render()`` of one scene and shader at the size a screen's view has, cached by size."""
+
+    def __init__(self, scene, shader: str, mode: str = "truecolor") -> None:
+        self.scene, self.shader, self.mode = scene, shader, mode
+        self._frames: dict[tuple[int, int], np.ndarray] = {}
+
+    def at(self, cols: int, rows: int) -> np.ndarray:
+        if (cols, rows) not in self._frames:
+            self._frames[cols, rows] = expected_pixels(self.scene, cols, rows, self.shader, 0.0,
+                                                       self.mode)
+        return self._frames[cols, rows]
+
+    def match(self, screen, panel: bool = False) -> float:
+        """Share of the view's pixels equal to render() at the view's size (0 while the
+        view is not a complete picture, or is as wide as the screen with the panel open)."""
+        cols = view_width(screen)
+        if panel == (cols == screen.cols) or cols < 1:
+            return 0.0
+        shown = view_pixels(screen, cols)
+        return 0.0 if shown is None else match(shown, self.at(cols, view_rows(screen)))
+
+
+def wait_render(session: TermSession, want: Expected, what: str, panel: bool = False,
+                timeout: float = FRAME_TIMEOUT) -> None:
+    """Wait until the view is render() at its size, pixel for pixel."""
+    session.wait_for(lambda s: want.match(s, panel) == 1.0, timeout, what=what)
 
 
 def background_rgb(scene) -> tuple[int, int, int]:
@@ -227,7 +299,16 @@ def seed():
     return termphong.load_scene(SEED)
 
 
+@pytest.fixture(scope="module")
+def still(tmp_path_factory) -> tuple[Path, Expected]:
+    require_viewer()
+    warm_kernels()
+    path = still_scene(tmp_path_factory.mktemp("still"))
+    return path, Expected(termphong.load_scene(path), "blinn")
+
+
 COLS, ROWS = 100, 32
+QUIET = 1.5  # seconds without output: three status periods with nothing to repaint
 
 
 def _truecolor_session(ssh_server) -> TermSession:
@@ -298,21 +379,21 @@ def test_256_colours_as_ssh_delivers(ssh_server, seed):
         s.close()
 
 
-def test_resize_through_ssh_rerenders(ssh_server, seed):
-    """SIGWINCH travels as an SSH window-change; the view re-renders at the new size."""
-    s = _truecolor_session(ssh_server)
+def test_resize_through_ssh_rerenders(ssh_server, still):
+    """SIGWINCH travels as an SSH window-change; the view re-renders at the new size: after
+    start-up, two resizes and the panel open and closed, it is render() at its size, 100%."""
+    path, want = still
+    s = ssh_server.session(viewer_argv("--colors", "truecolor", scene=path), COLS, ROWS,
+                           env={"COLORTERM": "truecolor"})
     try:
-        shown, t_max = start_paused(s)
-        t, score = fit_time(shown, seed, "blinn", t_max)
-        assert score > 0.995
+        wait_render(s, want, f"the first frame at {COLS}x{ROWS}", timeout=START_TIMEOUT)
         for cols, rows in ((80, 24), (120, 36)):
             s.resize(cols, rows)
-            s.wait_for(lambda ss, r=rows: "blinn" in ss.screen_text()[r - CHROME_ROWS],
-                       FRAME_TIMEOUT, what=f"the status bar at {cols}x{rows}")
-            want = expected_pixels(seed, cols, rows - CHROME_ROWS, "blinn", t)
-            s.wait_for(lambda ss, w=want: (p := view_pixels(ss)) is not None
-                       and p.shape == w.shape and match(p, w) > 0.995,
-                       FRAME_TIMEOUT, what=f"the frame re-rendered at {cols}x{rows}")
+            wait_render(s, want, f"the frame re-rendered at {cols}x{rows}")
+        s.send_key("f2")
+        wait_render(s, want, "the frame beside the panel", panel=True)
+        s.send_key("f2")
+        wait_render(s, want, "the full-width frame again")
         assert quit_viewer(s) == 0
         assert s.terminal_restored()
     finally:
@@ -338,15 +419,20 @@ def test_ssh_defaults_cap_fps_and_report_rate(ssh_server, seed):
 
 
 def test_paused_view_sends_nothing(ssh_server, seed):
-    """An idle view costs zero bytes per second once paused and settled."""
+    """An idle view costs zero bytes per second once paused and settled.
+
+    Pausing changes the status bar itself ("PAUSED", then the output rate falling to
+    "0 KB/s", at most one repaint per status period): the test waits for that idle text and
+    for the link to go quiet, and only then listens for a byte.
+    """
     s = _truecolor_session(ssh_server)
     try:
         start_paused(s)
-        time.sleep(1.5)  # the status bar's rate and fps settle on their idle values
-        t0 = time.monotonic()
-        time.sleep(3.0)
-        rate = s.byte_rate(t0, time.monotonic())
-        assert rate == 0, f"a paused view sent {rate:.0f} bytes/s"
+        s.wait_for(lambda ss: "PAUSED" in (line := status_line(ss)) and " 0 KB/s" in line,
+                   FRAME_TIMEOUT, what="the idle status bar")
+        wait_quiet(s, QUIET)
+        sent = bytes_within(s, 3.0)
+        assert sent == b"", f"a paused, settled view sent {len(sent)} bytes: {sent[:200]!r}"
         assert quit_viewer(s) == 0
     finally:
         s.close()
