@@ -22,6 +22,7 @@ import pytest
 import termphong
 from ptyterm import TermSession, spawn
 from test_ssh_viewer import (
+    FRAME_TIMEOUT,
     SEED,
     START_TIMEOUT,
     background_rgb,
@@ -32,6 +33,7 @@ from test_ssh_viewer import (
     view_pixels,
     view_rows,
     viewer_argv,
+    wait_quiet,
     wait_view,
     warm_kernels,
 )
@@ -100,6 +102,12 @@ def test_no_color(seed):
                     and drawn > 0.05 * len(chars)
                     and "no colour" in status_line(ss))
         s.wait_for(mono_view, START_TIMEOUT, what="a shaded mono view")
+        # a frame may still be on its way (the loading message's rows below it): pause and
+        # wait for the paused frame to be written in full before reading every cell
+        s.send("p")
+        s.wait_for(lambda ss: "PAUSED" in status_line(ss), FRAME_TIMEOUT, what="PAUSED")
+        wait_quiet(s, 0.5)
+        assert mono_view(s)
         for x, y in _view_cells(s):
             cell = s.raw_cell(x, y)
             assert (cell.fg, cell.bg) == ("default", "default"), (x, y, cell)

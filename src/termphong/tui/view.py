@@ -301,6 +301,7 @@ class ShadedView(Widget, can_focus=True):
         self._version = 0
         self._strips: list[Strip] = []
         self._repaint = True  # the screen shows no frame: the next one is sent whole
+        self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
@@ -399,7 +400,7 @@ class ShadedView(Widget, can_focus=True):
             return self._message_line(y, width)
         frame = self.frame
         if frame is None or frame.state.cells != (width, height) or y >= len(self._strips):
-            return Strip.blank(width, self.rich_style)
+            return Strip.blank(width, self.rich_style if self._blank_style else None)
         return self._strips[y]
 
     def _message_line(self, y: int, width: int) -> Strip:
