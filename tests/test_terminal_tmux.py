@@ -30,6 +30,7 @@ from test_ssh_viewer import (
     view_width,
     viewer_argv,
     wait_render,
+    wait_view,
     warm_kernels,
 )
 
@@ -49,9 +50,12 @@ def still(tmp_path_factory) -> tuple[Path, Expected]:
 
 
 def test_the_binary_draws_switches_shaders_and_restores_the_terminal(warm_shaders):
-    with spawn([*ARGV, "--exit-after", "60"], 120, 30, env={"COLORTERM": "truecolor"}) as s:
-        s.wait_for_text("triangles", timeout=90)
-        assert "truecolor: COLORTERM=truecolor" in s.text()
+    # --exit-after only asks for the stats line: long enough never to end the test first
+    with spawn([*ARGV, "--exit-after", "600"], 120, 30, env={"COLORTERM": "truecolor"}) as s:
+        # a complete frame, not "triangles": the status bar's last figure, the first to fall
+        # off when the link is behind (a loaded machine decodes the pty slowly)
+        wait_view(s, START_TIMEOUT, what="the first frame")
+        s.wait_for_text("truecolor: COLORTERM=truecolor", timeout=10)
         s.send_key("p")  # pause: the screen holds still
         s.wait_for_text("PAUSED", timeout=10)
         before = view_colours(s)
