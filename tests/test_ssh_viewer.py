@@ -422,17 +422,30 @@ def test_paused_view_sends_nothing(ssh_server, seed):
     """An idle view costs zero bytes per second once paused and settled.
 
     Pausing changes the status bar itself ("PAUSED", then the output rate falling to
-    "0 KB/s", at most one repaint per status period): the test waits for that idle text and
-    for the link to go quiet, and only then listens for a byte.
+    "0 KB/s", at most one repaint per status period), and the paused frame itself may be held
+    back by the link pacing: on a loaded machine a write that blocked makes the meter pace
+    frames at the throughput it measured, for up to ten seconds. So the test waits for the
+    idle text and a quiet link, listens for 3 s, and if a late frame (and the status change it
+    causes) arrived, settles and listens again: a view that keeps sending never gets 3 s of
+    silence.
     """
+    def idle(ss: TermSession) -> bool:
+        line = status_line(ss)
+        return "PAUSED" in line and " 0 KB/s" in line and "link behind" not in line
+
     s = _truecolor_session(ssh_server)
     try:
         start_paused(s)
-        s.wait_for(lambda ss: "PAUSED" in (line := status_line(ss)) and " 0 KB/s" in line,
-                   FRAME_TIMEOUT, what="the idle status bar")
-        wait_quiet(s, QUIET)
-        sent = bytes_within(s, 3.0)
-        assert sent == b"", f"a paused, settled view sent {len(sent)} bytes: {sent[:200]!r}"
+        heard = []
+        for _ in range(3):
+            s.wait_for(idle, 3 * FRAME_TIMEOUT, what="the idle status bar")
+            wait_quiet(s, QUIET, 3 * FRAME_TIMEOUT)
+            sent = bytes_within(s, 3.0)
+            if not sent:
+                break
+            heard.append(sent)
+        assert not sent, f"a paused view never fell silent; it sent {[len(b) for b in heard]} " \
+                         f"bytes, the last: {heard[-1][:200]!r}"
         assert quit_viewer(s) == 0
     finally:
         s.close()
