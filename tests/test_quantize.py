@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import termphong
-from termphong.terminal.encode import HalfBlockEncoder, bytes_written
+from screen import bytes_written
+from termphong.terminal.encode import HalfBlockEncoder
 from termphong.terminal.quantize import PALETTE_256, decode, quantize, tetrahedra
 
 SCENES = termphong.scene.scenes_dir()
