@@ -296,9 +296,15 @@ async def test_a_mesh_broken_while_viewing_is_reported_not_the_shaders(tmp_path,
         mesh.write_text(NAN_MESH + "# edited elsewhere, now broken\n")
         await pilot.press("left")  # any change draws again, from the file as it is now
         end = time.monotonic() + 30
-        while not app._notifications and time.monotonic() < end:
+
+        def shown() -> list:
+            # a switch of shader comes with its notice; start-up warnings about plugins that
+            # earlier tests in this process broke are not this test's business
+            return [n for n in app._notifications if n.title != "shading plugin"]
+
+        while not shown() and time.monotonic() < end:
             await pilot.pause(0.05)
-        notices = list(app._notifications)  # a switch of shader comes with its notice
+        notices = shown()
         assert [n.title for n in notices] == ["mesh failed"], [n.message for n in notices]
         assert "tetra.obj" in notices[0].message and "NaN" in notices[0].message
         assert app.shaders[0] == shader and app.is_running
