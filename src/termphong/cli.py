@@ -68,6 +68,11 @@ def _viewer_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=_positive(float), help="frame cap (default 60; 30 over SSH)")
     p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",
                    help="colour mode (default: detected from COLORTERM and TERM)")
+    p.add_argument("--graphics", choices=("auto", "kitty", "sixel", "halfblocks"),
+                   default="auto",
+                   help="how the view is drawn: real pixels through the kitty graphics "
+                   "protocol or sixel, or two half-block pixels per cell (default: ask the "
+                   "terminal; half-blocks inside tmux or screen)")
     p.add_argument("--quality", type=int, choices=range(4, 9), metavar="BITS",
                    help="truecolor bits per channel, 4..8 (default 8): fewer bits send fewer "
                    "bytes, undithered (dithering would cost more bytes than it saves), so "

@@ -208,7 +208,8 @@ class TermphongApp(App[int]):
                                fps=options.fps,
                                clock=Clock(options.start_time, time.monotonic(),
                                            not options.paused),
-                               aspect=self._pixel_aspect, link_ready=self.meter.ready)
+                               aspect=self._pixel_aspect, link_ready=self.meter.ready,
+                               graphics=options.graphics, cell_pixels=self._cell_pixels)
         self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel")
 
     # layout --------------------------------------------------------------------------------
@@ -260,6 +261,11 @@ class TermphongApp(App[int]):
         from termphong.tui.view import pixel_aspect_of_tty
 
         return pixel_aspect_of_tty(self._tty_fd)
+
+    def _cell_pixels(self) -> tuple[int, int] | None:
+        from termphong.terminal.presenters import cell_pixels_of_tty
+
+        return None if self.is_headless else cell_pixels_of_tty(self._tty_fd)
 
     def get_default_screen(self) -> Screen:
         return _ViewerScreen()
@@ -536,7 +542,7 @@ class TermphongApp(App[int]):
         else:
             fps = f"{self.stats.fps():.0f}/{self.fps_cap:g} fps"
             fps += f": {self.fps_reason}" if self.fps_reason else ""
-        parts = [names, fps, self._link_text(), self.color_reason]
+        parts = [names, fps, self._link_text(), self.color_reason, self.view.presenter_label]
         if self.dirty:
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal

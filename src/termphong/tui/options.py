@@ -11,6 +11,7 @@ from pathlib import Path
 
 from termphong.shading import ShadingModel
 from termphong.terminal.link import LinkMeter
+from termphong.terminal.presenters import GraphicsChoice
 
 
 @dataclass
@@ -45,6 +46,8 @@ class ViewerOptions:
     show_panel: bool = False
     tty_fd: int | None = None
     """The terminal's file descriptor, to measure its pixel aspect; None: square pixels."""
+    graphics: GraphicsChoice = GraphicsChoice()
+    """How frames reach the screen (half-blocks, kitty, sixel) and why; run.py decides."""
 
     @property
     def color_label(self) -> str:

@@ -70,6 +70,22 @@ def _metered_driver(meter: LinkMeter) -> type:
     return MeteredDriver
 
 
+def _graphics(requested: str):
+    """The presenter for --graphics: `auto` asks the terminal (before Textual takes stdin)
+    unless a multiplexer would answer for it."""
+    from termphong.terminal.presenters import (
+        cell_pixels_of_tty,
+        choose_graphics,
+        graphics_probe,
+        in_multiplexer,
+    )
+
+    report = None
+    if requested == "auto" and in_multiplexer(os.environ) is None and sys.stdin.isatty():
+        report = graphics_probe(sys.stdin.fileno(), sys.stdout.fileno())
+    return choose_graphics(requested, os.environ, report, cell_pixels_of_tty(sys.stdout.fileno()))
+
+
 def run_viewer(args: Any) -> int:
     """Run the viewer for an argparse Namespace (see cli.py); returns the exit status."""
     from termphong.terminal.colors import DUMB, detect_color_mode
@@ -88,6 +104,10 @@ def run_viewer(args: Any) -> int:
         return _error(str(exc))
     if mode == DUMB:
         return _error(NOT_A_TERMINAL.format(reason=reason, scene=opt.get("scene") or "SCENE"))
+    try:
+        graphics = _graphics(opt.get("graphics") or "auto")
+    except ValueError as exc:
+        return _error(str(exc))
     from termphong.plugins import ShaderError, get_shader
 
     try:  # resolved here, once: the app and everything below it take the ShadingModel
@@ -109,7 +129,7 @@ def run_viewer(args: Any) -> int:
         export_dir=Path(opt.get("export_dir") or "."), export_size=export_size,
         turntable_frames=opt.get("turntable_frames") or 60,
         turntable_size=opt.get("turntable_size"),
-        tty_fd=sys.stdout.fileno(),
+        tty_fd=sys.stdout.fileno(), graphics=graphics,
     )
     app = TermphongApp(scene, options, driver_class=driver)
     status = app.run()

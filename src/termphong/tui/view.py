@@ -12,6 +12,11 @@ The link to the terminal gets a say as well (`link_ready`, the LinkMeter's `read
 app): while the bytes of earlier frames are still on their way, or a byte budget is not paid
 off, the thread skips frames instead of rendering them, and the next frame it does render shows
 the newest state. Key presses therefore never wait behind a queue of stale frames.
+
+Pixels (kitty graphics, sixel; terminal/presenters.py): the thread renders at the view's own
+pixel size and the presenter turns the frame into one escape string, which the view writes to
+the terminal over its own cells (left blank for it), after Textual's drawing; while anything
+covers the view (another screen, a toast) the picture is taken away and put back afterwards.
 """
 
 from __future__ import annotations
@@ -35,11 +40,17 @@ from termphong import pipeline
 from termphong.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
-from termphong.terminal import HalfBlockEncoder
 from termphong.terminal.link import should_send
+from termphong.terminal.presenters import (
+    HALFBLOCKS,
+    GraphicsChoice,
+    Presenter,
+    make_presenter,
+)
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.005  # seconds between looks at a link that is behind
+COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
 
 
 def dithered(mode: str, bits: int) -> bool:
@@ -79,10 +90,12 @@ class ViewState:
     cells: tuple[int, int]  # (columns, rows)
     pixel_aspect: float = 1.0  # on-screen width / height of one half-block pixel
     version: int = 0
+    resolution: tuple[int, int] | None = None  # pixel presenters: the render size
+    presenter: str = HALFBLOCKS
 
     @property
     def pixels(self) -> tuple[int, int]:
-        return self.cells[0], 2 * self.cells[1]
+        return self.resolution or (self.cells[0], 2 * self.cells[1])
 
     @cached_property
     def moving(self) -> bool:
@@ -91,7 +104,7 @@ class ViewState:
 
     def halves(self) -> list[tuple[ShadingModel, int]]:
         """(shader, pixel width) of each part, left to right; compare leaves a divider column."""
-        width = self.cells[0]
+        width = self.pixels[0]
         if len(self.shaders) == 1:
             return [(self.shaders[0], width)]
         left = (width - 1) // 2
@@ -110,6 +123,7 @@ class Frame:
     encode_ms: float = 0.0
     triangles: int = 0
     failure: tuple[int, str] | None = None  # (index of the failing shader, message)
+    graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
 
 
 def export_size(state: ViewState) -> tuple[int, int]:
@@ -159,10 +173,11 @@ class RenderThread(threading.Thread):
     """Renders the latest submitted state at most `fps` times a second into one slot."""
 
     def __init__(self, deliver: Callable[[], None], mode: str, bits: int, fps: float, *,
-                 link_ready: Callable[[], bool] | None = None) -> None:
+                 link_ready: Callable[[], bool] | None = None,
+                 presenter: Presenter | None = None) -> None:
         super().__init__(name="termphong-render", daemon=True)
         self._deliver = deliver  # called (from this thread) when the slot gets a frame
-        self._encoder = HalfBlockEncoder(mode, bits, dither=dithered(mode, bits))
+        self._presenter = presenter or make_presenter(None, mode, bits, dithered(mode, bits))
         self._period = 1.0 / fps
         self._link_ready = link_ready  # False: the link is behind, skip this frame
         self._lock = threading.Lock()
@@ -220,6 +235,8 @@ class RenderThread(threading.Thread):
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
                     frame.changed |= self._slot.changed
+                    if frame.graphics is None:  # nor was its picture
+                        frame.graphics = self._slot.graphics
                 self._slot, self._taken = frame, False
             self._deliver()
 
@@ -231,10 +248,10 @@ class RenderThread(threading.Thread):
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
         t1 = time.perf_counter()
-        strips = self._encoder.encode(rgb8)
-        changed = set(self._encoder.changed_rows)
+        out = self._presenter.encode(rgb8, state.cells)
         t2 = time.perf_counter()
-        return Frame(state, t, strips, changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3, triangles)
+        return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
+                     triangles, graphics=out.graphics)
 
 
 # ------------------------------------------------------------------------------------------
@@ -290,10 +307,18 @@ class ShadedView(Widget, can_focus=True):
 
     def __init__(self, *, mode: str = "truecolor", bits: int = 8, fps: float = 60.0,
                  clock: Clock | None = None, aspect: Callable[[], float] | None = None,
-                 link_ready: Callable[[], bool] | None = None, id: str | None = None) -> None:
+                 link_ready: Callable[[], bool] | None = None, id: str | None = None,
+                 graphics: GraphicsChoice | None = None,
+                 cell_pixels: Callable[[], tuple[int, int] | None] | None = None) -> None:
         super().__init__(id=id)
+        self.graphics = graphics or GraphicsChoice()
+        self._presenter = make_presenter(self.graphics, mode, bits, dithered(mode, bits))
+        self._cell_pixels = cell_pixels or (lambda: self.graphics.cell_pixels)
         self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps,
-                                    link_ready=link_ready)
+                                    link_ready=link_ready, presenter=self._presenter)
+        self._hidden = False  # pixel presenters: the picture is taken away (covered)
+        self._unsent: str | None = None  # a picture that arrived while covered
+        self._after_draw_due = False
         self._clock = clock or Clock(0.0, time.monotonic(), True)
         self._aspect = aspect or (lambda: 1.0)
         self._scene: Scene | None = None
@@ -333,16 +358,33 @@ class ShadedView(Widget, can_focus=True):
             return
         self._version += 1
         cells = (self.size.width, self.size.height)
-        self._thread.submit(ViewState(self._scene, self._shaders, self._clock, cells,
-                                      self._aspect(), self._version))
+        if self._presenter.pixels:  # real pixels are square
+            resolution = self._presenter.resolution(cells, self._cell_pixels()
+                                                    or self.graphics.cell_pixels)
+            state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
+                              self._version, resolution, self._presenter.name)
+        else:
+            state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
+                              self._version)
+        self._thread.submit(state)
+
+    @property
+    def presenter_label(self) -> str:
+        """"kitty 960x640: the terminal answers the kitty graphics query", for the status bar."""
+        size = "x".join(map(str, self.frame.state.pixels)) if self.frame else ""
+        label = f"{self.graphics.label} {size}".rstrip()
+        return f"{label}: {self.graphics.reason}" if self.graphics.reason else label
 
     # lifecycle -----------------------------------------------------------------------------
 
     def on_mount(self) -> None:
         self._thread.start()
+        if self._presenter.pixels:
+            self.set_interval(COVER_POLL, self._check_cover)
 
     def on_unmount(self) -> None:
         self._thread.stop()
+        self._write(self._presenter.close())
 
     def on_resize(self, event: events.Resize) -> None:
         self._submit()
@@ -359,6 +401,15 @@ class ShadedView(Widget, can_focus=True):
             return  # rendered for a size we no longer have; a new one is on its way
         full = bool(self.message) or self.frame is None or self.frame.state.cells != (
             frame.state.cells)
+        if self._presenter.pixels:
+            self.frame, self.message = frame, ""
+            if full:  # blank the cells first; the picture goes on top once they are drawn
+                self._unsent = frame.graphics or self._unsent
+                self.refresh()
+            elif frame.graphics is not None:
+                self._show_picture(frame.graphics)
+            self.post_message(self.FrameShown(frame))
+            return
         self._strips, self.frame, self.message = frame.strips, frame, ""
         if should_send(frame.changed, forced=full):  # an unchanged frame sends nothing
             if full:
@@ -379,6 +430,59 @@ class ShadedView(Widget, can_focus=True):
                 start = r
             prev = r
 
+    # pixels --------------------------------------------------------------------------------
+
+    def _covered(self) -> bool:
+        """Whether Textual draws something over the view: another screen, or a toast."""
+        return self.app.screen is not self.screen or bool(self.screen.query("Toast"))
+
+    def _show_picture(self, graphics: str) -> None:
+        if self._covered():
+            self._unsent = graphics
+            self._check_cover()
+        else:
+            self._unsent = None
+            self._write(graphics)
+
+    def _check_cover(self) -> None:
+        """Take the picture away while the view is covered; put it back once it is not."""
+        covered = self._covered()
+        if covered and not self._hidden:
+            self._hidden = True
+            self._write(self._presenter.hide())
+        elif not covered and self._hidden:
+            self._hidden = False
+            self._restore()
+
+    def _restore(self) -> None:
+        if self._unsent is not None:
+            graphics, self._unsent = self._unsent, None
+            self._write(graphics)
+        else:
+            self._write(self._presenter.restore() or "")
+
+    def _after_draw(self) -> None:
+        """Textual has drawn the view's cells: the picture goes back over them."""
+        self._after_draw_due = False
+        if self._covered():
+            self._check_cover()
+        else:
+            self._hidden = False
+            self._restore()
+
+    def _write(self, data: str) -> None:
+        """Write escapes at the view's top-left cell, in one synchronized update.
+
+        Textual has no public way to send raw bytes; its driver's `write` queues them in
+        order with Textual's own screen updates (and run.py's meter counts them)."""
+        driver = self.app._driver  # noqa: SLF001
+        if not data or driver is None or self.app.is_headless:
+            return
+        region = self.content_region
+        driver.write(f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
+                     "\x1b8\x1b[?2026l")
+        driver.flush()
+
     # drawing -------------------------------------------------------------------------------
 
     def get_line_filters(self):
@@ -389,6 +493,11 @@ class ShadedView(Widget, can_focus=True):
         width = self.size.width
         if self.message:
             return self._message_line(y, width)
+        if self._presenter.pixels:
+            if not self._after_draw_due:
+                self._after_draw_due = True
+                self.call_after_refresh(self._after_draw)
+            return Strip.blank(width)
         if y < len(self._strips):
             strip = self._strips[y]
             return strip if strip.cell_length == width else strip.crop_extend(0, width, None)
@@ -442,6 +551,8 @@ class Stats:
     """Frames shown and their costs: for the status bar and the --exit-after JSON line."""
 
     frames: int = 0
+    presenter: str = HALFBLOCKS
+    resolution: tuple[int, int] = (0, 0)  # of the last frame shown
     first: float | None = None
     last: float = 0.0
     render_ms: list[float] = field(default_factory=list)
@@ -454,6 +565,7 @@ class Stats:
             self.first = now
         self.frames += 1
         self.last = now
+        self.presenter, self.resolution = frame.state.presenter, frame.state.pixels
         self.render_ms.append(frame.render_ms)
         self.encode_ms.append(frame.encode_ms)
         self.recent.append(now)
@@ -476,6 +588,8 @@ class Stats:
             "encode_ms": round(_median(self.encode_ms), 3),
             "bytes": written,
             "bytes_per_frame": round(written / self.frames) if self.frames else 0,
+            "presenter": self.presenter,
+            "resolution": "x".join(map(str, self.resolution)),
         }
 
 

@@ -1,0 +1,304 @@
+"""How a frame reaches the screen: half-block cells, the kitty graphics protocol or sixel.
+
+`choose_graphics` decides once, at start-up, from ``--graphics``, the terminal's answers to a
+short query (`graphics_probe`, before Textual takes stdin) and the environment; it says why,
+for the status bar. `make_presenter` turns the choice into the object the render thread uses:
+a presenter knows the resolution to render a view of so many cells at, and turns an 8-bit
+frame into what the view sends (`Encoded`): Textual strips for half-blocks, one escape string
+for the pixel protocols (None when the frame did not change: nothing is sent).
+
+The probe reports with the same field names as the colour probe's ``TerminalReport``
+(``answered``, ``attributes``, ``kitty_graphics``, ``cell_pixels``, ``sixel``), so either
+report can be handed to `choose_graphics`.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import re
+import select
+import struct
+import termios
+import time
+import tty
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import kitty, sixel
+
+HALFBLOCKS, KITTY, SIXEL = "halfblocks", "kitty", "sixel"
+GRAPHICS = ("auto", KITTY, SIXEL, HALFBLOCKS)
+LABELS = {HALFBLOCKS: "half-blocks", KITTY: "kitty", SIXEL: "sixel"}
+PROBE_TIMEOUT = 0.25  # seconds: a terminal that answers does so within milliseconds
+PROBE_LATE = 1.0  # once it has begun to answer, the rest may be on a slow link
+PROBE_ID = 31  # the kitty image id of the query (never shown)
+IMAGE_ID = 1717  # the view's kitty image
+GRAPHICS_QUERIES = (f"\x1b_Gi={PROBE_ID},s=1,v=1,a=q,t=d,f=24;AAAA\x1b\\"  # kitty graphics?
+                    "\x1b[16t"  # the cell's size in pixels
+                    "\x1b[c")  # primary device attributes: every terminal answers, last
+_DA1 = re.compile(rb"\x1b\[\?([\d;]*)c")
+_KITTY = re.compile(rb"\x1b_Gi=" + str(PROBE_ID).encode() + rb"[^;\x1b]*;([^\x1b]*)\x1b\\")
+_CELL = re.compile(rb"\x1b\[6;(\d+);(\d+)t")
+_HINTS = (("TERM", "xterm-kitty", KITTY), ("TERM_PROGRAM", "WezTerm", KITTY),
+          ("TERM_PROGRAM", "ghostty", KITTY), ("TERM_PROGRAM", "iTerm.app", SIXEL))
+
+
+# ------------------------------------------------------------------------------------------
+# Asking the terminal, and deciding.
+
+
+@dataclass(frozen=True)
+class GraphicsReport:
+    """What the terminal answered; field names as the colour probe's TerminalReport."""
+
+    answered: bool = False  # the DA1 reply arrived
+    attributes: tuple[int, ...] = ()  # DA1 parameters (4: sixel)
+    kitty_graphics: bool | None = None
+    cell_pixels: tuple[int, int] | None = None  # (width, height), from CSI 16 t
+
+    @property
+    def sixel(self) -> bool:
+        return 4 in self.attributes
+
+
+def parse_graphics_replies(data: bytes) -> GraphicsReport:
+    da1 = _DA1.search(data)
+    found = _KITTY.search(data)
+    cell = _CELL.search(data)
+    return GraphicsReport(
+        answered=da1 is not None,
+        attributes=tuple(int(p) for p in da1.group(1).split(b";") if p) if da1 else (),
+        kitty_graphics=None if found is None else found.group(1) == b"OK",
+        cell_pixels=(int(cell.group(2)), int(cell.group(1)))
+        if cell and int(cell.group(1)) > 0 and int(cell.group(2)) > 0 else None,
+    )
+
+
+def graphics_probe(fd_in: int, fd_out: int, timeout: float = PROBE_TIMEOUT) -> GraphicsReport:
+    """Ask the terminal (kitty a=q, CSI 16 t, DA1) with fd_in raw; never raises, never waits
+    past the timeout (a terminal that answers nothing gives an unanswered report)."""
+    data = b""
+    try:
+        saved = termios.tcgetattr(fd_in)
+    except termios.error:
+        return GraphicsReport()
+    try:
+        tty.setraw(fd_in, termios.TCSANOW)
+        os.write(fd_out, GRAPHICS_QUERIES.encode())
+        start = time.monotonic()
+        while not _DA1.search(data):
+            left = start + (PROBE_LATE if data else timeout) - time.monotonic()
+            if left <= 0 or not select.select([fd_in], [], [], left)[0]:
+                break
+            chunk = os.read(fd_in, 4096)
+            if not chunk:
+                break
+            data += chunk
+    except OSError:
+        pass
+    finally:
+        termios.tcsetattr(fd_in, termios.TCSAFLUSH, saved)
+    return parse_graphics_replies(data)
+
+
+def cell_pixels_of_tty(fd: int | None) -> tuple[int, int] | None:
+    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none."""
+    if fd is None:
+        return None
+    try:
+        rows, cols, xpix, ypix = struct.unpack(
+            "HHHH", fcntl.ioctl(fd, termios.TIOCGWINSZ, b"\0" * 8))
+    except OSError:
+        return None
+    if not (rows and cols and xpix >= cols and ypix >= rows):
+        return None
+    return xpix // cols, ypix // rows
+
+
+def in_multiplexer(env: Mapping[str, str]) -> str | None:
+    """"tmux" or "screen" when running inside one (it would eat the graphics escapes)."""
+    if env.get("TMUX") or env.get("TERM", "").startswith("tmux"):
+        return "tmux"
+    if env.get("STY") or env.get("TERM", "").startswith("screen"):
+        return "screen"
+    return None
+
+
+def over_ssh(env: Mapping[str, str]) -> bool:
+    return any(env.get(k) for k in ("SSH_CONNECTION", "SSH_CLIENT", "SSH_TTY"))
+
+
+@dataclass(frozen=True)
+class GraphicsChoice:
+    """The presenter the viewer uses and why (for the status bar)."""
+
+    name: str = HALFBLOCKS
+    reason: str = ""
+    medium: str = "direct"  # kitty: "direct" (inline, zlib) or "file" (t=t, same machine)
+    cell_pixels: tuple[int, int] | None = None  # the probe's, where the tty reports none
+
+    @property
+    def label(self) -> str:
+        return LABELS[self.name]
+
+
+def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
+                    cell_pixels: tuple[int, int] | None = None) -> GraphicsChoice:
+    """The presenter for `--graphics requested`; an explicit choice is obeyed (it needs a
+    pixel size, though). `report`: a GraphicsReport or TerminalReport, None if not asked."""
+    if requested not in GRAPHICS:
+        raise ValueError(f"--graphics: expected one of {', '.join(GRAPHICS)}, found "
+                         f"{requested!r}")
+    cell_pixels = cell_pixels or getattr(report, "cell_pixels", None)
+    if requested == HALFBLOCKS:
+        return GraphicsChoice(HALFBLOCKS, "--graphics halfblocks")
+    if requested != "auto":
+        name, why = requested, f"--graphics {requested}"
+    elif (mux := in_multiplexer(env)) is not None:
+        return GraphicsChoice(HALFBLOCKS, f"inside {mux}, which passes no graphics through")
+    else:
+        name, why = _detected(env, report)
+        if name is None:
+            return GraphicsChoice(HALFBLOCKS, why)
+    if cell_pixels is None:
+        return GraphicsChoice(HALFBLOCKS, f"{why}, but the terminal reports no pixel size")
+    local_kitty = env.get("TERM") == "xterm-kitty" or bool(env.get("KITTY_WINDOW_ID"))
+    medium = "file" if name == KITTY and local_kitty and not over_ssh(env) else "direct"
+    return GraphicsChoice(name, why, medium, cell_pixels)
+
+
+def _detected(env: Mapping[str, str], report: Any) -> tuple[str | None, str]:
+    if report is not None and report.answered:
+        if report.kitty_graphics:
+            return KITTY, "the terminal answers the kitty graphics query"
+        if report.sixel:
+            return SIXEL, "the terminal reports sixel"
+        return None, "the terminal draws neither kitty graphics nor sixel"
+    if env.get("KITTY_WINDOW_ID"):
+        return KITTY, "KITTY_WINDOW_ID is set"
+    for key, value, name in _HINTS:
+        if env.get(key) == value:
+            return name, f"{key}={value}"
+    if report is None:
+        return None, "the terminal was not asked (not a terminal)"
+    return None, "the terminal did not answer the graphics query"
+
+
+# ------------------------------------------------------------------------------------------
+# Presenters: used by the render thread (encode) and the view (hide, close).
+
+
+@dataclass
+class Encoded:
+    """One frame as the view sends it: strips and their changed rows, or one escape string."""
+
+    strips: list = field(default_factory=list)
+    changed: set[int] = field(default_factory=set)
+    graphics: str | None = None  # pixel presenters: None when nothing changed
+
+
+class Presenter:
+    name = HALFBLOCKS
+    pixels = False  # draws pixels itself (the view's cells are left blank)
+
+    def resolution(self, cells: tuple[int, int], cell_pixels: tuple[int, int] | None
+                   ) -> tuple[int, int]:
+        return cells[0], 2 * cells[1]
+
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+        raise NotImplementedError
+
+    def hide(self) -> str:
+        """Escapes that take the picture off the screen (an overlay is up); "" if none."""
+        return ""
+
+    def restore(self) -> str | None:
+        """Escapes that put the last picture back (after hide, or Textual drew over it)."""
+        return None
+
+    def close(self) -> str:
+        """Escapes that remove the picture for good (exit, switch to half-blocks)."""
+        return ""
+
+
+class HalfBlocks(Presenter):
+    def __init__(self, mode: str, bits: int, dither: bool) -> None:
+        from .encode import HalfBlockEncoder  # needs Textual: only here
+
+        self._encoder = HalfBlockEncoder(mode, bits, dither=dither)
+
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+        strips = self._encoder.encode(rgb8)
+        return Encoded(strips, set(self._encoder.changed_rows))
+
+
+class _PixelPresenter(Presenter):
+    pixels = True
+
+    def __init__(self) -> None:
+        self._last: np.ndarray | None = None
+        self._last_cells: tuple[int, int] | None = None
+        self.sent: str | None = None  # the last escape string: what restore resends
+
+    def resolution(self, cells: tuple[int, int], cell_pixels: tuple[int, int] | None
+                   ) -> tuple[int, int]:
+        cw, ch = cell_pixels or (1, 2)
+        return max(1, cells[0] * cw), max(1, cells[1] * ch)
+
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+        if (self._last is not None and cells == self._last_cells
+                and self._last.shape == rgb8.shape and np.array_equal(self._last, rgb8)):
+            return Encoded()  # unchanged: nothing is sent
+        self._last, self._last_cells = rgb8, cells
+        self.sent = self._escape(rgb8, cells)
+        return Encoded(graphics=self.sent)
+
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
+        raise NotImplementedError
+
+
+class Kitty(_PixelPresenter):
+    name = KITTY
+
+    def __init__(self, medium: str = "direct", image_id: int = IMAGE_ID) -> None:
+        super().__init__()
+        self.medium, self.image_id = medium, image_id
+
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
+        return kitty.transmit(rgb8, self.image_id, cells, self.medium)
+
+    def hide(self) -> str:
+        return kitty.hide(self.image_id)
+
+    def restore(self) -> str | None:
+        return None if self._last_cells is None else kitty.place(self.image_id,
+                                                                 self._last_cells)
+
+    def close(self) -> str:
+        return kitty.delete(self.image_id)
+
+
+class Sixel(_PixelPresenter):
+    """Sixel pixels live in the cells: Textual's drawing replaces them, so `restore` resends."""
+
+    name = SIXEL
+
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
+        return sixel.encode(rgb8)
+
+    def restore(self) -> str | None:
+        return self.sent
+
+
+def make_presenter(choice: GraphicsChoice | None, mode: str = "truecolor", bits: int = 8,
+                   dither: bool = True) -> Presenter:
+    name = choice.name if choice is not None else HALFBLOCKS
+    if name == KITTY:
+        return Kitty(choice.medium)
+    if name == SIXEL:
+        return Sixel()
+    return HalfBlocks(mode, bits, dither)

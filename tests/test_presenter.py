@@ -1,0 +1,243 @@
+"""The presenter seam (issue 9): which presenter `--graphics` picks and why, and the viewer's
+pixels end to end in a real pty, decoded from the kitty APCs and sixel DCSs it writes.
+
+The pty's pixel size is set by the child itself before it becomes the viewer (TIOCSWINSZ with
+ws_xpixel / ws_ypixel), and this side answers the graphics query like a kitty or a sixel
+terminal would (or not at all). The scene is the seed with nothing spinning, so every frame
+is `render()` of the same state and a frame is drawn once per change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import termphong
+from graphics_decode import GraphicsStripper, kitty_events, sixel_images
+from ptyterm import TermSession, child_env
+from termphong.terminal import presenters
+from termphong.terminal.presenters import (
+    HALFBLOCKS,
+    KITTY,
+    SIXEL,
+    GraphicsChoice,
+    GraphicsReport,
+    choose_graphics,
+    parse_graphics_replies,
+)
+from test_ssh_viewer import START_TIMEOUT, quit_viewer, require_viewer, stats_line, warm_kernels
+
+CELL = (8, 16)  # pixels of one cell in the pty
+COLS, ROWS = 40, 12
+VIEW = (COLS * CELL[0], (ROWS - 2) * CELL[1])  # the view: every row but status and footer
+PLAIN_ENV = {"TERM": "xterm-256color", "COLORTERM": "truecolor", "TMUX": None, "STY": None,
+             "KITTY_WINDOW_ID": None, "TERM_PROGRAM": None, "SSH_CONNECTION": None,
+             "SSH_CLIENT": None, "SSH_TTY": None, "NO_COLOR": None}
+KITTY_REPORT = GraphicsReport(answered=True, attributes=(62, 22), kitty_graphics=True)
+
+
+# -- choosing -----------------------------------------------------------------------------
+
+
+def test_replies_parsed_in_any_order():
+    report = parse_graphics_replies(b"\x1b[6;16;8t\x1b_Gi=31;OK\x1b\\\x1b[?62;4;22c")
+    assert report.answered and report.kitty_graphics and report.sixel
+    assert report.cell_pixels == (8, 16)
+    assert parse_graphics_replies(b"\x1b[?1;2c") == GraphicsReport(True, (1, 2))
+    assert parse_graphics_replies(b"\x1b[6;0;0t").cell_pixels is None  # a size of 0: none
+
+
+@pytest.mark.parametrize("env, report, name, why", [
+    ({}, KITTY_REPORT, KITTY, "the terminal answers the kitty graphics query"),
+    ({}, GraphicsReport(True, (62, 4)), SIXEL, "the terminal reports sixel"),
+    ({"TERM": "xterm-kitty"}, GraphicsReport(True, (62,)), HALFBLOCKS,
+     "the terminal draws neither kitty graphics nor sixel"),  # its answer beats a hint
+    ({"TERM": "xterm-kitty"}, GraphicsReport(), KITTY, "TERM=xterm-kitty"),
+    ({"TERM_PROGRAM": "WezTerm"}, GraphicsReport(), KITTY, "TERM_PROGRAM=WezTerm"),
+    ({"TERM_PROGRAM": "iTerm.app"}, GraphicsReport(), SIXEL, "TERM_PROGRAM=iTerm.app"),
+    ({}, GraphicsReport(), HALFBLOCKS, "the terminal did not answer the graphics query"),
+    ({"TMUX": "/tmp/tmux-0/default,1,0"}, KITTY_REPORT, HALFBLOCKS,
+     "inside tmux, which passes no graphics through"),
+    ({"TERM": "screen-256color"}, KITTY_REPORT, HALFBLOCKS,
+     "inside screen, which passes no graphics through"),
+])
+def test_auto(env, report, name, why):
+    choice = choose_graphics("auto", env, report, CELL)
+    assert (choice.name, choice.reason) == (name, why)
+
+
+def test_explicit_choice_is_obeyed_but_needs_a_pixel_size():
+    assert choose_graphics("sixel", {"TMUX": "x"}, None, CELL).name == SIXEL
+    assert choose_graphics("halfblocks", {}, KITTY_REPORT, CELL).name == HALFBLOCKS
+    none = choose_graphics("kitty", {}, None, None)
+    assert none == GraphicsChoice(HALFBLOCKS, "--graphics kitty, but the terminal reports "
+                                  "no pixel size")
+    # the probe's CSI 16 t answer stands in for a tty that reports no pixel size
+    probed = dataclasses.replace(KITTY_REPORT, cell_pixels=(9, 18))
+    assert choose_graphics("auto", {}, probed, None).cell_pixels == (9, 18)
+    with pytest.raises(ValueError, match="--graphics"):
+        choose_graphics("iterm", {}, None, CELL)
+
+
+def test_kitty_pixels_go_by_file_only_on_kittys_own_machine():
+    local = {"KITTY_WINDOW_ID": "1"}
+    assert choose_graphics("auto", local, KITTY_REPORT, CELL).medium == "file"
+    assert choose_graphics("auto", {**local, "SSH_CONNECTION": "1 2 3 4"}, KITTY_REPORT,
+                           CELL).medium == "direct"
+    assert choose_graphics("auto", {}, KITTY_REPORT, CELL).medium == "direct"  # not kitty
+
+
+# -- the viewer in a pty --------------------------------------------------------------------
+
+
+class PixelTerm(TermSession):
+    """A pty terminal that answers the graphics query as `answer` says ("kitty", "sixel" or
+    None: silence) and hides the graphics escapes from pyte (it would draw them as text)."""
+
+    def __init__(self, argv, env, answer: str | None) -> None:
+        self.answer = answer
+        self.stripper = GraphicsStripper()
+        super().__init__(argv, COLS, ROWS, env, answer_queries=answer is not None)
+
+    def _ingest(self, data: bytes) -> None:
+        with self._lock:
+            self._raw += data
+            if self.answer and b"a=q" in data and b"\x1b[c" in data:
+                data = data.replace(b"\x1b[c", b"")  # answered here, not by pyte
+                kitty = b"\x1b_Gi=31;OK\x1b\\" if self.answer == "kitty" else b""
+                da1 = b"\x1b[?62;4;22c" if self.answer == "sixel" else b"\x1b[?62;22c"
+                self.send(kitty + da1)
+            self._stream.feed(self.tracker.feed(self.stripper.feed(data)))
+
+
+def _argv(scene: Path, *args: str) -> list[str]:
+    """The viewer, started by a child that first gives its pty a pixel size."""
+    xpix, ypix = COLS * CELL[0], ROWS * CELL[1]
+    boot = ("import fcntl, os, struct, sys, termios; "
+            f"fcntl.ioctl(0, termios.TIOCSWINSZ, struct.pack('HHHH', {ROWS}, {COLS}, "
+            f"{xpix}, {ypix})); os.execv(sys.executable, [sys.executable] + sys.argv[1:])")
+    return [sys.executable, "-c", boot, "-m", "termphong", str(scene), *args]
+
+
+@pytest.fixture(scope="module")
+def still(tmp_path_factory):
+    """The seed scene with nothing spinning, saved; and its render at the view's size."""
+    require_viewer()
+    warm_kernels()
+    seed = termphong.load_scene("seed")
+    scene = dataclasses.replace(
+        seed, objects=[dataclasses.replace(o, spin=0.0) for o in seed.objects],
+        lights=[dataclasses.replace(light, lamp=0.0) for light in seed.lights])  # lamps spin
+    path = tmp_path_factory.mktemp("pixels") / "still.toml"
+    termphong.scene.save_scene(scene, path)
+    scene = termphong.load_scene(path)
+    return path, scene
+
+
+def _expected(scene, size=VIEW, shader=None):
+    frame = termphong.render(scene, *size, shader=shader or scene.shader)
+    return termphong.to_rgb8(frame, scene.gamma)
+
+
+def _status(s: TermSession) -> str:
+    return s.screen_text()[ROWS - 2]
+
+
+def _transmissions(s: TermSession) -> list:
+    return [e for e in kitty_events(s.raw()) if e.image is not None]
+
+
+@pytest.mark.parametrize("env, medium", [({}, "d"), ({"KITTY_WINDOW_ID": "7"}, "t")])
+def test_kitty_stream_equals_render(still, env, medium):
+    path, scene = still
+    with PixelTerm(_argv(path), child_env({**PLAIN_ENV, **env}), "kitty") as s:
+        first = s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")[0]
+        assert first.keys["a"] == "T" and first.keys["q"] == "2"
+        assert first.keys.get("t", "d") == medium
+        assert (first.keys["c"], first.keys["r"]) == (str(COLS), str(ROWS - 2))
+        assert first.image.shape == (VIEW[1], VIEW[0], 3)
+        assert np.array_equal(first.image, _expected(scene))  # every pixel, exactly
+        raw = s.raw()
+        start = raw.index(b"\x1b_Ga=T")
+        assert raw.rfind(b"\x1b[?2026h", 0, start) > raw.rfind(b"\x1b[?2026l", 0, start)
+        assert raw[:start].endswith(b"\x1b7\x1b[1;1H")  # at the view's top-left cell
+        if medium == "d":
+            chunks = [m for m in kitty_chunks(raw)]
+            assert len(chunks) > 1 and max(len(c) for c in chunks) <= 4096
+        assert quit_viewer(s) == 0
+        tail = kitty_events(s.raw())[-1]
+        assert tail.keys["a"] == "d" and tail.keys["d"] == "I"  # the image removed on exit
+        assert s.terminal_restored()
+
+
+def kitty_chunks(raw: bytes) -> list[bytes]:
+    from graphics_decode import APC
+
+    return [m.group(2) or b"" for m in APC.finditer(raw)]
+
+
+def test_kitty_image_leaves_while_help_is_up(still):
+    path, scene = still
+    with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
+        s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
+        mark = len(s.raw())
+        s.send("?")
+        s.wait_for(lambda t: any(e.keys.get("a") == "d" and e.keys.get("d") == "i"
+                                 for e in kitty_events(t.raw_since(mark))), 10,
+                   what="the image hidden under the help screen")
+        s.wait_for_text("keys and mouse")
+        mark = len(s.raw())
+        s.send_key("escape")
+        s.wait_for(lambda t: any(e.keys.get("a") == "p"
+                                 for e in kitty_events(t.raw_since(mark))), 10,
+                   what="the image placed again")
+        mark = len(s.raw())
+        s.send("3")  # phong: a new frame, a new image under the same id
+        event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))
+                                      if e.image is not None], 20, what="a phong frame")[0]
+        assert event.keys["i"] == _transmissions(s)[0].keys["i"]
+        assert np.array_equal(event.image, _expected(scene, shader="phong"))
+        assert quit_viewer(s) == 0
+
+
+def test_sixel_stream_matches_render(still):
+    path, scene = still
+    with PixelTerm(_argv(path, "--exit-after", "6"), child_env(PLAIN_ENV), "sixel") as s:
+        image = s.wait_for(lambda t: sixel_images(t.raw()), START_TIMEOUT,
+                           what="a sixel image")[0]
+        expected = _expected(scene)
+        assert image.shape == expected.shape
+        assert np.abs(image.astype(int) - expected).mean() <= 4.0
+        assert s.wait_exit(30) == 0
+        stats = stats_line(s.raw())
+        assert stats["presenter"] == "sixel" and stats["resolution"] == "x".join(map(str, VIEW))
+        assert len(sixel_images(s.raw())) == 1  # a still scene: one frame, sent once
+
+
+def test_silent_terminal_gives_halfblocks_and_says_why(still):
+    path, _ = still
+    with PixelTerm(_argv(path, "--exit-after", "4"), child_env(PLAIN_ENV), None) as s:
+        s.wait_for(lambda t: "half-blocks" in _status(t) or t.exit_status() is not None,
+                   START_TIMEOUT, what="the status bar")
+        assert s.wait_exit(30) == 0
+        raw = s.raw()
+        assert b"\x1b_G" not in raw.replace(presenters.GRAPHICS_QUERIES.encode(), b"")
+        assert stats_line(raw)["presenter"] == "halfblocks"
+
+
+@pytest.mark.parametrize("answer, label", [
+    (None, "half-blocks 200x20: the terminal did not answer the graphics query"),
+    ("kitty", "kitty 1600x160: the terminal answers the kitty graphics query"),
+])
+def test_status_bar_names_presenter_resolution_and_why(still, monkeypatch, answer, label):
+    """On a terminal wide enough for the whole status bar."""
+    path, _ = still
+    monkeypatch.setattr(sys.modules[__name__], "COLS", 200)
+    with PixelTerm(_argv(path), child_env(PLAIN_ENV), answer) as s:
+        s.wait_for(lambda t: label in _status(t), START_TIMEOUT, what=label)
+        s.send("q")
+        assert s.wait_exit(20) == 0
