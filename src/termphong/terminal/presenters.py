@@ -253,7 +253,7 @@ class _PixelPresenter(Presenter):
         if (self._last is not None and cells == self._last_cells
                 and self._last.shape == rgb8.shape and np.array_equal(self._last, rgb8)):
             return Encoded()  # unchanged: nothing is sent
-        self._last, self._last_cells = rgb8, cells
+        self._last, self._last_cells = rgb8.copy(), cells
         self.sent = self._escape(rgb8, cells)
         return Encoded(graphics=self.sent)
 
