@@ -241,3 +241,19 @@ def test_status_bar_names_presenter_resolution_and_why(still, monkeypatch, answe
         s.wait_for(lambda t: label in _status(t), START_TIMEOUT, what=label)
         s.send("q")
         assert s.wait_exit(20) == 0
+
+
+def test_paused_view_is_full_resolution():
+    """A spinning scene may render smaller (the terminal scales it up); paused, it is full."""
+    require_viewer()
+    with PixelTerm(_argv(Path(termphong.scene.scenes_dir() / "seed.toml")),
+                   child_env(PLAIN_ENV), "kitty") as s:
+        s.wait_for(lambda t: len(_transmissions(t)) > 3, START_TIMEOUT, what="spinning frames")
+        mark = len(s.raw())
+        s.send("p")
+        full = (VIEW[1], VIEW[0], 3)
+        event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))
+                                      if e.image is not None and e.image.shape == full], 20,
+                           what="a full-size frame once paused")[-1]
+        assert (event.keys["c"], event.keys["r"]) == (str(COLS), str(ROWS - 2))
+        assert quit_viewer(s) == 0

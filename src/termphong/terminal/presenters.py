@@ -209,7 +209,10 @@ class Presenter:
                    ) -> tuple[int, int]:
         return cells[0], 2 * cells[1]
 
-    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
+               shown: tuple[int, int] | None = None) -> Encoded:
+        """`rgb8` for a view of `cells`; `shown`: the size in pixels it covers, when it was
+        rendered smaller."""
         raise NotImplementedError
 
     def hide(self) -> str:
@@ -231,7 +234,8 @@ class HalfBlocks(Presenter):
 
         self._encoder = HalfBlockEncoder(mode, bits, dither=dither)
 
-    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
+               shown: tuple[int, int] | None = None) -> Encoded:
         strips = self._encoder.encode(rgb8)
         return Encoded(strips, set(self._encoder.changed_rows))
 
@@ -249,15 +253,16 @@ class _PixelPresenter(Presenter):
         cw, ch = cell_pixels or (1, 2)
         return max(1, cells[0] * cw), max(1, cells[1] * ch)
 
-    def encode(self, rgb8: np.ndarray, cells: tuple[int, int]) -> Encoded:
+    def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
+               shown: tuple[int, int] | None = None) -> Encoded:
         if (self._last is not None and cells == self._last_cells
                 and self._last.shape == rgb8.shape and np.array_equal(self._last, rgb8)):
             return Encoded()  # unchanged: nothing is sent
         self._last, self._last_cells = rgb8.copy(), cells
-        self.sent = self._escape(rgb8, cells)
+        self.sent = self._escape(rgb8, cells, shown or rgb8.shape[1::-1])
         return Encoded(graphics=self.sent)
 
-    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int], shown: tuple[int, int]) -> str:
         raise NotImplementedError
 
 
@@ -268,8 +273,8 @@ class Kitty(_PixelPresenter):
         super().__init__()
         self.medium, self.image_id = medium, image_id
 
-    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
-        return kitty.transmit(rgb8, self.image_id, cells, self.medium)
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int], shown: tuple[int, int]) -> str:
+        return kitty.transmit(rgb8, self.image_id, cells, self.medium)  # kitty scales it
 
     def hide(self) -> str:
         return kitty.hide(self.image_id)
@@ -287,7 +292,12 @@ class Sixel(_PixelPresenter):
 
     name = SIXEL
 
-    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int]) -> str:
+    def _escape(self, rgb8: np.ndarray, cells: tuple[int, int], shown: tuple[int, int]) -> str:
+        height, width = rgb8.shape[:2]
+        if (width, height) != shown:  # rendered smaller: sixel has no scaling, so scale here
+            rows = np.arange(shown[1]) * height // shown[1]
+            cols = np.arange(shown[0]) * width // shown[0]
+            rgb8 = rgb8[rows[:, None], cols[None, :]]
         return sixel.encode(rgb8)
 
     def restore(self) -> str | None:

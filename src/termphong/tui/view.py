@@ -24,7 +24,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -51,6 +51,11 @@ from termphong.terminal.presenters import (
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.005  # seconds between looks at a link that is behind
 COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
+# A spinning pixel view renders smaller (the terminal scales it up) when a full-size frame
+# takes longer than the cap allows, but never for more than ADAPT_FPS: above that, resolution
+# is worth more than frames. A still or paused view is always rendered at full size.
+ADAPT_FPS = 30.0
+MIN_SCALE = 0.25
 
 
 def dithered(mode: str, bits: int) -> bool:
@@ -178,6 +183,8 @@ class RenderThread(threading.Thread):
         super().__init__(name="termphong-render", daemon=True)
         self._deliver = deliver  # called (from this thread) when the slot gets a frame
         self._presenter = presenter or make_presenter(None, mode, bits, dithered(mode, bits))
+        self._target = max(1.0 / fps, 1.0 / ADAPT_FPS)  # seconds a pixel frame may take
+        self.scale = 1.0  # of the pixel view's linear size, while it moves
         self._period = 1.0 / fps
         self._link_ready = link_ready  # False: the link is behind, skip this frame
         self._lock = threading.Lock()
@@ -241,6 +248,25 @@ class RenderThread(threading.Thread):
             self._deliver()
 
     def _render(self, state: ViewState) -> Frame:
+        shown = state.resolution
+        adapting = shown is not None and state.clock.playing and state.moving
+        if adapting and self.scale < 1.0:
+            state = replace(state, resolution=(max(1, round(shown[0] * self.scale)),
+                                               max(1, round(shown[1] * self.scale))))
+        frame = self._render_at(state, shown)
+        if adapting and frame.failure is None:
+            self._adapt((frame.render_ms + frame.encode_ms) / 1e3)
+        return frame
+
+    def _adapt(self, cost: float) -> None:
+        """Scale the next frame's pixel count by the share of the target this one used;
+        grow back slowly, so the size does not swing from frame to frame."""
+        if cost > self._target:
+            self.scale = max(MIN_SCALE, self.scale * max(0.7, 0.95 * (self._target / cost) ** 0.5))
+        elif cost < 0.6 * self._target:
+            self.scale = min(1.0, self.scale * 1.05)
+
+    def _render_at(self, state: ViewState, shown: tuple[int, int] | None) -> Frame:
         t = state.clock.now()
         t0 = time.perf_counter()
         try:
@@ -248,7 +274,7 @@ class RenderThread(threading.Thread):
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
         t1 = time.perf_counter()
-        out = self._presenter.encode(rgb8, state.cells)
+        out = self._presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
                      triangles, graphics=out.graphics)
@@ -384,7 +410,7 @@ class ShadedView(Widget, can_focus=True):
 
     def on_unmount(self) -> None:
         self._thread.stop()
-        self._write(self._presenter.close())
+        self._write(self._presenter.close(), final=True)
 
     def on_resize(self, event: events.Resize) -> None:
         self._submit()
@@ -470,13 +496,15 @@ class ShadedView(Widget, can_focus=True):
             self._hidden = False
             self._restore()
 
-    def _write(self, data: str) -> None:
-        """Write escapes at the view's top-left cell, in one synchronized update.
+    def _write(self, data: str, final: bool = False) -> None:
+        """Write escapes at the view's top-left cell, in one synchronized update; once the
+        app is exiting only the `final` removal (a late frame would land on the main screen).
 
         Textual has no public way to send raw bytes; its driver's `write` queues them in
         order with Textual's own screen updates (and run.py's meter counts them)."""
         driver = self.app._driver  # noqa: SLF001
-        if not data or driver is None or self.app.is_headless:
+        exiting = self.app.return_code is not None
+        if not data or driver is None or self.app.is_headless or (exiting and not final):
             return
         region = self.content_region
         driver.write(f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
