@@ -257,3 +257,35 @@ def test_paused_view_is_full_resolution():
                            what="a full-size frame once paused")[-1]
         assert (event.keys["c"], event.keys["r"]) == (str(COLS), str(ROWS - 2))
         assert quit_viewer(s) == 0
+
+
+def test_compare_and_resize_in_pixels(still):
+    """Compare mode draws both halves (and the divider) into the one image; a resize sends an
+    image of the new cell box at the new pixel size."""
+    from termphong.tui.view import DIVIDER
+
+    path, scene = still
+    with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
+        s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
+        mark = len(s.raw())
+        s.send("c")  # phong | blinn, the report's figure
+        width, height = VIEW[0], VIEW[1] - CELL[1]  # the labels above the halves take a row
+        event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))
+                                      if e.image is not None and e.image.shape[0] == height],
+                           20, what="the compare frame")[-1]
+        left = (width - 1) // 2
+        expected = np.concatenate([
+            _expected(scene, (left, height), "phong"),
+            np.broadcast_to(DIVIDER, (height, 1, 3)),
+            _expected(scene, (width - 1 - left, height), "blinn")], axis=1)
+        assert np.array_equal(event.image, expected)
+        assert s.raw()[:mark + event.offset].rfind(b"\x1b7\x1b[2;1H\x1b_Ga=T") > mark
+        s.wait_for_text("Phong")  # the labels stay text
+        mark = len(s.raw())
+        s.resize(COLS - 10, ROWS)  # (the pty now reports no pixels: the start's cell size holds)
+        event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))
+                                      if e.image is not None and e.keys["c"] == str(COLS - 10)],
+                           20, what="a frame for the new size")[-1]
+        assert event.keys["r"] == str(ROWS - 3)
+        assert event.image.shape == ((ROWS - 3) * CELL[1], (COLS - 10) * CELL[0], 3)
+        assert quit_viewer(s) == 0
