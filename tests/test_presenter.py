@@ -52,14 +52,14 @@ def test_replies_parsed_in_any_order():
 
 
 @pytest.mark.parametrize("env, report, name, why", [
-    ({}, KITTY_REPORT, KITTY, "the terminal answers the kitty graphics query"),
+    ({}, KITTY_REPORT, KITTY, "the terminal answers kitty's query"),
     ({}, GraphicsReport(True, (62, 4)), SIXEL, "the terminal reports sixel"),
     ({"TERM": "xterm-kitty"}, GraphicsReport(True, (62,)), HALFBLOCKS,
-     "the terminal draws neither kitty graphics nor sixel"),  # its answer beats a hint
+     "no kitty graphics or sixel"),  # its answer beats a hint
     ({"TERM": "xterm-kitty"}, GraphicsReport(), KITTY, "TERM=xterm-kitty"),
     ({"TERM_PROGRAM": "WezTerm"}, GraphicsReport(), KITTY, "TERM_PROGRAM=WezTerm"),
     ({"TERM_PROGRAM": "iTerm.app"}, GraphicsReport(), SIXEL, "TERM_PROGRAM=iTerm.app"),
-    ({}, GraphicsReport(), HALFBLOCKS, "the terminal did not answer the graphics query"),
+    ({}, GraphicsReport(), HALFBLOCKS, "no answer to the graphics query"),
     ({"TMUX": "/tmp/tmux-0/default,1,0"}, KITTY_REPORT, HALFBLOCKS,
      "inside tmux, which passes no graphics through"),
     ({"TERM": "screen-256color"}, KITTY_REPORT, HALFBLOCKS,
@@ -230,13 +230,13 @@ def test_silent_terminal_gives_halfblocks_and_says_why(still):
 
 
 @pytest.mark.parametrize("answer, label", [
-    (None, "half-blocks 200x20: the terminal did not answer the graphics query"),
-    ("kitty", "kitty 1600x160: the terminal answers the kitty graphics query"),
+    (None, "half-blocks 240x20: no answer to the graphics query"),
+    ("kitty", "kitty 1920x160: the terminal answers kitty's query"),
 ])
 def test_status_bar_names_presenter_resolution_and_why(still, monkeypatch, answer, label):
     """On a terminal wide enough for the whole status bar."""
     path, _ = still
-    monkeypatch.setattr(sys.modules[__name__], "COLS", 200)
+    monkeypatch.setattr(sys.modules[__name__], "COLS", 240)
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), answer) as s:
         s.wait_for(lambda t: label in _status(t), START_TIMEOUT, what=label)
         s.send("q")

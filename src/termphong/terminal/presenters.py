@@ -174,18 +174,18 @@ def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
 def _detected(env: Mapping[str, str], report: Any) -> tuple[str | None, str]:
     if report is not None and report.answered:
         if report.kitty_graphics:
-            return KITTY, "the terminal answers the kitty graphics query"
+            return KITTY, "the terminal answers kitty's query"
         if report.sixel:
             return SIXEL, "the terminal reports sixel"
-        return None, "the terminal draws neither kitty graphics nor sixel"
+        return None, "no kitty graphics or sixel"
     if env.get("KITTY_WINDOW_ID"):
         return KITTY, "KITTY_WINDOW_ID is set"
     for key, value, name in _HINTS:
         if env.get(key) == value:
             return name, f"{key}={value}"
     if report is None:
-        return None, "the terminal was not asked (not a terminal)"
-    return None, "the terminal did not answer the graphics query"
+        return None, "not asked (no terminal)"
+    return None, "no answer to the graphics query"
 
 
 # ------------------------------------------------------------------------------------------

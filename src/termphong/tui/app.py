@@ -542,12 +542,13 @@ class TermphongApp(App[int]):
         else:
             fps = f"{self.stats.fps():.0f}/{self.fps_cap:g} fps"
             fps += f": {self.fps_reason}" if self.fps_reason else ""
-        parts = [names, fps, self._link_text(), self.color_reason, self.view.presenter_label]
+        parts = [names, fps, self._link_text(), self.color_reason]
         if self.dirty:
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
                       f"{frame.triangles:,} triangles"]
+        parts.append(self.view.presenter_label)  # "kitty 960x640: why"
         return " │ ".join(parts)
 
     def _link_text(self) -> str:

@@ -396,7 +396,7 @@ class ShadedView(Widget, can_focus=True):
 
     @property
     def presenter_label(self) -> str:
-        """"kitty 960x640: the terminal answers the kitty graphics query", for the status bar."""
+        """"kitty 960x640: the terminal answers kitty's query", for the status bar."""
         size = "x".join(map(str, self.frame.state.pixels)) if self.frame else ""
         label = f"{self.graphics.label} {size}".rstrip()
         return f"{label}: {self.graphics.reason}" if self.graphics.reason else label
