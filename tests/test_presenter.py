@@ -289,3 +289,27 @@ def test_compare_and_resize_in_pixels(still):
         assert event.keys["r"] == str(ROWS - 3)
         assert event.image.shape == ((ROWS - 3) * CELL[1], (COLS - 10) * CELL[0], 3)
         assert quit_viewer(s) == 0
+
+
+def test_g_switches_to_halfblocks_and_back(still):
+    """g: the image is removed and the view is drawn in half-blocks (= render at cells x 2
+    rows); g again: pixels again."""
+    from test_ssh_viewer import view_pixels
+
+    path, scene = still
+    with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
+        s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
+        mark = len(s.raw())
+        s.send("g")
+        s.wait_for(lambda t: any(e.keys.get("a") == "d" and e.keys.get("d") == "I"
+                                 for e in kitty_events(t.raw_since(mark))), 10,
+                   what="the image removed")
+        cells = s.wait_for(lambda t: (p := view_pixels(t)) is not None and [p], 20,
+                           what="half-block cells")[0]
+        assert np.array_equal(cells, _expected(scene, (COLS, 2 * (ROWS - 2))))
+        mark = len(s.raw())
+        s.send("g")
+        event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))
+                                      if e.image is not None], 20, what="pixels again")[-1]
+        assert np.array_equal(event.image, _expected(scene))
+        assert quit_viewer(s) == 0

@@ -155,6 +155,7 @@ class TermphongApp(App[int]):
         Binding("E,shift+e", "turntable", "Export a turntable GIF", show=False, key_display="E"),
         Binding("ctrl+s", "save", "Save"),
         Binding("f2,backslash", "toggle_panel", "Panel"),
+        Binding("g", "graphics", "Pixels or half-blocks", show=False),
         Binding("escape", "focus_view", "Focus the view", show=False),
     ]
     EXTRA_HELP = [  # bindings that live on the view, and the mouse
@@ -381,6 +382,18 @@ class TermphongApp(App[int]):
 
     def action_pause(self) -> None:
         self.view.paused = not self.view.paused
+        self._update_status()
+
+    def action_graphics(self) -> None:
+        """g: between the pixel presenter chosen at start and half-blocks."""
+        from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice
+
+        start = self.options.graphics
+        if start.name == HALFBLOCKS:
+            self.notify(f"half-blocks only: {start.reason}", title="graphics")
+            return
+        pixels = self.view.graphics.name != HALFBLOCKS
+        self.view.set_graphics(GraphicsChoice(HALFBLOCKS, "g") if pixels else start)
         self._update_status()
 
     def action_focus_view(self) -> None:

@@ -206,6 +206,12 @@ class RenderThread(threading.Thread):
         self._wake.set()
         return frame
 
+    def use(self, presenter: Presenter) -> None:
+        """Encode with `presenter` from the next frame on (a frame in flight keeps the old)."""
+        with self._lock:
+            self._presenter = presenter
+        self._wake.set()
+
     def stop(self) -> None:
         self._stopping = True
         self._wake.set()
@@ -274,7 +280,9 @@ class RenderThread(threading.Thread):
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
         t1 = time.perf_counter()
-        out = self._presenter.encode(rgb8, state.cells, shown)
+        with self._lock:
+            presenter = self._presenter
+        out = presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
                      triangles, graphics=out.graphics)
@@ -338,6 +346,7 @@ class ShadedView(Widget, can_focus=True):
                  cell_pixels: Callable[[], tuple[int, int] | None] | None = None) -> None:
         super().__init__(id=id)
         self.graphics = graphics or GraphicsChoice()
+        self._mode, self._bits = mode, bits
         self._presenter = make_presenter(self.graphics, mode, bits, dithered(mode, bits))
         self._cell_pixels = cell_pixels or (lambda: self.graphics.cell_pixels)
         self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps,
@@ -363,6 +372,20 @@ class ShadedView(Widget, can_focus=True):
 
         self._scene = copy.deepcopy(scene)
         self._shaders = shaders
+        self._submit()
+
+    def set_graphics(self, choice: GraphicsChoice) -> None:
+        """Switch presenter (g in the app): the old picture is removed, the next frame drawn
+        the new way from scratch."""
+        if choice == self.graphics:
+            return
+        self._write(self._presenter.close())
+        self.graphics = choice
+        self._presenter = make_presenter(choice, self._mode, self._bits,
+                                         dithered(self._mode, self._bits))
+        self._thread.use(self._presenter)
+        self._hidden, self._unsent, self._strips, self.frame = False, None, [], None
+        self.refresh()
         self._submit()
 
     @property
@@ -405,8 +428,7 @@ class ShadedView(Widget, can_focus=True):
 
     def on_mount(self) -> None:
         self._thread.start()
-        if self._presenter.pixels:
-            self.set_interval(COVER_POLL, self._check_cover)
+        self.set_interval(COVER_POLL, self._check_cover)
 
     def on_unmount(self) -> None:
         self._thread.stop()
@@ -425,6 +447,8 @@ class ShadedView(Widget, can_focus=True):
             return
         if frame.state.cells != (self.size.width, self.size.height):
             return  # rendered for a size we no longer have; a new one is on its way
+        if frame.state.presenter != self._presenter.name:
+            return  # drawn for the presenter before a switch
         full = bool(self.message) or self.frame is None or self.frame.state.cells != (
             frame.state.cells)
         if self._presenter.pixels:
@@ -472,6 +496,8 @@ class ShadedView(Widget, can_focus=True):
 
     def _check_cover(self) -> None:
         """Take the picture away while the view is covered; put it back once it is not."""
+        if not self._presenter.pixels:
+            return
         covered = self._covered()
         if covered and not self._hidden:
             self._hidden = True
