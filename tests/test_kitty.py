@@ -8,6 +8,7 @@ where it, Xvfb, kitty, xdotool or Pillow's XCB screenshots are missing.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import os
 import shlex
@@ -47,8 +48,20 @@ def test_direct_transmission_is_chunked_zlib_rgb():
 
 def test_file_transmission_leaves_the_file_to_the_terminal():
     image = _noise(10, 12)
-    (event,) = kitty_events(kitty.transmit(image, 5, (3, 1), medium="file").encode())
+    escape, path = kitty.transmit_file(image, 5, (3, 1))
+    (event,) = kitty_events(escape.encode())
     assert event.keys["t"] == "t" and np.array_equal(event.image, image)  # read, then deleted
+    assert not os.path.exists(path)
+
+
+def test_unread_files_are_removed_and_the_session_goes_inline():
+    presenter = Kitty(medium="file")
+    first = presenter.encode(_noise(8, 8), (1, 1)).graphics
+    path = base64.b64decode(APC.search(first.encode()).group(2)).decode()
+    assert os.path.exists(path)  # nobody read it
+    second = presenter.encode(_noise(8, 8), (1, 1)).graphics
+    assert not os.path.exists(path) and presenter.medium == "direct"
+    assert kitty_events(second.encode())[0].keys["o"] == "z"
 
 
 def test_hide_place_delete():

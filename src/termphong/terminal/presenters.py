@@ -14,6 +14,7 @@ report can be handed to `choose_graphics`.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import re
@@ -267,14 +268,33 @@ class _PixelPresenter(Presenter):
 
 
 class Kitty(_PixelPresenter):
+    """kitty scales a frame rendered smaller up to the cell box itself.
+
+    By file, the terminal deletes each file as it reads it; one still there when the next
+    frame is due was never read (a terminal that only claims to be kitty): it is removed and
+    the rest of the session goes inline."""
+
     name = KITTY
 
     def __init__(self, medium: str = "direct", image_id: int = IMAGE_ID) -> None:
         super().__init__()
         self.medium, self.image_id = medium, image_id
+        self._file: str | None = None  # the last temporary file
 
     def _escape(self, rgb8: np.ndarray, cells: tuple[int, int], shown: tuple[int, int]) -> str:
-        return kitty.transmit(rgb8, self.image_id, cells, self.medium)  # kitty scales it
+        if self.medium == "file" and not self._unread():
+            escape, self._file = kitty.transmit_file(rgb8, self.image_id, cells)
+            return escape
+        return kitty.transmit(rgb8, self.image_id, cells)
+
+    def _unread(self) -> bool:
+        """Remove the last file if the terminal has not; then go inline."""
+        if self._file is None or not os.path.exists(self._file):
+            return False
+        with contextlib.suppress(OSError):
+            os.unlink(self._file)
+        self._file, self.medium = None, "direct"
+        return True
 
     def hide(self) -> str:
         return kitty.hide(self.image_id)
@@ -284,6 +304,9 @@ class Kitty(_PixelPresenter):
                                                                  self._last_cells)
 
     def close(self) -> str:
+        if self._file is not None:  # the last frame, if the terminal never got to it
+            with contextlib.suppress(OSError):
+                os.unlink(self._file)
         return kitty.delete(self.image_id)
 
 
