@@ -215,6 +215,7 @@ class TermphongApp(App[int]):
         Binding("E,shift+e", "turntable", "Export a turntable GIF", show=False, key_display="E"),
         Binding("ctrl+s", "save", "Save"),
         Binding("f2,backslash", "toggle_panel", "Panel"),
+        Binding("g", "graphics", "Pixels or half-blocks", show=False),
         Binding("escape", "focus_view", "Focus the view", show=False),
     ]
     EXTRA_HELP = [  # bindings that live on the view, and the mouse
@@ -275,7 +276,8 @@ class TermphongApp(App[int]):
                                fps=options.fps,
                                clock=Clock(options.start_time, time.monotonic(),
                                            not options.paused),
-                               aspect=self._pixel_aspect, link_ready=self.meter.ready)
+                               aspect=self._pixel_aspect, link_ready=self.meter.ready,
+                               graphics=options.graphics, cell_pixels=self._cell_pixels)
         self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel")
 
     # layout --------------------------------------------------------------------------------
@@ -329,6 +331,11 @@ class TermphongApp(App[int]):
         from termphong.tui.view import pixel_aspect_of_tty
 
         return pixel_aspect_of_tty(self._tty_fd)
+
+    def _cell_pixels(self) -> tuple[int, int] | None:
+        from termphong.terminal.presenters import cell_pixels_of_tty
+
+        return None if self.is_headless else cell_pixels_of_tty(self._tty_fd)
 
     def get_default_screen(self) -> Screen:
         return _ViewerScreen()
@@ -453,6 +460,18 @@ class TermphongApp(App[int]):
 
     def action_pause(self) -> None:
         self.view.paused = not self.view.paused
+        self._update_status()
+
+    def action_graphics(self) -> None:
+        """g: between the pixel presenter chosen at start and half-blocks."""
+        from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice
+
+        start = self.options.graphics
+        if start.name == HALFBLOCKS:
+            self.notify(f"half-blocks only: {start.reason}", title="graphics")
+            return
+        pixels = self.view.graphics.name != HALFBLOCKS
+        self.view.set_graphics(GraphicsChoice(HALFBLOCKS, "g") if pixels else start)
         self._update_status()
 
     def action_focus_view(self) -> None:
@@ -705,6 +724,7 @@ class TermphongApp(App[int]):
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
                       f"{frame.triangles:,} triangles"]
+        parts.append(self.view.presenter_label)  # "kitty 960x640: why"
         return " │ ".join(parts)
 
     def _link_text(self) -> str:

@@ -74,6 +74,11 @@ def _metered_driver(meter: LinkMeter) -> type:
 def run_viewer(args: Any) -> int:
     """Run the viewer for an argparse Namespace (see cli.py); returns the exit status."""
     from termphong.terminal.colors import DUMB, decided_without_asking, detect_color_mode
+    from termphong.terminal.presenters import (
+        cell_pixels_of_tty,
+        choose_graphics,
+        in_multiplexer,
+    )
     from termphong.terminal.probe import probe_terminal
 
     opt = vars(args)
@@ -84,8 +89,14 @@ def run_viewer(args: Any) -> int:
         if not 0 < fps <= 1000:
             raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps:g}")
         requested, is_tty = opt.get("colors") or "auto", sys.stdout.isatty()
+        # One exchange with the terminal (before Textual takes stdin) answers both questions:
+        # does it draw 24-bit colour, and which pixel protocol does it speak. A multiplexer
+        # would eat the graphics escapes, so there only the colour question is asked (of tmux).
+        graphics_requested = opt.get("graphics") or "auto"
+        ask_colour = decided_without_asking(os.environ, requested, is_tty) is None
+        ask_graphics = graphics_requested == "auto" and in_multiplexer(os.environ) is None
         report = None
-        if decided_without_asking(os.environ, requested, is_tty) is None and sys.stdin.isatty():
+        if (ask_colour or ask_graphics) and sys.stdin.isatty():
             report = probe_terminal(sys.stdin.fileno(), sys.stdout.fileno(), os.environ)
         mode, reason = detect_color_mode(os.environ, requested, is_tty, report)
         bits = default_quality(os.environ, mode, opt.get("quality"))
@@ -93,6 +104,12 @@ def run_viewer(args: Any) -> int:
         return _error(str(exc))
     if mode == DUMB:
         return _error(NOT_A_TERMINAL.format(reason=reason, scene=opt.get("scene") or "SCENE"))
+    try:
+        graphics = choose_graphics(graphics_requested, os.environ,
+                                   report if ask_graphics else None,
+                                   cell_pixels_of_tty(sys.stdout.fileno()))
+    except ValueError as exc:
+        return _error(str(exc))
     from termphong.plugins import ShaderError, get_shader
 
     try:  # resolved here, once: the app and everything below it take the ShadingModel
@@ -119,7 +136,7 @@ def run_viewer(args: Any) -> int:
         export_dir=Path(opt.get("export_dir") or "."), export_size=export_size,
         turntable_frames=opt.get("turntable_frames") or 60,
         turntable_size=opt.get("turntable_size"),
-        tty_fd=sys.stdout.fileno(),
+        tty_fd=sys.stdout.fileno(), graphics=graphics,
     )
     app = TermphongApp(scene, options, recovery=Recovery.of(scene), driver_class=driver)
     status = app.run()
