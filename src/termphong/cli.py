@@ -157,6 +157,37 @@ def _shader(name: str | None, scene):
         raise UsageError(str(exc)) from None
 
 
+def _shader_failure(exc: Exception) -> str:
+    """A broken plugin's one line; with TERMPHONG_DEBUG, numba's whole report after it."""
+    error = getattr(exc, "error", None)
+    detail = getattr(error, "detail", "") if os.environ.get("TERMPHONG_DEBUG") else ""
+    return f"{exc}\n{detail}" if detail else str(exc)
+
+
+def _in_thread(work):
+    """`work()` run in a daemon thread while this one waits for it: a plugin kernel that never
+    returns runs without the GIL and cannot be interrupted, but Ctrl-C still reaches this
+    thread (KeyboardInterrupt: exit 130), and a daemon thread does not hold the process."""
+    import threading
+
+    result: list = []
+    failed: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            result.append(work())
+        except BaseException as exc:  # raised again in the waiting thread
+            failed.append(exc)
+
+    thread = threading.Thread(target=run, daemon=True, name="termphong-render")
+    thread.start()
+    while thread.is_alive():
+        thread.join(0.1)
+    if failed:
+        raise failed[0]
+    return result[0]
+
+
 def _progress(done: int, total: int, width: int = 20) -> None:
     """'frame 12/90 [####................]' on stderr, redrawn in place."""
     bar = "#" * round(width * done / total)
@@ -192,6 +223,8 @@ def cmd_render(argv: list[str]) -> int:
     shader = _shader(args.shader, scene)
     import dataclasses
 
+    import numpy as np
+
     from termphong.camera import turntable
     from termphong.image import save_animation, save_image, to_rgb8
     from termphong.meshes import MeshError
@@ -203,7 +236,11 @@ def cmd_render(argv: list[str]) -> int:
     def frame(i: int):
         placed = (dataclasses.replace(scene, camera=turntable(scene.camera, i / count))
                   if args.turntable else scene)
-        image = render(placed, w, h, shader=shader, time=args.time + i / args.fps)
+        image = _in_thread(lambda: render(placed, w, h, shader=shader,
+                                          time=args.time + i / args.fps))
+        if not np.isfinite(image).all():  # black in a PNG, NaN in an NPY: never written
+            raise UsageError(f"shading plugin {shader.name!r} ({shader.distribution or '?'}) "
+                             f"returned NaN or infinite colours (frame {i}: not written)")
         if show_progress:
             _progress(i + 1, count)
         return image
@@ -216,8 +253,10 @@ def cmd_render(argv: list[str]) -> int:
             for i in range(count):
                 path = out.with_name(f"{out.stem}_{i:04d}{out.suffix}") if args.frames else out
                 save_image(frame(i), path, scene.gamma)
-    except (MeshError, ShaderError) as exc:  # a broken mesh, or a plugin that won't compile
+    except MeshError as exc:
         raise UsageError(str(exc)) from None
+    except ShaderError as exc:  # a plugin that won't compile: one line, the rest on request
+        raise UsageError(_shader_failure(exc)) from None
     except OSError as exc:
         raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None
     finally:
@@ -235,8 +274,10 @@ def cmd_shaders(argv: list[str]) -> int:
     models, errors = discover()
     for m in models.values():
         print(f"{m.name:<10} {m.stage.value:<7} {m.distribution:<16} {m.description}")
-    for e in errors:
-        print(f"termphong: {e}", file=sys.stderr)
+    debug = bool(os.environ.get("TERMPHONG_DEBUG"))
+    for e in errors:  # one line each; numba's whole report on request
+        print(f"termphong: {e}" + (f"\n{e.detail}" if debug and e.detail else ""),
+              file=sys.stderr)
     return 0
 
 

@@ -20,6 +20,7 @@ import os
 import re
 import sys
 import threading
+import time
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +31,13 @@ from numba.core.errors import NumbaError
 
 from termphong import raster
 from termphong.image import atomic_write
-from termphong.plugins import PluginError, ShaderCompileError, report_broken
+from termphong.plugins import (
+    PluginError,
+    ShaderCompileError,
+    ShaderError,
+    ShaderHung,
+    report_broken,
+)
 from termphong.shading import ShadingModel, Stage, expect_model
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
@@ -55,7 +62,12 @@ def kernel_source(template: str, plugin_import: str) -> str:
 
 
 class ShadingPass:
-    """One `illuminate` at one stage: the generated kernels, checked once, called per frame."""
+    """One `illuminate` at one stage: the generated kernels, checked once, called per frame.
+
+    A plugin's kernel may never return, and a numba loop can be neither interrupted nor killed:
+    so every call of a plugin kernel is timed (`current_run`), compiling apart, and whoever
+    waits on a thread that runs one can give up on it (`mark_hung`) and let it spin.
+    """
 
     def __init__(self, model: ShadingModel) -> None:
         self.model = model  # the first model seen with this (illuminate, stage): named in reports
@@ -63,65 +75,134 @@ class ShadingPass:
         self.stage = model.stage
         self.checked = False
         self._broken: PluginError | None = None
-        self._lock = threading.Lock()  # this pass's check only: no other shader waits on it
+        self._lock = threading.Lock()  # this pass's state only: no other shader waits on it
+        self._checking = False
+        self._settled = threading.Event()  # set once a check has ended, or the pass is broken
 
     @property
     def module(self) -> types.ModuleType:
         """The generated module (shared by every stage of the same `illuminate`)."""
         return generated_module(self.illuminate, self.model.name)
 
+    @property
+    def broken(self) -> PluginError | None:
+        return self._broken
+
     def shade(self, setup, packed, tri_id, bary) -> np.ndarray:
         """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
         buffers): float32 (height, width, 3)."""
-        if self._broken is not None:
-            raise ShaderCompileError(report_broken(self.model, self._broken.error))
+        self._raise_if_broken()
         module = self.module
         try:
             frame = self._run(module, setup, packed, tri_id, bary)
         except NumbaError as exc:
             text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
-            self._broken = report_broken(self.model, f"{type(exc).__name__}: {text}")
+            self._broken = report_broken(self.model, f"{type(exc).__name__}: {first_line(text)}",
+                                         detail=text)
+            self._settled.set()
             raise ShaderCompileError(self._broken) from None
         self.checked = True  # it compiled: a warm-up need not check it again
         return frame
 
+    def mark_hung(self, seconds: float) -> PluginError:
+        """Give up on this pass: a frame of it ran `seconds` without coming back. Later frames
+        fail at once (ShaderHung) instead of losing another thread."""
+        with self._lock:
+            if self._broken is None:
+                self._broken = report_broken(
+                    self.model, f"no frame came back within {seconds:.3g} s (its thread "
+                    "spins on until termphong exits)", stage="hang")
+            self._settled.set()
+            return self._broken
+
+    def _raise_if_broken(self) -> None:
+        broken = self._broken
+        if broken is None:
+            return
+        report_broken(self.model, broken.error, broken.stage, broken.detail)  # listed again
+        raise (ShaderHung if broken.stage == "hang" else ShaderCompileError)(broken)
+
     def compile_check(self) -> None:
         """Compile (or load from numba's cache) this pass by shading a 2x2 frame through
         `shade`, so a plugin numba cannot compile fails here (`ShaderCompileError`), by name,
-        instead of deep in a frame."""
+        instead of deep in a frame. A second caller waits for the first one's check, and is
+        let go (ShaderHung) when the pass is given up on."""
         if self.checked:
             return
+        self._raise_if_broken()
         with self._lock:
-            if self.checked:
-                return
+            mine, self._checking = not self._checking, True
+        if not mine:  # another thread checks it: wait for its verdict, not its lock
+            while not self._settled.wait(0.1) and self._checking:
+                pass
+            self._raise_if_broken()
+            return
+        try:
             frame = _probe()
             _ = self.module  # a lost template marker or an unwritable cache is ours: raise it
             try:
                 self.shade(*frame)
-            except ShaderCompileError:
+            except ShaderError:
                 raise
             except Exception:  # it compiled, then raised: the real frame reports that, not this
                 pass
             self.checked = True
+        finally:
+            with self._lock:
+                self._checking = False
+            if self.checked or self._broken is not None:
+                self._settled.set()
 
     def _run(self, k: types.ModuleType, setup, packed, tri_id, bary) -> np.ndarray:
         out = np.empty((setup.height, setup.width, 3), dtype=np.float32)
         lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
         if self.stage is Stage.PIXEL:
-            k.shade_pixels(tri_id, bary, packed.positions, packed.normals, packed.faces,
-                           packed.face_obj, packed.face_normals, setup.eye, packed.materials,
-                           packed.unlit, lights, setup.background, out)
+            self._call(k.shade_pixels, tri_id, bary, packed.positions, packed.normals,
+                       packed.faces, packed.face_obj, packed.face_normals, setup.eye,
+                       packed.materials, packed.unlit, lights, setup.background, out)
         elif self.stage is Stage.VERTEX:
             colours = np.empty((len(packed.positions), 3))
-            k.shade_vertices(packed.positions, packed.normals, packed.vertex_obj, setup.eye,
-                             packed.materials, packed.unlit, lights, colours)
+            self._call(k.shade_vertices, packed.positions, packed.normals, packed.vertex_obj,
+                       setup.eye, packed.materials, packed.unlit, lights, colours)
             raster.resolve_vertices(tri_id, bary, packed.faces, colours, setup.background, out)
         else:
             colours = np.empty((len(packed.faces), 3))
-            k.shade_faces(packed.positions, packed.faces, packed.face_obj, packed.face_normals,
-                          setup.eye, packed.materials, packed.unlit, lights, colours)
+            self._call(k.shade_faces, packed.positions, packed.faces, packed.face_obj,
+                       packed.face_normals, setup.eye, packed.materials, packed.unlit, lights,
+                       colours)
             raster.resolve_faces(tri_id, colours, setup.background, out)
         return out
+
+    def _call(self, kernel, *args) -> None:
+        """Compile `kernel` for these arguments (or find it compiled), then run it, timed: a
+        compile may take a minute, a run that long is a hung plugin."""
+        kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
+        me = threading.get_ident()
+        _runs[me] = (time.monotonic(), self)
+        try:
+            kernel(*args)
+        finally:
+            _runs.pop(me, None)
+
+
+def first_line(text: str) -> str:
+    """The line of a numba error that says what is wrong: not its "Failed in ... pipeline"
+    heading (the rest goes in PluginError.detail)."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    useful = [line for line in lines if not re.match(r"Failed in .* pipeline", line)]
+    line = (useful or lines or [""])[0]
+    return line if len(line) <= 200 else line[:199] + "…"
+
+
+# thread id -> (monotonic start, pass) while that thread runs a compiled plugin kernel
+_runs: dict[int, tuple[float, ShadingPass]] = {}
+
+
+def current_run(thread: threading.Thread | None) -> tuple[float, ShadingPass] | None:
+    """(seconds so far, pass) of the plugin kernel `thread` is running, compiling apart;
+    None while it runs none."""
+    found = _runs.get(thread.ident) if thread is not None and thread.ident else None
+    return (time.monotonic() - found[0], found[1]) if found is not None else None
 
 
 # The registry lock guards the dicts only; it is never held while generating or compiling.

@@ -1,7 +1,8 @@
 """Shading plugins are found through the `termphong.shading` entry point group, built-ins too.
 
 The core holds no list of shading models. A plugin that fails to import (or is not a
-ShadingModel) is reported by name with its error, and the others still load.
+ShadingModel) is reported by name with its error, and the others still load: even one that
+calls `sys.exit` or raises another BaseException at import (only Ctrl-C goes through).
 """
 
 from __future__ import annotations
@@ -16,16 +17,23 @@ from termphong.shading import ShadingModel, Stage
 GROUP = "termphong.shading"
 
 
+_FAILED = {"load": "failed to load", "compile": "failed to compile", "hang": "hung"}
+
+
 @dataclass(frozen=True)
 class PluginError:
+    """One broken plugin: `str()` is one line; `detail` is the rest (numba's full report),
+    shown only on request (TERMPHONG_DEBUG)."""
+
     name: str
     distribution: str
     error: str
-    stage: str = "load"  # what failed: "load" (import) or "compile" (numba)
+    stage: str = "load"  # what failed: "load" (import), "compile" (numba) or "hang" (a frame)
+    detail: str = ""
 
     def __str__(self) -> str:
-        return (f"shading plugin {self.name!r} ({self.distribution}) failed to {self.stage}: "
-                f"{self.error}")
+        return (f"shading plugin {self.name!r} ({self.distribution}) "
+                f"{_FAILED.get(self.stage, self.stage)}: {self.error}")
 
 
 class ShaderError(Exception):
@@ -44,12 +52,22 @@ class ShaderCompileError(ShaderError):
         self.error = error
 
 
-def report_broken(model: ShadingModel, error: str) -> PluginError:
+class ShaderHung(ShaderError):
+    """A plugin whose frame did not come back in time: its thread is lost (a numba loop cannot
+    be interrupted), and the shader is listed as broken for the rest of the process."""
+
+    def __init__(self, error: PluginError) -> None:
+        super().__init__(str(error))
+        self.error = error
+
+
+def report_broken(model: ShadingModel, error: str, stage: str = "compile",
+                  detail: str = "") -> PluginError:
     """Move `model` from the working plugins to the broken ones (for this process); reporting
     the same failure again lists it once."""
     models, errors = discover()
     models.pop(model.name, None)
-    broken = PluginError(model.name, model.distribution or "?", error, "compile")
+    broken = PluginError(model.name, model.distribution or "?", error, stage, detail)
     if broken not in errors:
         errors.append(broken)
     return broken
@@ -73,7 +91,9 @@ def discover(refresh: bool = False) -> tuple[dict[str, ShadingModel], list[Plugi
                 raise TypeError(f"{ep.value} is a {type(model).__name__}, not a ShadingModel")
             if not isinstance(model.stage, Stage) or not callable(model.illuminate):
                 raise TypeError("stage must be a Stage and illuminate a function")
-        except Exception as exc:  # a broken plugin must not take the others down
+        except KeyboardInterrupt:  # the user's Ctrl-C, not the plugin's doing
+            raise
+        except BaseException as exc:  # sys.exit(3) at import must not take the others down
             errors.append(PluginError(ep.name, dist, f"{type(exc).__name__}: {exc}"))
             continue
         if any(m.name == model.name for m in found):

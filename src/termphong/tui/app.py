@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
+import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -26,7 +29,7 @@ from textual.worker import WorkerCancelled, get_current_worker
 
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
-from termphong.plugins import discover
+from termphong.plugins import ShaderError, discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel, expect_model
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
@@ -35,6 +38,7 @@ from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
 from termphong.tui.view import (
     LINK_POLL,
+    WATCH_PERIOD,
     Clock,
     Frame,
     ShadedView,
@@ -49,6 +53,7 @@ DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twi
 COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
+EXIT_GRACE = 5.0  # seconds after quitting before a thread stuck in a plugin is left behind
 TURNTABLE_FPS = 30.0  # the turntable GIF's frame rate (render's default --fps)
 _COLOR_SYSTEMS = {"truecolor": ColorSystem.TRUECOLOR, "256": ColorSystem.EIGHT_BIT,
                   "16": ColorSystem.STANDARD, "mono": ColorSystem.STANDARD}
@@ -99,6 +104,14 @@ def export_names(folder: Path, size: tuple[int, int], now: datetime | None = Non
     stamp = (now or datetime.now()).strftime("termphong-%Y%m%d-%H%M%S")
     view = _free(folder / f"{stamp}.png")
     return view, _free(folder / f"{view.stem}-{size[0]}x{size[1]}.png")
+
+
+def _check(check, failed: list[BaseException]) -> None:
+    """A warm-up compile check, its failure kept for the warm-up to report."""
+    try:
+        check.compile_check()
+    except (ShaderError, ImportError, OSError) as exc:
+        failed.append(exc)
 
 
 # ------------------------------------------------------------------------------------------
@@ -242,17 +255,33 @@ class TermphongApp(App[int]):
     @work(thread=True, exclusive=True, group="warm")
     def _warm_kernels(self) -> None:
         """Load (or compile) every shader's kernels now, so a later key press is instant;
-        the current shader first, as the render thread needs it for the first frame."""
-        from termphong.kernels import pass_for
-        from termphong.plugins import ShaderError
+        the current shader first, as the render thread needs it for the first frame.
 
+        Each check runs in a daemon thread of its own, holding only its own pass's lock: a
+        plugin that never returns is given up on after `hang_seconds` of running (compiling
+        apart), reported, and left to spin; this worker always ends, so quitting never waits
+        on it (Textual's thread workers are joined at exit, daemon threads are not)."""
+        from termphong.kernels import current_run, pass_for
+
+        worker = get_current_worker()
         for model in sorted(self.models, key=lambda m: m is not self.drawing[0]):
-            try:
-                pass_for(model).compile_check()  # each model's own (illuminate, stage) pass
-            except (ShaderError, ImportError, OSError) as exc:
-                self.call_from_thread(self.notify, str(exc), title="shading plugin",
-                                      severity="warning", timeout=8)
-
+            check = pass_for(model)  # each model's own (illuminate, stage) pass
+            if check.checked or check.broken is not None:
+                continue
+            failed: list[BaseException] = []
+            thread = threading.Thread(target=_check, args=(check, failed), daemon=True,
+                                      name=f"termphong-check-{model.name}")
+            thread.start()
+            while thread.is_alive() and not worker.is_cancelled:
+                thread.join(WATCH_PERIOD)
+                run = current_run(thread)
+                if run is not None and run[0] >= self.view.hang_seconds:
+                    failed.append(ShaderError(str(check.mark_hung(self.view.hang_seconds))))
+                    break
+            if worker.is_cancelled:
+                return
+            for exc in failed:  # notify is thread-safe and never waits on a closing app
+                self.notify(str(exc), title="shading plugin", severity="warning", timeout=8)
 
     def _pixel_aspect(self) -> float:
         if self.is_headless or self._tty_fd is None:
@@ -517,7 +546,24 @@ class TermphongApp(App[int]):
 
     def _stop(self) -> None:
         self.stopped_at = time.monotonic()
+        threading.Thread(target=self._exit_if_stuck, daemon=True, name="termphong-exit").start()
         self.exit(0)
+
+    def _exit_if_stuck(self) -> None:
+        """`q` always exits. Python waits at exit for every Textual thread worker (an export,
+        say), and one stuck in a plugin kernel never ends: EXIT_GRACE after quitting, once the
+        terminal is restored, end the process if such a thread is still there."""
+        from termphong.kernels import current_run
+
+        done = threading.Event()
+        done.wait(EXIT_GRACE)
+        while self.is_running:
+            done.wait(WATCH_PERIOD)
+        stuck = [t for t in threading.enumerate() if not t.daemon and current_run(t)]
+        if stuck:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(self.return_code or 0)
 
     # status bar ----------------------------------------------------------------------------
 

@@ -12,6 +12,11 @@ The link to the terminal gets a say as well (`link_ready`, the LinkMeter's `read
 app): while the bytes of earlier frames are still on their way, or a byte budget is not paid
 off, the thread skips frames instead of rendering them, and the next frame it does render shows
 the newest state. Key presses therefore never wait behind a queue of stale frames.
+
+A plugin's kernel may never return, and the thread running it can never be stopped: the view
+watches how long the thread has been inside a (compiled) plugin kernel, and past HANG_SECONDS
+gives the shader up as hung (ShadedView.Failed), leaves that thread to spin and starts a fresh
+one; the app then goes back to the previous shader.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong import pipeline
+from termphong import kernels, pipeline
 from termphong.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
@@ -40,6 +45,8 @@ from termphong.terminal.link import should_send
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.005  # seconds between looks at a link that is behind
+HANG_SECONDS = 3.0  # a compiled plugin kernel running this long is hung (compiling apart)
+WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
 
 def dithered(mode: str, bits: int) -> bool:
@@ -171,6 +178,7 @@ class RenderThread(threading.Thread):
         self._slot: Frame | None = None
         self._taken = True
         self._stopping = False
+        self._busy: ViewState | None = None
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -184,11 +192,18 @@ class RenderThread(threading.Thread):
         self._wake.set()
         return frame
 
-    def stop(self) -> None:
+    def stop(self, wait: bool = True) -> None:
+        """Ask the thread to end; wait for it unless it is inside a plugin kernel, which may
+        never return (the thread is a daemon: it does not keep the process alive)."""
         self._stopping = True
         self._wake.set()
-        if self.is_alive():
+        if wait and self.is_alive() and kernels.current_run(self) is None:
             self.join(timeout=5.0)
+
+    @property
+    def rendering(self) -> ViewState | None:
+        """The state whose frame is being rendered now, if any."""
+        return self._busy
 
     def run(self) -> None:
         done: int | None = None  # version last rendered
@@ -215,7 +230,13 @@ class RenderThread(threading.Thread):
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
-            frame = self._render(state)
+            self._busy = state
+            try:
+                frame = self._render(state)
+            finally:
+                self._busy = None
+            if self._stopping:  # given up on (hung) while rendering: the frame goes nowhere
+                break
             done, failed = state.version, frame.failure is not None
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
@@ -292,8 +313,9 @@ class ShadedView(Widget, can_focus=True):
                  clock: Clock | None = None, aspect: Callable[[], float] | None = None,
                  link_ready: Callable[[], bool] | None = None, id: str | None = None) -> None:
         super().__init__(id=id)
-        self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps,
-                                    link_ready=link_ready)
+        self._make_thread = lambda: RenderThread(lambda: self.post_message(self.Ready()), mode,
+                                                 bits, fps, link_ready=link_ready)
+        self._thread = self._make_thread()
         self._clock = clock or Clock(0.0, time.monotonic(), True)
         self._aspect = aspect or (lambda: 1.0)
         self._scene: Scene | None = None
@@ -302,6 +324,7 @@ class ShadedView(Widget, can_focus=True):
         self._strips: list[Strip] = []
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
+        self.hang_seconds = HANG_SECONDS  # the app's warm-up uses the same bound
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
     # attributes down ---------------------------------------------------------------------
@@ -340,9 +363,25 @@ class ShadedView(Widget, can_focus=True):
 
     def on_mount(self) -> None:
         self._thread.start()
+        self.set_interval(WATCH_PERIOD, self._watch)
 
     def on_unmount(self) -> None:
         self._thread.stop()
+
+    def _watch(self) -> None:
+        """Give up on a frame stuck in a plugin kernel: mark the shader hung, leave the thread
+        spinning, start a fresh one, and tell the app (which goes back to the last shader)."""
+        run, state = kernels.current_run(self._thread), self._thread.rendering
+        if run is None or state is None or run[0] < self.hang_seconds:
+            return
+        error = run[1].mark_hung(self.hang_seconds)
+        self._thread.stop(wait=False)
+        self._thread = self._make_thread()
+        self._thread.start()
+        index = next((i for i, m in enumerate(state.shaders)
+                      if kernels.pass_for(m) is run[1]), 0)
+        self.post_message(self.Failed(index, state.shaders[index].name,
+                                      f"it hung: {error.error}"))
 
     def on_resize(self, event: events.Resize) -> None:
         self._submit()

@@ -1,0 +1,312 @@
+"""Issue 13, items 4-7: a shading plugin must never take termphong down.
+
+Each hostile plugin is a real distribution (a module plus a dist-info folder, as
+tests/test_plugins.py fakes them) in a temporary folder on sys.path, or on PYTHONPATH for the
+commands run as subprocesses:
+
+- `hang`: its `illuminate` does not return for minutes (it waits in C, through ctypes, so
+  the stuck thread costs no CPU); it prints one line to stdout first, to say it is stuck;
+- `exits` calls sys.exit(3) at import, `boom` raises a bare BaseException;
+- `nan` returns NaN colours; `uncompilable` reads a dict global, which numba cannot type.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+import termphong
+from ptyterm import spawn
+from termphong import kernels
+from termphong.plugins import GROUP, PluginError, ShaderHung, discover, get_shader
+from termphong.tui.app import TermphongApp
+from termphong.tui.options import ViewerOptions
+
+HANG_PLUGIN = '''
+"""Never returns (until TP_HANG_UNTIL, a Unix time): a plugin stuck in an endless loop."""
+
+import ctypes
+import os
+import warnings
+
+from numba import njit
+
+from termphong.shading import ShadingModel, Stage
+
+# numba cannot cache a kernel that calls through ctypes: it says so, and compiles it each run
+warnings.filterwarnings("ignore", message=".*Cannot cache compiled function")
+_libc = ctypes.CDLL(None)
+_time, _usleep = _libc.time, _libc.usleep
+_time.restype, _time.argtypes = ctypes.c_long, [ctypes.c_long]
+_usleep.restype, _usleep.argtypes = ctypes.c_int, [ctypes.c_uint]
+UNTIL = int(os.environ.get("TP_HANG_UNTIL", "0"))
+
+
+@njit
+def illuminate(position, normal, view, material, lights):
+    if _time(0) < UNTIL:
+        print("tp-hang: stuck")
+    while _time(0) < UNTIL:
+        _usleep(20000)
+    return 0.5, 0.5, 0.5
+
+
+model = ShadingModel(name="hang", title="Hang", stage=Stage.FACE, illuminate=illuminate,
+                     order=95)
+vertex = ShadingModel(name="hang-vertex", title="Hang (vertex)", stage=Stage.VERTEX,
+                      illuminate=illuminate, order=96)
+'''
+
+NAN_PLUGIN = '''
+import math
+
+from numba import njit
+
+from termphong.shading import ShadingModel, Stage
+
+
+@njit
+def illuminate(position, normal, view, material, lights):
+    return math.nan, 0.0, 0.0
+
+
+model = ShadingModel(name="nan", title="NaN", stage=Stage.FACE, illuminate=illuminate,
+                     order=97)
+'''
+
+UNCOMPILABLE_PLUGIN = '''
+from numba import njit
+
+from termphong.shading import ShadingModel, Stage
+
+_TABLE = {"red": 1.0}
+
+
+@njit
+def illuminate(position, normal, view, material, lights):
+    return _TABLE["red"], 0.0, 0.0
+
+
+model = ShadingModel(name="uncompilable", title="Uncompilable", stage=Stage.FACE,
+                     illuminate=illuminate, order=98)
+'''
+
+DISTRIBUTIONS = {  # distribution: ({entry point: target}, {module: source})
+    "tp-hang": ({"hang": "tp_hang_plugin:model", "hang-vertex": "tp_hang_plugin:vertex"},
+                {"tp_hang_plugin": HANG_PLUGIN}),
+    "tp-exits": ({"exits": "tp_exits_plugin:model"},
+                 {"tp_exits_plugin": "import sys\n\nsys.exit(3)\n"}),
+    "tp-boom": ({"boom": "tp_boom_plugin:model"},
+                {"tp_boom_plugin": 'raise BaseException("tp boom at import")\n'}),
+    "tp-nan": ({"nan": "tp_nan_plugin:model"}, {"tp_nan_plugin": NAN_PLUGIN}),
+    "tp-uncompilable": ({"uncompilable": "tp_uncompilable_face:model"},
+                        {"tp_uncompilable_face": UNCOMPILABLE_PLUGIN}),
+}
+MODULES = [m for _, modules in DISTRIBUTIONS.values() for m in modules]
+
+
+@pytest.fixture(scope="module")
+def plugin_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Every hostile distribution, installed in one folder."""
+    root = tmp_path_factory.mktemp("hostile-plugins")
+    for dist, (entries, modules) in DISTRIBUTIONS.items():
+        for module, source in modules.items():
+            (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
+        info = root / f"{dist.replace('-', '_')}-0.1.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n",
+                                       encoding="utf-8")
+        lines = [f"[{GROUP}]"] + [f"{ep} = {target}" for ep, target in entries.items()]
+        (info / "entry_points.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return root
+
+
+@pytest.fixture
+def installed(plugin_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """The hostile plugins discovered in this process; the real discovery restored after."""
+    monkeypatch.setenv("TP_HANG_UNTIL", str(int(time.time()) + 300))
+    monkeypatch.syspath_prepend(str(plugin_dir))
+    discover(refresh=True)
+    yield plugin_dir
+    sys.path[:] = [p for p in sys.path if p != str(plugin_dir)]
+    for module in MODULES:
+        sys.modules.pop(module, None)
+    discover(refresh=True)
+
+
+def child_env(plugin_dir: Path, **extra: str) -> dict[str, str]:
+    path = os.pathsep.join(p for p in (str(plugin_dir), os.environ.get("PYTHONPATH")) if p)
+    env = {**os.environ, "PYTHONPATH": path, "PYTHONUNBUFFERED": "1",
+           "TP_HANG_UNTIL": str(int(time.time()) + 600)}
+    env.pop("TERMPHONG_DEBUG", None)
+    return {**env, **extra}
+
+
+def run(plugin_dir: Path, *args: str, **extra: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "termphong", *args], capture_output=True,
+                          text=True, env=child_env(plugin_dir, **extra), timeout=300)
+
+
+# --- 5. sys.exit or a BaseException at import ------------------------------------------------
+
+
+def test_a_plugin_that_exits_at_import_is_reported_and_the_rest_load(installed: Path) -> None:
+    models, errors = discover()
+    by_name = {e.name: e for e in errors}
+    assert str(by_name["exits"]) == ("shading plugin 'exits' (tp-exits) failed to load: "
+                                     "SystemExit: 3")
+    assert "BaseException: tp boom at import" in str(by_name["boom"])
+    assert {"flat", "gouraud", "phong", "blinn", "hang", "nan"} <= set(models)
+
+
+def test_shaders_and_render_survive_a_plugin_that_exits(plugin_dir: Path,
+                                                        tmp_path: Path) -> None:
+    listed = run(plugin_dir, "shaders")
+    assert listed.returncode == 0, listed.stderr
+    assert [line.split()[0] for line in listed.stdout.splitlines()][:4] == [
+        "flat", "gouraud", "phong", "blinn"]
+    assert "'exits' (tp-exits) failed to load: SystemExit: 3" in listed.stderr
+    assert "'boom' (tp-boom) failed to load: BaseException" in listed.stderr
+    out = tmp_path / "phong.png"
+    done = run(plugin_dir, "render", "seed", "--shader", "phong", "--size", "32x24",
+               "-o", str(out))
+    assert done.returncode == 0, done.stderr
+    from PIL import Image
+
+    assert Image.open(out).size == (32, 24)
+
+
+# --- 6. NaN from a plugin in `render` ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("suffix", [".png", ".npy", ".gif"])
+def test_render_refuses_a_plugins_nan(plugin_dir: Path, tmp_path: Path, suffix: str) -> None:
+    out = tmp_path / f"nan{suffix}"
+    done = run(plugin_dir, "render", "seed", "--shader", "nan", "--size", "16x12",
+               "-o", str(out))
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == [
+        "termphong: shading plugin 'nan' (tp-nan) returned NaN or infinite colours "
+        "(frame 0: not written)"]
+    assert list(tmp_path.iterdir()) == []  # no file, and no temporary one left behind
+
+
+# --- 7. a plugin numba cannot compile: one line, the rest on request -------------------------
+
+
+def test_an_uncompilable_plugin_is_one_line(plugin_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "x.png"
+    done = run(plugin_dir, "render", "seed", "--shader", "uncompilable", "--size", "16x12",
+               "-o", str(out))
+    assert done.returncode == 2 and not out.exists()
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1, done.stderr
+    assert lines[0].startswith("termphong: shading plugin 'uncompilable' (tp-uncompilable) "
+                               "failed to compile: TypingError: ")
+    assert "_TABLE" in lines[0] and "\x1b[" not in lines[0]  # what is wrong, not "Failed in"
+    debug = run(plugin_dir, "render", "seed", "--shader", "uncompilable", "--size", "16x12",
+                "-o", str(out), TERMPHONG_DEBUG="1")
+    assert debug.returncode == 2
+    assert debug.stderr.splitlines()[0] == lines[0]
+    assert "Failed in nopython mode pipeline" in debug.stderr  # numba's whole report
+    assert len(debug.stderr.splitlines()) > 10
+
+
+def test_a_compile_failure_reads_as_one_line_in_the_viewer(installed: Path) -> None:
+    """The viewer's notice is the exception's text: one line naming the plugin."""
+    model = get_shader("uncompilable")
+    with pytest.raises(termphong.plugins.ShaderError) as info:
+        termphong.render(termphong.load_scene("seed"), 8, 6, shader=model)
+    text = str(info.value)
+    assert "\n" not in text and text.startswith("shading plugin 'uncompilable'")
+    error = info.value.error
+    assert isinstance(error, PluginError) and "\n" in error.detail and "_TABLE" in text
+
+
+# --- 4. a plugin that never returns ------------------------------------------------------------
+
+
+def test_render_on_a_hung_plugin_stops_on_ctrl_c(plugin_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "hang.png"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "termphong", "render", "seed", "--shader", "hang", "--size",
+         "16x12", "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        env=child_env(plugin_dir))
+    try:
+        assert proc.stdout.readline() == b"tp-hang: stuck\n"  # inside the plugin's loop now
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 130
+        assert proc.stderr.read().decode().splitlines()[-1] == "termphong: interrupted"
+        assert not out.exists()
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def _notices(app: TermphongApp) -> list[str]:
+    return [f"{n.title}: {n.message}" for n in app._notifications]  # noqa: SLF001
+
+
+async def _until(pilot, condition, what: str, timeout: float = 120.0) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, f"waited {timeout:g} s for {what}"
+        await pilot.pause(0.05)
+
+
+def test_the_viewer_gives_up_on_a_hung_shader(installed: Path, monkeypatch) -> None:
+    """The warm-up never waits on a hung check for good (its worker ends, naming the plugin);
+    a picked shader whose frame does not come back is reported, and the view goes back to
+    the last shader that drew, from a fresh render thread."""
+    monkeypatch.setattr(kernels, "_passes", {})
+    flat, warmed, picked = get_shader("flat"), get_shader("hang-vertex"), get_shader("hang")
+    app = TermphongApp(termphong.load_scene("seed"), ViewerOptions(
+        models=[flat, warmed], shader=flat, paused=True, color_reason="test"))
+
+    async def go() -> None:
+        async with app.run_test(size=(60, 20)) as pilot:
+            app.view.hang_seconds = 1.0
+            await _until(pilot, lambda: app.view.up_to_date, "a flat frame")
+            await asyncio.wait_for(app.workers.wait_for_complete(), 120.0)
+            assert any("'hang-vertex' (tp-hang) hung: no frame came back within 1 s" in n
+                       for n in _notices(app)), _notices(app)
+            with pytest.raises(ShaderHung):  # given up on: it never takes a thread again
+                kernels.pass_for(warmed).compile_check()
+            first, thread = app.view.frame, app.view._thread  # noqa: SLF001
+            app.set_shader(picked)
+            await _until(pilot, lambda: any("hang: it hung" in n for n in _notices(app)),
+                         "the hung frame to be reported")
+            await _until(pilot, lambda: app.view.up_to_date and app.view.frame is not first,
+                         "a frame after the hung one")
+            assert app.shaders[0] == "flat"
+            assert [m.name for m in app.view.frame.state.shaders] == ["flat"]
+            assert any("Back to flat" in n for n in _notices(app))
+            assert app.view._thread is not thread and thread.is_alive()  # noqa: SLF001
+            assert [list(s) for s in app.view.frame.strips] == [list(s) for s in first.strips]
+            await pilot.press("q")
+
+    asyncio.run(go())
+    assert app.return_code == 0
+
+
+def test_the_viewer_on_a_hung_shader_goes_back_and_q_exits(plugin_dir: Path) -> None:
+    """In a real terminal: started on the hung shader, the viewer says so, draws with another
+    shader, and `q` ends the process (a stuck thread used to keep it alive for good)."""
+    env = child_env(plugin_dir, COLORTERM="truecolor")
+    with spawn([sys.executable, "-m", "termphong", "seed", "--shader", "hang"], 100, 30,
+               env=env) as s:
+        s.wait_for(lambda s: "it hung" in s.text(), timeout=180.0, what="the hung notice")
+        s.wait_for(lambda s: any("flat" in line and "render" in line
+                                 for line in s.screen_text()), timeout=60.0, what="a flat frame")
+        s.send("q")
+        assert s.wait_exit(30.0) == 0
+        assert s.private_modes.get(1049) is False  # the alternate screen is left
