@@ -27,7 +27,7 @@ import pytest
 import termphong
 from ptyterm import spawn
 from termphong import kernels
-from termphong.plugins import GROUP, PluginError, ShaderHung, discover, get_shader
+from termphong.plugins import GROUP, PluginError, ShaderError, discover, get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 
@@ -115,29 +115,46 @@ MODULES = [m for _, modules in DISTRIBUTIONS.values() for m in modules]
 
 
 @pytest.fixture(scope="module")
-def plugin_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every hostile distribution, installed in one folder."""
-    root = tmp_path_factory.mktemp("hostile-plugins")
-    for dist, (entries, modules) in DISTRIBUTIONS.items():
-        for module, source in modules.items():
-            (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
-        info = root / f"{dist.replace('-', '_')}-0.1.dist-info"
-        info.mkdir()
-        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n",
-                                       encoding="utf-8")
-        lines = [f"[{GROUP}]"] + [f"{ep} = {target}" for ep, target in entries.items()]
-        (info / "entry_points.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return root
+def plugins(tmp_path_factory: pytest.TempPathFactory):
+    """`plugins(dist, ...)`: a folder holding just those hostile distributions (so that one
+    test's plugin cannot fail another's test)."""
+    made: dict[tuple[str, ...], Path] = {}
+
+    def make(*dists: str) -> Path:
+        if dists not in made:
+            root = made[dists] = tmp_path_factory.mktemp("plugins-" + "-".join(dists))
+            for dist in dists:
+                entries, modules = DISTRIBUTIONS[dist]
+                for module, source in modules.items():
+                    (root / f"{module}.py").write_text(textwrap.dedent(source),
+                                                       encoding="utf-8")
+                info = root / f"{dist.replace('-', '_')}-0.1.dist-info"
+                info.mkdir()
+                (info / "METADATA").write_text(
+                    f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n", encoding="utf-8")
+                lines = [f"[{GROUP}]"] + [f"{ep} = {to}" for ep, to in entries.items()]
+                (info / "entry_points.txt").write_text("\n".join(lines) + "\n",
+                                                       encoding="utf-8")
+        return made[dists]
+
+    return make
 
 
 @pytest.fixture
-def installed(plugin_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
-    """The hostile plugins discovered in this process; the real discovery restored after."""
+def install(plugins, monkeypatch: pytest.MonkeyPatch) -> Iterator:
+    """`install(dist, ...)`: those plugins discovered in this process; the real discovery
+    restored afterwards."""
+    folders: list[Path] = []
+
+    def add(*dists: str) -> None:
+        folder = plugins(*dists)
+        folders.append(folder)
+        monkeypatch.syspath_prepend(str(folder))
+        discover(refresh=True)
+
     monkeypatch.setenv("TP_HANG_UNTIL", str(int(time.time()) + 300))
-    monkeypatch.syspath_prepend(str(plugin_dir))
-    discover(refresh=True)
-    yield plugin_dir
-    sys.path[:] = [p for p in sys.path if p != str(plugin_dir)]
+    yield add
+    sys.path[:] = [p for p in sys.path if p not in map(str, folders)]
     for module in MODULES:
         sys.modules.pop(module, None)
     discover(refresh=True)
@@ -159,17 +176,18 @@ def run(plugin_dir: Path, *args: str, **extra: str) -> subprocess.CompletedProce
 # --- 5. sys.exit or a BaseException at import ------------------------------------------------
 
 
-def test_a_plugin_that_exits_at_import_is_reported_and_the_rest_load(installed: Path) -> None:
+def test_a_plugin_that_exits_at_import_is_reported_and_the_rest_load(install) -> None:
+    install("tp-exits", "tp-boom", "tp-nan")
     models, errors = discover()
     by_name = {e.name: e for e in errors}
     assert str(by_name["exits"]) == ("shading plugin 'exits' (tp-exits) failed to load: "
                                      "SystemExit: 3")
     assert "BaseException: tp boom at import" in str(by_name["boom"])
-    assert {"flat", "gouraud", "phong", "blinn", "hang", "nan"} <= set(models)
+    assert {"flat", "gouraud", "phong", "blinn", "nan"} <= set(models)
 
 
-def test_shaders_and_render_survive_a_plugin_that_exits(plugin_dir: Path,
-                                                        tmp_path: Path) -> None:
+def test_shaders_and_render_survive_a_plugin_that_exits(plugins, tmp_path: Path) -> None:
+    plugin_dir = plugins("tp-exits", "tp-boom")
     listed = run(plugin_dir, "shaders")
     assert listed.returncode == 0, listed.stderr
     assert [line.split()[0] for line in listed.stdout.splitlines()][:4] == [
@@ -189,7 +207,8 @@ def test_shaders_and_render_survive_a_plugin_that_exits(plugin_dir: Path,
 
 
 @pytest.mark.parametrize("suffix", [".png", ".npy", ".gif"])
-def test_render_refuses_a_plugins_nan(plugin_dir: Path, tmp_path: Path, suffix: str) -> None:
+def test_render_refuses_a_plugins_nan(plugins, tmp_path: Path, suffix: str) -> None:
+    plugin_dir = plugins("tp-nan")
     out = tmp_path / f"nan{suffix}"
     done = run(plugin_dir, "render", "seed", "--shader", "nan", "--size", "16x12",
                "-o", str(out))
@@ -203,7 +222,8 @@ def test_render_refuses_a_plugins_nan(plugin_dir: Path, tmp_path: Path, suffix: 
 # --- 7. a plugin numba cannot compile: one line, the rest on request -------------------------
 
 
-def test_an_uncompilable_plugin_is_one_line(plugin_dir: Path, tmp_path: Path) -> None:
+def test_an_uncompilable_plugin_is_one_line(plugins, tmp_path: Path) -> None:
+    plugin_dir = plugins("tp-uncompilable")
     out = tmp_path / "x.png"
     done = run(plugin_dir, "render", "seed", "--shader", "uncompilable", "--size", "16x12",
                "-o", str(out))
@@ -221,10 +241,11 @@ def test_an_uncompilable_plugin_is_one_line(plugin_dir: Path, tmp_path: Path) ->
     assert len(debug.stderr.splitlines()) > 10
 
 
-def test_a_compile_failure_reads_as_one_line_in_the_viewer(installed: Path) -> None:
+def test_a_compile_failure_reads_as_one_line_in_the_viewer(install) -> None:
     """The viewer's notice is the exception's text: one line naming the plugin."""
+    install("tp-uncompilable")
     model = get_shader("uncompilable")
-    with pytest.raises(termphong.plugins.ShaderError) as info:
+    with pytest.raises(ShaderError) as info:
         termphong.render(termphong.load_scene("seed"), 8, 6, shader=model)
     text = str(info.value)
     assert "\n" not in text and text.startswith("shading plugin 'uncompilable'")
@@ -235,7 +256,8 @@ def test_a_compile_failure_reads_as_one_line_in_the_viewer(installed: Path) -> N
 # --- 4. a plugin that never returns ------------------------------------------------------------
 
 
-def test_render_on_a_hung_plugin_stops_on_ctrl_c(plugin_dir: Path, tmp_path: Path) -> None:
+def test_render_on_a_hung_plugin_stops_on_ctrl_c(plugins, tmp_path: Path) -> None:
+    plugin_dir = plugins("tp-hang")
     out = tmp_path / "hang.png"
     proc = subprocess.Popen(
         [sys.executable, "-m", "termphong", "render", "seed", "--shader", "hang", "--size",
@@ -263,10 +285,11 @@ async def _until(pilot, condition, what: str, timeout: float = 120.0) -> None:
         await pilot.pause(0.05)
 
 
-def test_the_viewer_gives_up_on_a_hung_shader(installed: Path, monkeypatch) -> None:
+def test_the_viewer_gives_up_on_a_hung_shader(install, monkeypatch) -> None:
     """The warm-up never waits on a hung check for good (its worker ends, naming the plugin);
     a picked shader whose frame does not come back is reported, and the view goes back to
     the last shader that drew, from a fresh render thread."""
+    install("tp-hang")
     monkeypatch.setattr(kernels, "_passes", {})
     flat, warmed, picked = get_shader("flat"), get_shader("hang-vertex"), get_shader("hang")
     app = TermphongApp(termphong.load_scene("seed"), ViewerOptions(
@@ -279,7 +302,7 @@ def test_the_viewer_gives_up_on_a_hung_shader(installed: Path, monkeypatch) -> N
             await asyncio.wait_for(app.workers.wait_for_complete(), 120.0)
             assert any("'hang-vertex' (tp-hang) hung: no frame came back within 1 s" in n
                        for n in _notices(app)), _notices(app)
-            with pytest.raises(ShaderHung):  # given up on: it never takes a thread again
+            with pytest.raises(ShaderError, match="hung"):  # it never takes a thread again
                 kernels.pass_for(warmed).compile_check()
             first, thread = app.view.frame, app.view._thread  # noqa: SLF001
             app.set_shader(picked)
@@ -298,10 +321,10 @@ def test_the_viewer_gives_up_on_a_hung_shader(installed: Path, monkeypatch) -> N
     assert app.return_code == 0
 
 
-def test_the_viewer_on_a_hung_shader_goes_back_and_q_exits(plugin_dir: Path) -> None:
+def test_the_viewer_on_a_hung_shader_goes_back_and_q_exits(plugins) -> None:
     """In a real terminal: started on the hung shader, the viewer says so, draws with another
     shader, and `q` ends the process (a stuck thread used to keep it alive for good)."""
-    env = child_env(plugin_dir, COLORTERM="truecolor")
+    env = child_env(plugins("tp-hang"), COLORTERM="truecolor")
     with spawn([sys.executable, "-m", "termphong", "seed", "--shader", "hang"], 100, 30,
                env=env) as s:
         s.wait_for(lambda s: "it hung" in s.text(), timeout=180.0, what="the hung notice")
