@@ -333,3 +333,48 @@ def test_the_viewer_on_a_hung_shader_goes_back_and_q_exits(plugins) -> None:
         s.send("q")
         assert s.wait_exit(30.0) == 0
         assert s.private_modes.get(1049) is False  # the alternate screen is left
+
+
+STUCK_WORKER_APP = '''
+import threading
+from pathlib import Path
+
+import termphong
+import termphong.tui.app
+from termphong.kernels import current_run
+from termphong.plugins import get_shader
+from termphong.tui.app import TermphongApp
+from termphong.tui.options import ViewerOptions
+
+
+class App(TermphongApp):
+    CSS_PATH = TermphongApp.CSS_PATH and str(Path(termphong.tui.app.__file__).with_name(
+        TermphongApp.CSS_PATH))
+
+    def on_ready(self) -> None:
+        self.view.hang_seconds = 0.5
+        hang = get_shader("hang")  # as an export would, in a Textual thread worker
+        self.run_worker(lambda: termphong.render(self.scene, 8, 6, shader=hang), thread=True)
+        self.set_interval(0.05, self.quit_once_stuck)
+
+    def quit_once_stuck(self) -> None:
+        runs = [current_run(t) for t in threading.enumerate() if not t.daemon]
+        if any(run and run[0] >= 0.5 for run in runs):
+            self._stop()  # what q does on a scene without edits
+
+
+flat = get_shader("flat")
+App(termphong.load_scene("seed"), ViewerOptions(models=[flat], shader=flat)).run(headless=True)
+print("run() returned")
+'''
+
+
+def test_q_exits_even_with_a_textual_worker_stuck_in_a_plugin(plugins, tmp_path) -> None:
+    """Python joins Textual's thread workers at exit: one stuck in a plugin kernel would keep
+    the process alive for good once the terminal is restored; the app ends it instead."""
+    script = tmp_path / "stuck_worker.py"  # a file: Textual finds an App's CSS beside it
+    script.write_text(STUCK_WORKER_APP, encoding="utf-8")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          env=child_env(plugins("tp-hang")), timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "tp-hang: stuck" in done.stdout  # the worker did get stuck

@@ -559,8 +559,8 @@ class TermphongApp(App[int]):
         done.wait(EXIT_GRACE)
         while self.is_running:
             done.wait(WATCH_PERIOD)
-        stuck = [t for t in threading.enumerate() if not t.daemon and current_run(t)]
-        if stuck:
+        runs = [current_run(t) for t in threading.enumerate() if not t.daemon]
+        if any(run is not None and run[0] >= self.view.hang_seconds for run in runs):
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(self.return_code or 0)
