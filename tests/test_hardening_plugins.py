@@ -274,6 +274,22 @@ def test_render_on_a_hung_plugin_stops_on_ctrl_c(plugins, tmp_path: Path) -> Non
         proc.wait()
 
 
+def test_a_frame_never_waits_on_another_plugins_compile(warm_shaders) -> None:
+    """numba compiles under one global lock, which a slow (or endless) compile holds: a frame
+    of an already compiled shader must not take it."""
+    import threading
+
+    from numba.core.compiler_lock import global_compiler_lock
+
+    scene, frames = termphong.load_scene("seed"), []
+    with global_compiler_lock:  # as if another plugin were compiling in another thread
+        worker = threading.Thread(daemon=True, target=lambda: frames.append(
+            termphong.render(scene, 16, 12, shader="phong")))
+        worker.start()
+        worker.join(timeout=120.0)  # a safety net against a deadlock, not a speed claim
+        assert len(frames) == 1 and frames[0].shape == (12, 16, 3)
+
+
 def _notices(app: TermphongApp) -> list[str]:
     return [f"{n.title}: {n.message}" for n in app._notifications]  # noqa: SLF001
 

@@ -175,8 +175,12 @@ class ShadingPass:
 
     def _call(self, kernel, *args) -> None:
         """Compile `kernel` for these arguments (or find it compiled), then run it, timed: a
-        compile may take a minute, a run that long is a hung plugin."""
-        kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
+        compile may take a minute, a run that long is a hung plugin. (Only a missing
+        specialisation is compiled: `compile` takes numba's global compiler lock, which a
+        frame must not wait on while another plugin compiles.)"""
+        signature = tuple(kernel.typeof_pyval(a) for a in args)
+        if signature not in kernel.overloads:
+            kernel.compile(signature)
         me = threading.get_ident()
         _runs[me] = (time.monotonic(), self)
         try:
