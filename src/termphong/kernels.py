@@ -13,6 +13,7 @@ specialisation a real frame uses, and a plugin numba cannot compile is reported 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import inspect
@@ -20,6 +21,7 @@ import os
 import re
 import sys
 import threading
+import time
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +32,13 @@ from numba.core.errors import NumbaError
 
 from termphong import raster, threads
 from termphong.image import atomic_write
-from termphong.plugins import PluginError, ShaderCompileError, report_broken
+from termphong.plugins import (
+    PluginError,
+    ShaderCompileError,
+    ShaderError,
+    ShaderHung,
+    report_broken,
+)
 from termphong.shading import ShadingModel, Stage, expect_model
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
@@ -55,7 +63,12 @@ def kernel_source(template: str, plugin_import: str) -> str:
 
 
 class ShadingPass:
-    """One `illuminate` at one stage: the generated kernels, checked once, called per frame."""
+    """One `illuminate` at one stage: the generated kernels, checked once, called per frame.
+
+    A plugin's kernel may never return, and a numba loop can be neither interrupted nor killed:
+    so every call of a plugin kernel is timed (`current_run`), compiling apart, and whoever
+    waits on a thread that runs one can give up on it (`mark_hung`) and let it spin.
+    """
 
     def __init__(self, model: ShadingModel) -> None:
         self.model = model  # the first model seen with this (illuminate, stage): named in reports
@@ -63,46 +76,83 @@ class ShadingPass:
         self.stage = model.stage
         self.checked = False
         self._broken: PluginError | None = None
-        self._lock = threading.Lock()  # this pass's check only: no other shader waits on it
+        self._lock = threading.Lock()  # this pass's state only: no other shader waits on it
+        self._checking = False
+        self._settled = threading.Event()  # set once a check has ended, or the pass is broken
 
     @property
     def module(self) -> types.ModuleType:
         """The generated module (shared by every stage of the same `illuminate`)."""
         return generated_module(self.illuminate, self.model.name)
 
+    @property
+    def broken(self) -> PluginError | None:
+        return self._broken
+
     def shade(self, setup, packed, tri_id, bary) -> np.ndarray:
         """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
         buffers): float32 (height, width, 3)."""
-        if self._broken is not None:
-            raise ShaderCompileError(report_broken(self.model, self._broken.error))
+        self._raise_if_broken()
         module = self.module
         try:
             frame = self._run(module, setup, packed, tri_id, bary)
         except NumbaError as exc:
             text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
-            self._broken = report_broken(self.model, f"{type(exc).__name__}: {text}")
+            self._broken = report_broken(self.model, f"{type(exc).__name__}: {first_line(text)}",
+                                         detail=text)
+            self._settled.set()
             raise ShaderCompileError(self._broken) from None
         self.checked = True  # it compiled: a warm-up need not check it again
         return frame
 
+    def mark_hung(self, seconds: float) -> PluginError:
+        """Give up on this pass: a frame of it ran `seconds` without coming back. Later frames
+        fail at once (ShaderHung) instead of losing another thread."""
+        with self._lock:
+            if self._broken is None:
+                self._broken = report_broken(
+                    self.model, f"no frame came back within {seconds:.3g} s (its thread "
+                    "spins on until termphong exits)", stage="hang")
+            self._settled.set()
+            return self._broken
+
+    def _raise_if_broken(self) -> None:
+        broken = self._broken
+        if broken is None:
+            return
+        report_broken(self.model, broken.error, broken.stage, broken.detail)  # listed again
+        raise (ShaderHung if broken.stage == "hang" else ShaderCompileError)(broken)
+
     def compile_check(self) -> None:
         """Compile (or load from numba's cache) this pass by shading a 2x2 frame through
         `shade`, so a plugin numba cannot compile fails here (`ShaderCompileError`), by name,
-        instead of deep in a frame."""
+        instead of deep in a frame. A second caller waits for the first one's check, and is
+        let go (ShaderHung) when the pass is given up on."""
         if self.checked:
             return
+        self._raise_if_broken()
         with self._lock:
-            if self.checked:
-                return
+            mine, self._checking = not self._checking, True
+        if not mine:  # another thread checks it: wait for its verdict, not its lock
+            while not self._settled.wait(0.1) and self._checking:
+                pass
+            self._raise_if_broken()
+            return
+        try:
             frame = _probe()
             _ = self.module  # a lost template marker or an unwritable cache is ours: raise it
             try:
                 self.shade(*frame)
-            except ShaderCompileError:
+            except ShaderError:
                 raise
             except Exception:  # it compiled, then raised: the real frame reports that, not this
                 pass
             self.checked = True
+        finally:
+            with self._lock:
+                self._checking = False
+            if self.checked or self._broken is not None:
+                self._settled.set()
 
     def _run(self, k: types.ModuleType, setup, packed, tri_id, bary) -> np.ndarray:
         """The stage's kernels in row bands (and vertex or face ranges) on `threads.count()`
@@ -117,6 +167,10 @@ class ShadingPass:
             return threads.bounds(h, bands, b)
 
         if self.stage is Stage.PIXEL:
+            self._compile(k.shade_pixels, tri_id, bary, packed.positions, packed.normals,
+                          packed.faces, packed.face_obj, packed.face_normals, setup.eye,
+                          packed.materials, packed.unlit, lights, setup.background, out)
+
             def pixels(b: int) -> None:
                 y0, y1 = rows(b)
                 k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
@@ -124,11 +178,15 @@ class ShadingPass:
                                packed.materials, packed.unlit, lights, setup.background,
                                out[y0:y1])
 
-            threads.run(pixels, bands, n)
+            with self._timed():
+                threads.run(pixels, bands, n)
             return out
         if self.stage is Stage.VERTEX:
             count = len(packed.positions)
             colours = np.empty((count, 3))
+            self._compile(k.shade_vertices, packed.positions, packed.normals,
+                          packed.vertex_obj, setup.eye, packed.materials, packed.unlit, lights,
+                          colours)
 
             def colour(a: int, b: int) -> None:
                 k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
@@ -142,6 +200,9 @@ class ShadingPass:
         else:
             count = len(packed.faces)
             colours = np.empty((count, 3))
+            self._compile(k.shade_faces, packed.positions, packed.faces, packed.face_obj,
+                          packed.face_normals, setup.eye, packed.materials, packed.unlit,
+                          lights, colours)
 
             def colour(a: int, b: int) -> None:
                 k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
@@ -152,9 +213,52 @@ class ShadingPass:
                 y0, y1 = rows(b)
                 raster.resolve_faces(tri_id[y0:y1], colours, setup.background, out[y0:y1])
         parts = threads.pieces(count, threads.MIN_FACES, n)
-        threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
+        with self._timed():
+            threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
         threads.run(resolve, bands, n)
         return out
+
+    @staticmethod
+    def _compile(kernel, *args) -> None:
+        """Compile `kernel` for these arguments, or find it compiled: a compile may take a
+        minute, a run that long is a hung plugin, so compiling is never timed. (Only a missing
+        specialisation is compiled: `compile` takes numba's global compiler lock, which a
+        frame must not wait on while another plugin compiles.) The bands the threads run are
+        slices of these arrays, of the same types, so they find it compiled."""
+        signature = tuple(kernel.typeof_pyval(a) for a in args)
+        if signature not in kernel.overloads:
+            kernel.compile(signature)
+
+    @contextlib.contextmanager
+    def _timed(self):
+        """Time the plugin's kernels on the calling thread (`current_run`), however many
+        threads share the work: a band stuck on a helper thread holds the caller too."""
+        me = threading.get_ident()
+        _runs[me] = (time.monotonic(), self)
+        try:
+            yield
+        finally:
+            _runs.pop(me, None)
+
+
+def first_line(text: str) -> str:
+    """The line of a numba error that says what is wrong: not its "Failed in ... pipeline"
+    heading (the rest goes in PluginError.detail)."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    useful = [line for line in lines if not re.match(r"Failed in .* pipeline", line)]
+    line = (useful or lines or [""])[0]
+    return line if len(line) <= 200 else line[:199] + "…"
+
+
+# thread id -> (monotonic start, pass) while that thread runs a compiled plugin kernel
+_runs: dict[int, tuple[float, ShadingPass]] = {}
+
+
+def current_run(thread: threading.Thread | None) -> tuple[float, ShadingPass] | None:
+    """(seconds so far, pass) of the plugin kernel `thread` is running, compiling apart;
+    None while it runs none."""
+    found = _runs.get(thread.ident) if thread is not None and thread.ident else None
+    return (time.monotonic() - found[0], found[1]) if found is not None else None
 
 
 # The registry lock guards the dicts only; it is never held while generating or compiling.

@@ -17,6 +17,11 @@ Pixels (kitty graphics, sixel; terminal/presenters.py): the thread renders at th
 pixel size and the presenter turns the frame into one escape string, which the view writes to
 the terminal over its own cells (left blank for it), after Textual's drawing; while anything
 covers the view (another screen, a toast) the picture is taken away and put back afterwards.
+
+A plugin's kernel may never return, and the thread running it can never be stopped: the view
+watches how long the thread has been inside a (compiled) plugin kernel, and past HANG_SECONDS
+gives the shader up as hung (ShadedView.Failed), leaves that thread to spin and starts a fresh
+one; the app then goes back to the previous shader.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong import pipeline
+from termphong import kernels, pipeline
 from termphong.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
@@ -56,6 +61,8 @@ COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast 
 # is worth more than frames. A still or paused view is always rendered at full size.
 ADAPT_FPS = 30.0
 MIN_SCALE = 0.25
+HANG_SECONDS = 3.0  # a compiled plugin kernel running this long is hung (compiling apart)
+WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
 
 def dithered(mode: str, bits: int) -> bool:
@@ -193,6 +200,7 @@ class RenderThread(threading.Thread):
         self._slot: Frame | None = None
         self._taken = True
         self._stopping = False
+        self._busy: ViewState | None = None
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -212,11 +220,18 @@ class RenderThread(threading.Thread):
             self._presenter = presenter
         self._wake.set()
 
-    def stop(self) -> None:
+    def stop(self, wait: bool = True) -> None:
+        """Ask the thread to end; wait for it unless it is inside a plugin kernel, which may
+        never return (the thread is a daemon: it does not keep the process alive)."""
         self._stopping = True
         self._wake.set()
-        if self.is_alive():
+        if wait and self.is_alive() and kernels.current_run(self) is None:
             self.join(timeout=5.0)
+
+    @property
+    def rendering(self) -> ViewState | None:
+        """The state whose frame is being rendered now, if any."""
+        return self._busy
 
     def run(self) -> None:
         done: int | None = None  # version last rendered
@@ -243,7 +258,13 @@ class RenderThread(threading.Thread):
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
-            frame = self._render(state)
+            self._busy = state
+            try:
+                frame = self._render(state)
+            finally:
+                self._busy = None
+            if self._stopping:  # given up on (hung) while rendering: the frame goes nowhere
+                break
             done, failed = state.version, frame.failure is not None
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
@@ -349,8 +370,11 @@ class ShadedView(Widget, can_focus=True):
         self._mode, self._bits = mode, bits
         self._presenter = make_presenter(self.graphics, mode, bits, dithered(mode, bits))
         self._cell_pixels = cell_pixels or (lambda: self.graphics.cell_pixels)
-        self._thread = RenderThread(lambda: self.post_message(self.Ready()), mode, bits, fps,
-                                    link_ready=link_ready, presenter=self._presenter)
+        # A fresh thread replaces one stuck in a hung plugin (it keeps the presenter in use).
+        self._make_thread = lambda: RenderThread(lambda: self.post_message(self.Ready()), mode,
+                                                 bits, fps, link_ready=link_ready,
+                                                 presenter=self._presenter)
+        self._thread = self._make_thread()
         self._hidden = False  # pixel presenters: the picture is taken away (covered)
         self._unsent: str | None = None  # a picture that arrived while covered
         self._after_draw_due = False
@@ -364,6 +388,7 @@ class ShadedView(Widget, can_focus=True):
         self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
+        self.hang_seconds = HANG_SECONDS  # the app's warm-up uses the same bound
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
     # attributes down ---------------------------------------------------------------------
@@ -431,10 +456,26 @@ class ShadedView(Widget, can_focus=True):
     def on_mount(self) -> None:
         self._thread.start()
         self.set_interval(COVER_POLL, self._check_cover)
+        self.set_interval(WATCH_PERIOD, self._watch)
 
     def on_unmount(self) -> None:
         self._thread.stop()
         self._write(self._presenter.close(), final=True)
+
+    def _watch(self) -> None:
+        """Give up on a frame stuck in a plugin kernel: mark the shader hung, leave the thread
+        spinning, start a fresh one, and tell the app (which goes back to the last shader)."""
+        run, state = kernels.current_run(self._thread), self._thread.rendering
+        if run is None or state is None or run[0] < self.hang_seconds:
+            return
+        error = run[1].mark_hung(self.hang_seconds)
+        self._thread.stop(wait=False)
+        self._thread = self._make_thread()
+        self._thread.start()
+        index = next((i for i, m in enumerate(state.shaders)
+                      if kernels.pass_for(m) is run[1]), 0)
+        self.post_message(self.Failed(index, state.shaders[index].name,
+                                      f"it hung: {error.error}"))
 
     def on_resize(self, event: events.Resize) -> None:
         # Textual repaints the whole widget at its new size now, and render_line shows no
