@@ -36,3 +36,16 @@ def warm_shaders():
     for name in BUILTIN:
         termphong.render(scene, 8, 6, shader=name)
     return BUILTIN
+
+
+@pytest.fixture(autouse=True)
+def plugin_discovery_kept():
+    """What a test does to the discovered plugins (a model it broke on purpose moves to the
+    broken list; fake distributions come and go) is undone after it: a later test's viewer
+    would otherwise open with a warning about a plugin it never installed."""
+    from termphong import plugins
+
+    models, errors = plugins.discover()
+    snapshot = (dict(models), list(errors))
+    yield
+    plugins._cache = snapshot

@@ -224,7 +224,7 @@ def test_silent_terminal_gives_halfblocks_and_says_why(still):
                    START_TIMEOUT, what="the status bar")
         assert s.wait_exit(30) == 0
         raw = s.raw()
-        assert b"\x1b_G" not in raw.replace(probe.QUERIES.encode(), b"")
+        assert b"\x1b_G" not in raw.replace((probe.GRAPHICS_QUERIES + probe.END).encode(), b"")
         assert stats_line(raw)["presenter"] == "halfblocks"
 
 
@@ -303,9 +303,10 @@ def test_g_switches_to_halfblocks_and_back(still):
         s.wait_for(lambda t: any(e.keys.get("a") == "d" and e.keys.get("d") == "I"
                                  for e in kitty_events(t.raw_since(mark))), 10,
                    what="the image removed")
-        cells = s.wait_for(lambda t: (p := view_pixels(t)) is not None and [p], 20,
-                           what="half-block cells")[0]
-        assert np.array_equal(cells, _expected(scene, (COLS, 2 * (ROWS - 2))))
+        halfblocks = _expected(scene, (COLS, 2 * (ROWS - 2)))
+        # (the view is blank between the switch and the first half-block frame)
+        s.wait_for(lambda t: (p := view_pixels(t)) is not None and np.array_equal(p, halfblocks),
+                   20, what="half-block cells equal to render()")
         mark = len(s.raw())
         s.send("g")
         event = s.wait_for(lambda t: [e for e in kitty_events(t.raw_since(mark))

@@ -78,7 +78,8 @@ def _viewer_parser() -> argparse.ArgumentParser:
                    "bytes, undithered (dithering would cost more bytes than it saves), so "
                    "with some banding; 256 and 16 colours are always dithered")
     p.add_argument("--exit-after", type=_positive(float), metavar="SECONDS",
-                   help="quit after SECONDS and print a JSON stats line to stderr")
+                   help="quit SECONDS after the first frame and print a JSON stats line to "
+                   "stderr")
     p.add_argument("--export-dir", default=".",
                    help="where exported PNGs and turntables go (default: here)")
     p.add_argument("--export-size", type=_size, default=(1920, 1080), metavar="WxH",

@@ -36,14 +36,17 @@ TMUX_TIMEOUT = 1.0
 
 SGR_PROBE = "38;2;1;2;3"
 KITTY_ID = 31
-QUERIES = (
+COLOUR_QUERIES = (
     f"\x1b[{SGR_PROBE}m\x1bP$qm\x1b\\\x1b[0m"  # DECRQSS: the SGR in force
     "\x1bP+q524742\x1b\\"  # XTGETTCAP RGB
     "\x1bP+q5463\x1b\\"  # XTGETTCAP Tc
+)
+GRAPHICS_QUERIES = (
     f"\x1b_Gi={KITTY_ID},s=1,v=1,a=q,t=d,f=24;AAAA\x1b\\"  # kitty graphics: supported?
     "\x1b[16t"  # cell size in pixels
-    "\x1b[c"  # DA1: every terminal answers; the end of the replies
 )
+END = "\x1b[c"  # DA1: every terminal answers; the end of the replies
+QUERIES = COLOUR_QUERIES + GRAPHICS_QUERIES + END
 
 _DA1 = re.compile(rb"\x1b\[\?([\d;]*)c")
 _DECRQSS = re.compile(rb"\x1bP([01])\$r([\d;:]*)m\x1b\\")
@@ -145,11 +148,14 @@ def ask_tmux(env: Mapping[str, str], timeout: float = TMUX_TIMEOUT) -> TerminalR
 
 
 def probe_terminal(fd_in: int, fd_out: int, env: Mapping[str, str],
-                   timeout: float = TIMEOUT) -> TerminalReport:
-    """Ask tmux (inside tmux) or the terminal; never raises, never blocks past the timeout."""
+                   timeout: float = TIMEOUT, colour: bool = True,
+                   graphics: bool = True) -> TerminalReport:
+    """Ask tmux (inside tmux) or the terminal the `colour` and/or `graphics` questions; never
+    raises, never blocks past the timeout. (NO_COLOR or --colors decided: no colour escape.)"""
     if env.get("TMUX"):
-        return ask_tmux(env)
+        return ask_tmux(env) if colour else TerminalReport()
+    queries = (COLOUR_QUERIES if colour else "") + (GRAPHICS_QUERIES if graphics else "") + END
     try:
-        return parse_replies(exchange(fd_in, fd_out, timeout=timeout))
+        return parse_replies(exchange(fd_in, fd_out, queries, timeout=timeout))
     except (OSError, termios.error):
         return TerminalReport()

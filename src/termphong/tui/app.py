@@ -61,6 +61,7 @@ COMPARE_DEFAULT = ("phong", "blinn")  # the report's Figure 3.1
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 EXIT_GRACE = 5.0  # seconds after quitting before a thread stuck in a plugin is left behind
+FIRST_FRAME_GRACE = 60.0  # seconds --exit-after waits for a first frame before it counts anyway
 TURNTABLE_FPS = 30.0  # the turntable GIF's frame rate (render's default --fps)
 SIGNAL_GRACE = 10.0  # seconds a signalled viewer has to exit before it is ended by force
 # What Textual's driver sends on exit, for the forced end: kitty keys, mouse, focus and paste
@@ -315,8 +316,8 @@ class TermphongApp(App[int]):
         self._update_status()
         for error in discover()[1]:
             self.notify(str(error), title="shading plugin", severity="warning", timeout=8)
-        if self.exit_after is not None:
-            self.set_timer(self.exit_after, self._stop)
+        if self.exit_after is not None:  # counted from the first frame (see _frame_shown)
+            self._exit_timer = self.set_timer(self.exit_after + FIRST_FRAME_GRACE, self._stop)
         self._warm_kernels()
         if self.recovery is not None and self.recovery.exists():
             self.push_screen(RecoverScreen(self.recovery.describe()), self._recover)
@@ -451,6 +452,11 @@ class TermphongApp(App[int]):
 
     @on(ShadedView.FrameShown)
     def _frame_shown(self, message: ShadedView.FrameShown) -> None:
+        if self.exit_after is not None and not self.stats.frames:
+            # --exit-after S runs S seconds of frames, however long a cold start or a busy
+            # machine took to show the first one
+            self._exit_timer.stop()
+            self._exit_timer = self.set_timer(self.exit_after, self._stop)
         self.stats.add(message.frame)
         self._failing.clear()
         for i, model in enumerate(message.frame.state.shaders):

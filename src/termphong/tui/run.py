@@ -97,7 +97,8 @@ def run_viewer(args: Any) -> int:
         ask_graphics = graphics_requested == "auto" and in_multiplexer(os.environ) is None
         report = None
         if (ask_colour or ask_graphics) and sys.stdin.isatty():
-            report = probe_terminal(sys.stdin.fileno(), sys.stdout.fileno(), os.environ)
+            report = probe_terminal(sys.stdin.fileno(), sys.stdout.fileno(), os.environ,
+                                    colour=ask_colour, graphics=ask_graphics)
         mode, reason = detect_color_mode(os.environ, requested, is_tty, report)
         bits = default_quality(os.environ, mode, opt.get("quality"))
     except (SceneError, ValueError) as exc:
