@@ -64,3 +64,17 @@ def _prune(keep: Path, days: float = 30.0) -> None:
                 shutil.rmtree(old, ignore_errors=True)
         except OSError:
             pass
+
+
+def data_dir(name: str) -> Path | None:
+    """A writable folder `name` under termphong's cache for data (mesh levels of detail), or
+    None when there is none: the caller then works without a disk cache."""
+    for base in (_base(), Path(tempfile.gettempdir()) / f"termphong-{os.getuid()}"):
+        folder = base / name
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return folder
+    return None

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from termphong import camera, kernels, meshes, raster
+from termphong import camera, kernels, lod, meshes, raster
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
 from termphong.shading import ShadingModel, expect_model
-from termphong.tessellation import auto_segments
+from termphong.tessellation import auto_segments, lod_level
 
 LAMP_SPIN = 55.0  # degrees per second about z, as the original demo's lamp cube
 TOP_LEFT_RULE = True  # the fill-rule orientation that matches llvmpipe (see tests)
@@ -52,6 +52,13 @@ class FrameSetup:
         return sum(int(i.faces.shape[0]) for i in self.items)
 
 
+def file_triangles(scene: Scene) -> int:
+    """Triangles in the scene's mesh files at their full detail (the status bar's "in the
+    file"); 0 for a scene of procedural meshes only."""
+    return sum(meshes.load_file(obj.mesh_path, obj.smooth).triangles
+               for obj in scene.objects if obj.is_mesh_file and obj.mesh_path is not None)
+
+
 def animated(scene: Scene) -> bool:
     """Whether the frame changes with scene time: something spins (lamp cubes always do)."""
     return (any(obj.spin != 0.0 for obj in scene.objects)
@@ -59,8 +66,11 @@ def animated(scene: Scene) -> bool:
 
 
 def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
-                model: ShadingModel) -> meshes.Mesh:
-    """`obj`'s mesh; an auto-tessellated sphere is as fine as `model` needs at this size."""
+                model: ShadingModel, pixel_aspect: float = 1.0,
+                lod_wait: bool = True) -> meshes.Mesh:
+    """`obj`'s mesh; an auto-tessellated sphere is as fine as `model` needs at this size, a
+    mesh file's level of detail as fine as this size and zoom can show. With `lod_wait=False`
+    a detail chain still being built is not waited for: the file's own mesh is drawn."""
     if obj.mesh == "cube":
         return meshes.cube()
     if obj.mesh == "pyramid":
@@ -70,19 +80,12 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
         if isinstance(seg, str):
             seg = auto_segments(scene, obj, width, height, model)
         return meshes.sphere(int(seg[0]), int(seg[1]))
-    return _file_mesh(str(obj.mesh_path), obj.smooth)
-
-
-_file_cache: dict[tuple[str, bool, int], meshes.Mesh] = {}
-
-
-def _file_mesh(path: str, smooth: bool) -> meshes.Mesh:
-    import os
-
-    key = (path, smooth, os.stat(path).st_mtime_ns)
-    if key not in _file_cache:
-        _file_cache[key] = meshes.load_file(path, smooth)
-    return _file_cache[key]
+    if obj.lod == "full":
+        return meshes.load_file(obj.mesh_path, obj.smooth)
+    chain = lod.chain(obj.mesh_path, obj.smooth, wait=lod_wait)
+    if chain is None:
+        return meshes.load_file(obj.mesh_path, obj.smooth)
+    return lod_level(scene, obj, chain, width, height, model, pixel_aspect)
 
 
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -123,13 +126,14 @@ def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, floa
 
 
 def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: float = 0.0,
-            pixel_aspect: float = 1.0) -> FrameSetup:
+            pixel_aspect: float = 1.0, lod_wait: bool = True) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
-    `segments = "auto"` are tessellated for this view size and the `model` that draws them."""
+    `segments = "auto"` are tessellated for this view size and the `model` that draws them,
+    mesh files drawn at the level of detail this size can show (object_mesh)."""
     expect_model(model)
     items = []
     for obj in scene.objects:
-        mesh = object_mesh(scene, obj, width, height, model)
+        mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait)
         p, n = _place(mesh, object_model(obj, time))
         items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
     for i, (model, colour) in enumerate(lamps(scene, time)):

@@ -113,3 +113,60 @@ def auto_segments(scene, obj, width: int, height: int,
                               shading_threshold(r)))
     rings = _on_ladder(min(max(rings, MIN_SEGMENTS), MAX_SEGMENTS))
     return rings, SECTORS_PER_RING * rings
+
+
+# ------------------------------------------------------------------------------------------
+# Mesh files: which level of their detail chain (termphong.lod) to draw.
+
+LOD_PX = 0.5  # a level may move the surface by at most this many pixels on screen
+# Mean colour error on interior pixels per unit of a level's normal error (lod.Deviation),
+# per unit of intensity (as _intensity): measured 0.21-0.27 on the bunny's levels with flat
+# (facet error), Gouraud, Phong and Blinn (normal error), pearl, 200x120 and 640x480; the top.
+NORMAL_GAIN = 0.3
+
+
+def _nearest_and_focal(scene, obj, centre: np.ndarray, radius: float, height: int,
+                       pixel_aspect: float) -> tuple[float, float, float]:
+    """(world distance to the object's nearest point, its world radius, the focal length in
+    pixels in the finer of the two pixel directions; `pixel_aspect` is width / height)."""
+    cam = scene.camera
+    size = float(max(obj.scale))
+    reach = size * (float(np.linalg.norm(centre)) + radius)  # the spin cannot carry it further
+    dist = float(np.linalg.norm(np.asarray(obj.position) - np.asarray(cam.position)))
+    focal = 0.5 * height / math.tan(math.radians(cam.fov) / 2.0) * max(1.0, 1.0 / pixel_aspect)
+    return dist - reach, size * radius, focal
+
+
+def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
+              pixel_aspect: float = 1.0):
+    """The level of `chain` to draw `obj` with: `lod = "full"` the file's own mesh; a triangle
+    count the coarsest level with at least that many; "auto" the coarsest level that
+
+    1. moves the surface by at most LOD_PX pixels (its geometric error projected at the
+       object's nearest point), and
+    2. changes the shading by less than the sphere's criterion allows (`shading_threshold`
+       at the object's projected radius): predicted as NORMAL_GAIN * intensity * the level's
+       normal error (its facet error for flat shading).
+
+    The second is what keeps a scan's bumps: their normals change the colour of pixels at
+    any size, so a bumpy mesh is simplified far less than its outline alone would allow."""
+    levels = chain.levels
+    if obj.lod == "full" or len(levels) == 1:
+        return levels[0].mesh
+    if isinstance(obj.lod, int):
+        return [lv for lv in levels if lv.mesh.triangles >= obj.lod or lv is levels[0]][-1].mesh
+    nearest, world_radius, focal = _nearest_and_focal(scene, obj, chain.centre, chain.radius,
+                                                      height, pixel_aspect)
+    if nearest <= scene.camera.near:
+        return levels[0].mesh  # the camera is at or inside it
+    px_per_unit = focal * float(max(obj.scale)) / nearest
+    radius_px = focal * world_radius / (nearest + world_radius)  # at the centre's depth
+    allowed = shading_threshold(radius_px) / (NORMAL_GAIN * max(_intensity(scene, obj), 1e-9))
+    face = expect_model(model).stage == Stage.FACE
+    chosen = levels[0]
+    for level in levels[1:]:
+        if (level.error * px_per_unit > LOD_PX
+                or (level.facet_error if face else level.normal_error) > allowed):
+            break
+        chosen = level
+    return chosen.mesh

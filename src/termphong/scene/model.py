@@ -28,6 +28,7 @@ MAX_COORD = 1e6  # positions, scales
 MAX_LIGHT = 100.0  # light colours may exceed 1 (an HDR-ish intensity); materials may not
 MAX_EXPONENT = 1e5  # shininess * shininess_scale
 MAX_SEGMENTS = 1024
+MAX_TRIANGLES = 10**9  # a lod triangle count
 
 
 class SceneError(Exception):
@@ -97,6 +98,7 @@ class SceneObject:
     spin: float = 0.0  # degrees per second
     segments: tuple[int, int] | str = "auto"  # spheres only: (rings, sectors) or 'auto'
     smooth: bool = True  # mesh files only
+    lod: int | str = "auto"  # mesh files only: 'auto' | 'full' | a triangle count
     mesh_path: Path | None = None  # mesh files only: the resolved absolute path
 
     @property
@@ -108,7 +110,7 @@ class SceneObject:
         # saved elsewhere spells it relative to its new directory but draws the same thing.
         mesh = self.mesh_path if self.mesh_path is not None else self.mesh
         return (self.name, mesh, self.material, self.position, self.scale, self.axis,
-                self.angle, self.spin, self.segments, self.smooth)
+                self.angle, self.spin, self.segments, self.smooth, self.lod)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SceneObject):

@@ -129,9 +129,10 @@ def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Conte
     if "segments" in raw and obj.mesh != "sphere":
         raise v.Invalid(_join(where, "segments"),
                         f'only spheres have segments (this mesh is "{obj.mesh}")')
-    if "smooth" in raw and not obj.is_mesh_file:
-        raise v.Invalid(_join(where, "smooth"),
-                        f'only mesh files have smooth (this mesh is "{obj.mesh}")')
+    for key in ("smooth", "lod"):
+        if key in raw and not obj.is_mesh_file:
+            raise v.Invalid(_join(where, key),
+                            f'only mesh files have {key} (this mesh is "{obj.mesh}")')
     if obj.is_mesh_file:
         resolved = (ctx.base / Path(obj.mesh).expanduser()).resolve()
         try:
@@ -189,6 +190,7 @@ _OBJECT = _Section(SceneObject, {
     "spin": _simple(v.number(v.COORD)),
     "segments": _simple(v.segments),
     "smooth": _simple(v.boolean),
+    "lod": _simple(v.lod),
 }, finish=_finish_object, finish_dump=_finish_dump_object)
 
 

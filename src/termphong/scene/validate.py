@@ -18,6 +18,7 @@ from termphong.scene.model import (
     MAX_COORD,
     MAX_EXPONENT,
     MAX_SEGMENTS,
+    MAX_TRIANGLES,
     MESH_EXTENSIONS,
     PRIMITIVES,
     RGB,
@@ -179,6 +180,18 @@ def segments(value: Any, where: str) -> tuple[int, int] | str:
             and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
             and 2 <= value[0] <= MAX_SEGMENTS and 3 <= value[1] <= MAX_SEGMENTS):
         return (value[0], value[1])
+    raise expected(where, what, value)
+
+
+def lod(value: Any, where: str) -> int | str:
+    what = f'"auto", "full" or a triangle count in [1, {fmt(MAX_TRIANGLES)}]'
+    if value in ("auto", "full"):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_TRIANGLES:
+        return value
+    if isinstance(value, str):
+        raise Invalid(where, f'unknown value "{value}"{suggest(value, ("auto", "full"))} '
+                              f"(allowed: {what})")
     raise expected(where, what, value)
 
 

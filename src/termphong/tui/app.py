@@ -24,6 +24,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
+from termphong import lod, pipeline
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.plugins import discover
@@ -128,6 +129,7 @@ class TermphongApp(App[int]):
     CSS_PATH = "app.tcss"
     ENABLE_COMMAND_PALETTE = False  # its ctrl+p and footer space are better spent on the view
     TITLE = "termphong"
+    _building_detail = False  # a mesh's detail chain was being built at the last status look
     BINDINGS = [
         Binding("q", "quit", "Quit"),
         Binding("question_mark", "help", "Help", key_display="?"),
@@ -541,8 +543,19 @@ class TermphongApp(App[int]):
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
-                      f"{frame.triangles:,} triangles"]
+                      self._triangles_text(frame)]
         return " │ ".join(parts)
+
+    def _triangles_text(self, frame: Frame) -> str:
+        """Triangles drawn, out of those in the mesh files, and a detail chain's progress."""
+        text = f"{frame.triangles:,} triangles"
+        in_files = pipeline.file_triangles(frame.state.scene)
+        if in_files:
+            text = f"{frame.triangles:,}/{in_files:,} triangles"
+        building = lod.progress()
+        if building:
+            text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
+        return text
 
     def _link_text(self) -> str:
         """The measured output rate, and "(link behind)" while the render thread spent more
@@ -559,7 +572,14 @@ class TermphongApp(App[int]):
         return f"{rate} (link behind)" if self._behind else rate
 
     def _update_status(self) -> None:
-        """Repaint the status bar only when its text changed: each repaint costs bytes."""
+        """Repaint the status bar only when its text changed: each repaint costs bytes.
+        (It also notices a mesh's detail chain becoming ready: a still view is redrawn.)"""
+        building = bool(lod.progress())
+        if self._building_detail and not building:
+            self._building_detail = False
+            self._redraw()  # which comes back here
+            return
+        self._building_detail = building
         text = self.status_text()
         if self._status_gate.changed(text):
             self.status.update(text)

@@ -119,9 +119,10 @@ def export_size(state: ViewState) -> tuple[int, int]:
 
 
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
-                pixel_aspect: float = 1.0) -> tuple[np.ndarray, int]:
-    """The float frame of one part and its triangle count; = termphong.render when square."""
-    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect)
+                pixel_aspect: float = 1.0, lod_wait: bool = True) -> tuple[np.ndarray, int]:
+    """The float frame of one part and its triangle count; = termphong.render when square
+    (and, with `lod_wait=False`, once the mesh files' detail chains are built)."""
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait)
     return pipeline.render_setup(setup, model), setup.triangles
 
 
@@ -139,7 +140,7 @@ def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
     for index, (model, width) in enumerate(state.halves()):
         try:
             frame, count = render_part(state.scene, max(width, 1), height, model, t,
-                                       state.pixel_aspect)
+                                       state.pixel_aspect, lod_wait=False)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
@@ -446,6 +447,7 @@ class Stats:
     last: float = 0.0
     render_ms: list[float] = field(default_factory=list)
     encode_ms: list[float] = field(default_factory=list)
+    triangles: list[int] = field(default_factory=list)
     recent: list[float] = field(default_factory=list)  # monotonic times of recent frames
 
     def add(self, frame: Frame) -> None:
@@ -456,6 +458,7 @@ class Stats:
         self.last = now
         self.render_ms.append(frame.render_ms)
         self.encode_ms.append(frame.encode_ms)
+        self.triangles.append(frame.triangles)
         self.recent.append(now)
         if len(self.recent) > 240:
             del self.recent[:120]
@@ -474,6 +477,7 @@ class Stats:
             "fps": round(self.frames / seconds, 2),
             "render_ms": round(_median(self.render_ms), 3),
             "encode_ms": round(_median(self.encode_ms), 3),
+            "triangles": round(_median(self.triangles)),
             "bytes": written,
             "bytes_per_frame": round(written / self.frames) if self.frames else 0,
         }
