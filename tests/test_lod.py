@@ -1,0 +1,232 @@
+"""Level of detail for mesh files: the chain, its errors, its cache, and what a frame draws.
+
+The accuracy claim is measured: a frame drawn with `lod = "auto"` is compared with the same
+frame drawn from the file's own mesh (silhouette and shading), at 200x120 and 640x480.
+"""
+
+from __future__ import annotations
+
+import shutil
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+import termphong
+from conftest import BUILTIN, mesh_file
+from termphong import lod, meshes, pipeline
+from termphong.plugins import get_shader
+from termphong.scene import SceneError
+from termphong.tui.view import Stats
+
+SIZES = ((200, 120), (640, 480))
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path_factory, monkeypatch):
+    """Every test writes its chains under a fresh cache folder, never the user's."""
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+
+
+@pytest.fixture(scope="module")
+def sphere_file(tmp_path_factory) -> Path:
+    """A smooth 81,920-triangle mesh: detail no small view can show."""
+    path = tmp_path_factory.mktemp("meshes") / "icosphere.ply"
+    trimesh.creation.icosphere(subdivisions=6).export(path)
+    return path
+
+
+def draw(scene, level, w: int, h: int, name: str):
+    """(frame, covered mask, triangles drawn) with the object's lod set to `level`."""
+    scene.objects[0].lod = level
+    model = get_shader(name)
+    setup = pipeline.prepare(scene, w, h, model)
+    packed = pipeline.pack(setup.items)
+    _, tri_id, bary = pipeline.rasterize(setup, packed)
+    return pipeline.shade(setup, packed, tri_id, bary, model), tri_id >= 0, setup.triangles
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("name", BUILTIN)
+@pytest.mark.parametrize("which", ("bunny", "sphere"))
+def test_auto_matches_the_full_mesh(which, name, size, sphere_file):
+    """Silhouette mismatch <= 1% of the covered pixels, mean shading difference <= 1/255."""
+    path = mesh_file("stanford-bunny.obj") if which == "bunny" else sphere_file
+    scene = termphong.load_scene(path)
+    w, h = size
+    auto, auto_cover, drawn = draw(scene, "auto", w, h, name)
+    full, full_cover, in_file = draw(scene, "full", w, h, name)
+    assert np.count_nonzero(auto_cover ^ full_cover) <= 0.01 * np.count_nonzero(full_cover)
+    both = auto_cover & full_cover
+    diff = np.abs(np.clip(auto, 0, 1) - np.clip(full, 0, 1))[both]
+    assert diff.mean() <= 1 / 255
+    if which == "sphere" and name != "flat":  # flat shows every facet: it keeps them all
+        assert drawn <= in_file // 2
+
+
+def test_a_far_bunny_draws_fewer_triangles():
+    """The bunny's bumps keep it whole when it fills the view, not when it is a few pixels."""
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    _, _, near = draw(scene, "auto", 200, 120, "blinn")
+    cam = scene.camera
+    eye, target = np.array(cam.position), np.array(cam.target)
+    cam.position = tuple(target + 12.0 * (eye - target))
+    _, _, far = draw(scene, "auto", 200, 120, "blinn")
+    assert far < near == 69451
+
+
+def test_the_chain_halves_and_its_errors_grow():
+    mesh = meshes.load_file(mesh_file("stanford-bunny.obj"))
+    chain = lod.chain(mesh_file("stanford-bunny.obj"))
+    counts = [lv.mesh.triangles for lv in chain.levels]
+    assert chain.levels[0].mesh is mesh and chain.file_triangles == 69451
+    assert counts[-1] < 2 * lod.MIN_TRIANGLES
+    for fine, coarse in zip(chain.levels, chain.levels[1:], strict=False):
+        assert 0.4 < coarse.mesh.triangles / fine.mesh.triangles < 0.6
+        assert coarse.error >= fine.error and coarse.normal_error >= fine.normal_error
+        assert coarse.facet_error >= fine.facet_error
+        assert np.allclose(np.linalg.norm(coarse.mesh.normals, axis=1), 1.0)
+    # the geometric error is small against the bunny's size at first, and grows
+    assert chain.levels[1].error < 0.005 * chain.radius < chain.levels[-1].error
+
+
+def test_normals_are_carried_through():
+    """A coarse vertex's normal is its file vertices' mean, not one from the coarse faces."""
+    chain = lod.chain(mesh_file("stanford-bunny.obj"))
+    coarse = chain.levels[3].mesh
+    recomputed = trimesh.Trimesh(coarse.positions, coarse.faces, process=False).vertex_normals
+    angle = np.degrees(np.arccos(np.clip((coarse.normals * recomputed).sum(axis=1), -1, 1)))
+    assert 1.0 < np.median(angle) < 20.0  # related, but not the coarse geometry's own
+
+
+def test_a_triangle_count_picks_the_coarsest_level_with_at_least_that_many():
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    counts = [lv.mesh.triangles for lv in lod.chain(scene.objects[0].mesh_path).levels]
+    for asked, want in ((counts[2], counts[2]), (counts[2] + 1, counts[1]),
+                        (1, counts[-1]), (10**6, counts[0])):
+        assert draw(scene, asked, 64, 48, "blinn")[2] == want
+
+
+def test_smooth_false_levels_are_faceted(tmp_path):
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=4).export(path)
+    chain = lod.chain(path, smooth=False)
+    assert len(chain.levels) > 2
+    for level in chain.levels[1:]:
+        m = level.mesh
+        assert m.positions.shape[0] == 3 * m.triangles  # one vertex per corner
+        tri = m.positions[m.faces]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        assert np.allclose(m.normals[m.faces[:, 0]], n, atol=1e-9)
+
+
+def test_the_disk_cache_gives_the_same_chain(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(cache))
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=4).export(path)
+    built = lod.load_or_build(path, True)
+    files = list((cache / "lod").glob("*.npz"))
+    assert len(files) == 1
+    calls = []
+    monkeypatch.setattr(lod, "build", lambda *a, **k: calls.append(a))
+    read = lod.load_or_build(path, True)
+    assert calls == []  # read back, not rebuilt
+    assert len(read.levels) == len(built.levels)
+    for a, b in zip(built.levels, read.levels, strict=True):
+        assert (a.error, a.normal_error, a.facet_error) == (b.error, b.normal_error,
+                                                            b.facet_error)
+        for x, y in zip((a.mesh.positions, a.mesh.normals, a.mesh.faces),
+                        (b.mesh.positions, b.mesh.normals, b.mesh.faces), strict=True):
+            np.testing.assert_array_equal(x, y)
+    files[0].write_bytes(b"not an npz")  # a damaged cache file is built again
+    monkeypatch.undo()
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(cache))
+    again = lod.load_or_build(path, True)
+    assert [lv.mesh.triangles for lv in again.levels] == [lv.mesh.triangles
+                                                          for lv in built.levels]
+
+
+def test_the_cache_key_is_the_content_not_the_name(tmp_path):
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=3).export(path)
+    copy = tmp_path / "copy.ply"
+    shutil.copy(path, copy)
+    assert lod._cache_path(path, True) == lod._cache_path(copy, True)
+    assert lod._cache_path(path, True) != lod._cache_path(path, False)
+
+
+def test_in_the_background_the_file_mesh_is_drawn_until_the_chain_is_ready(tmp_path,
+                                                                            monkeypatch):
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=5).export(path)
+    scene = termphong.load_scene(path)
+    release = threading.Event()
+    real = lod.load_or_build
+
+    def held(*args, **kwargs):
+        release.wait(30)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(lod, "load_or_build", held)
+    model = get_shader("blinn")
+    waiting = pipeline.prepare(scene, 200, 120, model, lod_wait=False)
+    assert waiting.triangles == 20480  # the file's own mesh meanwhile
+    assert [name for name, _ in lod.progress()] == ["ball.ply"]
+    release.set()
+    ready = pipeline.prepare(scene, 200, 120, model)  # waits for the same build
+    assert ready.triangles < 20480
+    assert lod.progress() == []
+    assert pipeline.prepare(scene, 200, 120, model, lod_wait=False).triangles == ready.triangles
+
+
+def test_a_file_triangle_count_for_the_status_bar():
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    assert pipeline.file_triangles(scene) == 69451
+    assert pipeline.file_triangles(termphong.load_scene("seed")) == 0
+
+
+def test_the_stats_line_reports_triangles():
+    from termphong.tui.view import Frame
+
+    stats = Stats()
+    for n in (100, 300, 200):
+        stats.add(Frame(state=None, time=0.0, triangles=n))  # type: ignore[arg-type]
+    assert stats.summary(0)["triangles"] == 200
+
+
+@pytest.mark.parametrize("text, found", [
+    ('lod = "half"', 'unknown value "half"'),
+    ("lod = 0", "found 0"),
+    ("lod = true", "found true"),
+    ("lod = 1.5", "found 1.5"),
+])
+def test_bad_lod_values(tmp_path, text, found):
+    shutil.copy(mesh_file("suzanne.obj"), tmp_path / "suzanne.obj")
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'[[objects]]\nmesh = "suzanne.obj"\n{text}\n')
+    with pytest.raises(SceneError) as info:
+        termphong.load_scene(scene)
+    assert "objects[0].lod" in str(info.value) and found in str(info.value)
+    assert '"auto", "full" or a triangle count' in str(info.value)
+
+
+def test_lod_only_for_mesh_files_and_it_round_trips(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[objects]]\nmesh = "sphere"\nlod = "full"\n')
+    with pytest.raises(SceneError, match=r"objects\[0\]\.lod: only mesh files have lod"):
+        termphong.load_scene(scene)
+    shutil.copy(mesh_file("suzanne.obj"), tmp_path / "suzanne.obj")
+    for value, text in ((500, "lod = 500"), ("full", 'lod = "full"')):
+        scene.write_text(f'[[objects]]\nmesh = "suzanne.obj"\n{text}\n')
+        loaded = termphong.load_scene(scene)
+        assert loaded.objects[0].lod == value
+        out = tmp_path / "out.toml"
+        termphong.save_scene(loaded, out)
+        assert text in out.read_text()
+        assert termphong.load_scene(out) == loaded
+    scene.write_text('[[objects]]\nmesh = "suzanne.obj"\n')
+    assert termphong.load_scene(scene).objects[0].lod == "auto"
