@@ -230,3 +230,36 @@ def test_lod_only_for_mesh_files_and_it_round_trips(tmp_path):
         assert termphong.load_scene(out) == loaded
     scene.write_text('[[objects]]\nmesh = "suzanne.obj"\n')
     assert termphong.load_scene(scene).objects[0].lod == "auto"
+
+
+def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tmp_path):
+    """The status bar reads "drawn/in the file"; a still view is drawn again once the chain
+    is ready, with fewer triangles."""
+    import asyncio
+    import time
+
+    from termphong.tui.app import TermphongApp
+    from termphong.tui.options import ViewerOptions
+
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=5).export(path)
+    scene = termphong.load_scene(path)
+
+    async def run() -> tuple[str, str]:
+        app = TermphongApp(scene, ViewerOptions(paused=True, color_reason="truecolor: test"))
+        async with app.run_test(size=(100, 30)) as pilot:
+            end = time.monotonic() + 120
+            first = ""
+            while time.monotonic() < end:
+                frame = app.view.frame
+                text = app.status_text()
+                if frame is not None and not first:
+                    first = text
+                if frame is not None and frame.triangles < 20480 and not lod.progress():
+                    return first, text
+                await pilot.pause(0.05)
+        return first, ""
+
+    first, last = asyncio.run(run())
+    assert "20,480/20,480 triangles" in first or "/20,480 triangles (detail ball.ply" in first
+    assert last.endswith("/20,480 triangles") and not last.startswith("20,480/")
