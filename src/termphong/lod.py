@@ -5,12 +5,13 @@ The chain is built once per file by quadric decimation (fast_simplification, wha
 `simplify_quadric_decimation` uses), halving the triangle count per level, and cached on disk
 by the file's content hash, so a second start only reads it back.
 
-Each level records its geometric error in object space, a Hausdorff estimate: the distance
-within which 99% of the vertices of both meshes lie from the other mesh, each distance an upper
-bound (every file vertex against the coarse triangles around the vertex it collapsed into, and
-every coarse vertex against the file's triangles around the vertices collapsed into it; a
-distance to some of the triangles is never below the distance to the surface).
-`tessellation.lod_level` projects that error onto the screen.
+Each level records its errors against the file's mesh (object space; `Deviation`): the
+geometric error, a Hausdorff estimate (the distance within which 99% of the vertices of both
+meshes lie from the other mesh), and the normal errors the shading sees. Every distance is an
+upper bound: a file vertex is measured against the coarse triangles around the vertex it
+collapsed into, a coarse vertex against the file's triangles around the nearest vertex
+collapsed into it. The means and the quantile are taken over at most SAMPLES vertices and faces.
+`tessellation.lod_level` projects them onto the screen.
 
 Normals are carried through: a coarse vertex gets the area-weighted mean of the file normals of
 the vertices collapsed into it (so a scan keeps its own shading, not a coarse recomputation);
@@ -22,7 +23,6 @@ file's own mesh until it is ready; `progress()` tells the status bar how far it 
 
 from __future__ import annotations
 
-import hashlib
 import io
 import threading
 from dataclasses import dataclass
@@ -35,7 +35,7 @@ from termphong import meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 4  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 5  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)
@@ -219,10 +219,18 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner) -> tuple[np.ndarray, Deviati
     coarse_f = np.ascontiguousarray(coarse_f, dtype=np.int64)
     owner = np.ascontiguousarray(owner, dtype=np.int64)
     n_coarse = len(coarse_p)
-    # coarse vertices onto the fine triangles around the vertices collapsed into them
-    members_ptr, members = _csr(owner, n_coarse)
-    back, _, _ = _closest_of(coarse_p, members_ptr, members, fine.p, fine.f,
-                             fine.ring_ptr, fine.ring)
+    # coarse vertices onto the fine triangles around the nearest vertex collapsed into them
+    # (a coarse vertex of a coarse level stands for thousands: their rings would cost more
+    # than all the rest)
+    gap = np.linalg.norm(fine.p - coarse_p[owner], axis=1)
+    by_gap = np.lexsort((gap, owner))
+    first = np.ones(len(by_gap), dtype=bool)
+    first[1:] = owner[by_gap[1:]] != owner[by_gap[:-1]]
+    nearest = np.full(n_coarse, -1, dtype=np.int64)
+    nearest[owner[by_gap[first]]] = by_gap[first]
+    has = np.flatnonzero(nearest >= 0)
+    back, _, _ = _closest_of(coarse_p[has], np.arange(len(has) + 1, dtype=np.int64),
+                             nearest[has], fine.p, fine.f, fine.ring_ptr, fine.ring)
     normals = _unit(_gather(fine.n * fine.vertex_area[:, None], owner, n_coarse))
     # sampled fine vertices onto the coarse triangles around the vertex they collapsed into
     ring_ptr, ring = _rings(coarse_f, n_coarse)
@@ -347,11 +355,8 @@ def _cache_path(path: Path, smooth: bool) -> Path | None:
     folder = data_dir("lod")
     if folder is None:
         return None
-    h = hashlib.sha256(f"lod {FORMAT} smooth={smooth}\n".encode())
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return folder / f"{h.hexdigest()[:32]}.npz"
+    name = f"{meshes.file_digest(path)}-{'smooth' if smooth else 'faceted'}-{FORMAT}.npz"
+    return folder / name
 
 
 def _save(target: Path, chain: Chain) -> None:

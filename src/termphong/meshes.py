@@ -8,6 +8,8 @@ one set of checks and one error type, `MeshError`.
 
 from __future__ import annotations
 
+import hashlib
+import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -15,8 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
+from termphong.cache import data_dir
+from termphong.image import atomic_write
+
 PROCEDURAL = ("cube", "pyramid", "sphere")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
+DISK_FORMAT = 1  # bump when build() changes what it makes of a file
 
 
 class MeshError(ValueError):
@@ -119,9 +126,54 @@ def load_file(path: str | Path, smooth: bool = True) -> Mesh:
     return _load_cached(path, smooth, stat.st_mtime_ns, stat.st_size)
 
 
+def file_digest(path: str | Path) -> str:
+    """A hash of the file's content (cached by path, modification time and size)."""
+    stat = Path(path).stat()
+    return _digest(Path(path), stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=64)
+def _digest(path: Path, mtime_ns: int, size: int) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:32]
+
+
+def _disk_copy(path: Path, smooth: bool, size: int) -> Path | None:
+    """Where a big file's checked mesh is kept (by content), or None (small, or no cache)."""
+    if size < DISK_CACHE_BYTES:
+        return None
+    folder = data_dir("meshes")
+    if folder is None:
+        return None
+    return folder / f"{file_digest(path)}-{'smooth' if smooth else 'faceted'}-{DISK_FORMAT}.npz"
+
+
 @lru_cache(maxsize=16)
 def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
-    """load_file's work; `mtime_ns` and `size` only key the cache."""
+    """load_file's work; `mtime_ns` and `size` only key the cache. A big file's checked mesh
+    is also kept on disk by content: reading it back skips parsing and the normals."""
+    copy = _disk_copy(path, smooth, size)
+    if copy is not None:
+        try:
+            with np.load(copy) as data:
+                return _make(data["positions"], data["normals"], data["faces"])
+        except (OSError, KeyError, ValueError):  # absent or damaged: read the file
+            pass
+    mesh = _parse(path, smooth)
+    if copy is not None:
+        buffer = io.BytesIO()
+        np.savez(buffer, positions=mesh.positions, normals=mesh.normals, faces=mesh.faces)
+        try:
+            atomic_write(copy, lambda f: f.write(buffer.getvalue()))
+        except OSError:  # a read-only cache: this run still has the mesh
+            pass
+    return mesh
+
+
+def _parse(path: Path, smooth: bool) -> Mesh:
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
     file_normals = None
