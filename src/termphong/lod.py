@@ -17,7 +17,7 @@ Normals are carried through: a coarse vertex gets the area-weighted mean of the 
 the vertices collapsed into it (so a scan keeps its own shading, not a coarse recomputation);
 with `smooth = false` coarse levels get one normal per face, as the file's level does.
 
-In the viewer the chain is built in a background thread (`chain(..., wait=False)` draws the
+In the viewer the chain is built in a child process (`chain(..., wait=False)` draws the
 file's own mesh until it is ready; `progress()` tells the status bar how far it is).
 """
 
@@ -432,8 +432,8 @@ def _key(path: Path, smooth: bool) -> tuple:
 
 
 def chain(path: str | Path, smooth: bool = True, wait: bool = True) -> Chain | None:
-    """The chain of a mesh file. With `wait=False` a chain not in memory yet is built in a
-    background thread and None is returned meanwhile (draw the file's own mesh)."""
+    """The chain of a mesh file. With `wait=False` a chain not in memory yet is built in the
+    background and None is returned meanwhile (draw the file's own mesh)."""
     path = Path(path)
     key = _key(path, smooth)
     with _lock:
@@ -441,7 +441,7 @@ def chain(path: str | Path, smooth: bool = True, wait: bool = True) -> Chain | N
             return _done(_chains[key])
         job = _jobs.get(key)
         if job is None:
-            job = _Job(path.name, threading.Thread(target=_run, args=(key, path, smooth),
+            job = _Job(path.name, threading.Thread(target=_run, args=(key, path, smooth, not wait),
                                                    name=f"lod {path.name}", daemon=True))
             _jobs[key] = job
             job.thread.start()
@@ -458,7 +458,7 @@ def _done(result: Chain | BaseException) -> Chain:
     return result
 
 
-def _run(key: tuple, path: Path, smooth: bool) -> None:
+def _run(key: tuple, path: Path, smooth: bool, elsewhere: bool) -> None:
     job = _jobs[key]
 
     def report(fraction: float) -> None:
@@ -466,7 +466,9 @@ def _run(key: tuple, path: Path, smooth: bool) -> None:
 
     built: Chain | BaseException
     try:
-        built = load_or_build(path, smooth, report)
+        if elsewhere:
+            _build_elsewhere(path, smooth, report)
+        built = load_or_build(path, smooth, report)  # read back, if that went well
     except meshes.MeshError as exc:  # the file itself is broken: the caller reports it
         built = exc
     except Exception:  # never let a failed decimation stop the drawing: the file's mesh only
@@ -475,6 +477,38 @@ def _run(key: tuple, path: Path, smooth: bool) -> None:
     with _lock:
         _chains[key] = built
         del _jobs[key]
+
+
+def _build_elsewhere(path: Path, smooth: bool, report) -> None:
+    """Build and cache the chain in a child process, reporting its progress. Why: the
+    decimation holds the GIL for seconds at a time, which would freeze the viewer's keys and
+    frames. Does nothing when there is no cache to hand the chain over (or it is there)."""
+    import subprocess
+    import sys
+
+    cached = _cache_path(path, smooth)
+    if cached is None or cached.exists():
+        return
+    child = subprocess.Popen(
+        [sys.executable, "-c", "from termphong.lod import _child; _child()", str(path),
+         "1" if smooth else "0"],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        text=True)
+    assert child.stdout is not None
+    for line in child.stdout:  # one fraction per line
+        try:
+            report(float(line))
+        except ValueError:
+            pass
+    child.wait()
+
+
+def _child() -> None:
+    """The child process of _build_elsewhere: argv is [-c, PATH, SMOOTH (1 or 0)]."""
+    import sys
+
+    load_or_build(Path(sys.argv[1]), sys.argv[2] == "1",
+                  lambda fraction: print(f"{fraction:.4f}", flush=True))
 
 
 def progress() -> list[tuple[str, float]]:
