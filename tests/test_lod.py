@@ -232,9 +232,10 @@ def test_lod_only_for_mesh_files_and_it_round_trips(tmp_path):
     assert termphong.load_scene(scene).objects[0].lod == "auto"
 
 
-def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tmp_path):
-    """The status bar reads "drawn/in the file"; a still view is drawn again once the chain
-    is ready, with fewer triangles."""
+def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tmp_path,
+                                                                             monkeypatch):
+    """The status bar reads "drawn/in the file" and the build's progress; a still view is
+    drawn again once the chain is ready, with fewer triangles."""
     import asyncio
     import time
 
@@ -244,6 +245,14 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
     path = tmp_path / "ball.ply"
     trimesh.creation.icosphere(subdivisions=5).export(path)
     scene = termphong.load_scene(path)
+    release = threading.Event()
+    real = lod._build_elsewhere
+
+    def held(*args):
+        release.wait(60)
+        real(*args)
+
+    monkeypatch.setattr(lod, "_build_elsewhere", held)
 
     async def run() -> tuple[str, str]:
         app = TermphongApp(scene, ViewerOptions(paused=True, color_reason="truecolor: test"))
@@ -252,14 +261,14 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
             first = ""
             while time.monotonic() < end:
                 frame = app.view.frame
-                text = app.status_text()
                 if frame is not None and not first:
-                    first = text
-                if frame is not None and frame.triangles < 20480 and not lod.progress():
-                    return first, text
+                    first = app.status_text()
+                    release.set()
+                if first and frame.triangles < 20480 and not lod.progress():
+                    return first, app.status_text()
                 await pilot.pause(0.05)
         return first, ""
 
     first, last = asyncio.run(run())
-    assert "20,480/20,480 triangles" in first or "/20,480 triangles (detail ball.ply" in first
+    assert "20,480/20,480 triangles (detail ball.ply 0%)" in first
     assert last.endswith("/20,480 triangles") and not last.startswith("20,480/")
