@@ -477,9 +477,9 @@ class Stats:
             "fps": round(self.frames / seconds, 2),
             "render_ms": round(_median(self.render_ms), 3),
             "encode_ms": round(_median(self.encode_ms), 3),
-            "triangles": round(_median(self.triangles)),
             "bytes": written,
             "bytes_per_frame": round(written / self.frames) if self.frames else 0,
+            "triangles": round(_median(self.triangles)),
         }
 
 
