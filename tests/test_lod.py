@@ -272,3 +272,14 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
     first, last = asyncio.run(run())
     assert "20,480/20,480 triangles (detail ball.ply 0%)" in first
     assert last.endswith("/20,480 triangles") and not last.startswith("20,480/")
+
+
+def test_a_chain_on_disk_is_read_at_once_even_without_waiting(tmp_path, monkeypatch):
+    """A later start (nothing in memory, the chain on disk) draws a level from the first frame."""
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(subdivisions=4).export(path)
+    built = lod.chain(path)
+    monkeypatch.setattr(lod, "_chains", {})  # as in a new process
+    read = lod.chain(path, wait=False)
+    assert read is not None and read is not built
+    assert [lv.mesh.triangles for lv in read.levels] == [lv.mesh.triangles for lv in built.levels]

@@ -432,14 +432,22 @@ def _key(path: Path, smooth: bool) -> tuple:
 
 
 def chain(path: str | Path, smooth: bool = True, wait: bool = True) -> Chain | None:
-    """The chain of a mesh file. With `wait=False` a chain not in memory yet is built in the
-    background and None is returned meanwhile (draw the file's own mesh)."""
+    """The chain of a mesh file. With `wait=False` a chain neither in memory nor on disk yet
+    is built in the background and None is returned meanwhile (draw the file's own mesh); one
+    on disk is read at once (a fraction of a second even for a 1M-triangle file)."""
     path = Path(path)
     key = _key(path, smooth)
     with _lock:
         if key in _chains:
             return _done(_chains[key])
         job = _jobs.get(key)
+    if job is None and not wait:
+        cached = _cache_path(path, smooth)
+        wait = cached is not None and cached.exists()
+    with _lock:
+        job = _jobs.get(key)
+        if key in _chains:
+            return _done(_chains[key])
         if job is None:
             job = _Job(path.name, threading.Thread(target=_run, args=(key, path, smooth, not wait),
                                                    name=f"lod {path.name}", daemon=True))
