@@ -450,7 +450,8 @@ def test_mesh_file_default_scene_frames_it(mesh: str, aspect: float) -> None:
     scene = load_scene(path)
     (obj,) = scene.objects
     assert obj.mesh_path == path.resolve() and obj.mesh == mesh
-    assert obj.material == MaterialSpec("preset", preset="pearl")
+    assert obj.material == MaterialSpec("file")  # the file's own materials, pearl where none
+    assert obj.material.resolve() == MaterialSpec("preset", preset="pearl").resolve()
     assert scene.background == (0.2, 0.3, 0.3) and scene.shader == "blinn"
     v = trimesh.load(path, force="mesh").vertices
     centre = (v.min(0) + v.max(0)) / 2

@@ -35,7 +35,7 @@ from termphong import meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 5  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 6  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)
@@ -209,7 +209,8 @@ def _interpolate(normals, faces, face, bary) -> np.ndarray:
     return _unit(np.einsum("ij,ijk->ik", bary, normals[faces[face]]))
 
 
-def measure(fine: _Fine, coarse_p, coarse_f, owner) -> tuple[np.ndarray, Deviation]:
+def measure(fine: _Fine, coarse_p, coarse_f, owner
+            ) -> tuple[np.ndarray, Deviation, np.ndarray]:
     """The coarse mesh's vertex normals and its deviation from the fine one, where fine vertex
     i collapsed into coarse vertex owner[i]. Each distance is an upper bound (to some of the
     triangles only). A coarse vertex takes the area-weighted mean normal of the fine vertices
@@ -252,7 +253,13 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner) -> tuple[np.ndarray, Deviati
     facet_error = float(np.average(jump, weights=fine.area[fine.faces][hit])) \
         if hit.any() and fine.area[fine.faces][hit].sum() > 0 else 2.0
     error = float(np.quantile(np.concatenate([there, back]), ERROR_QUANTILE))
-    return normals, Deviation(error, normal_error, facet_error)
+    # every coarse face onto the fine triangles around its corners' nearest fine vertices:
+    # the fine face it lies on gives it its material
+    corners = np.maximum(nearest, 0)[coarse_f].ravel()
+    centres = coarse_p[coarse_f].mean(axis=1)
+    _, source, _ = _closest_of(centres, np.arange(0, 3 * len(coarse_f) + 1, 3, dtype=np.int64),
+                               corners, fine.p, fine.f, fine.ring_ptr, fine.ring)
+    return normals, Deviation(error, normal_error, facet_error), np.maximum(source, 0)
 
 
 def _owners(collapses: np.ndarray, faces: np.ndarray, n: int) -> np.ndarray:
@@ -328,9 +335,11 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
             break
         owner = step_owner[owner]
         done += len(cur_f)
-        normals, dev = measure(fine, p, f, owner)
+        normals, dev, source = measure(fine, p, f, owner)
+        materials = None if mesh.face_material is None else mesh.face_material[source]
         try:
-            coarse = meshes.build("decimated", p, f, normals if smooth else None, smooth)
+            coarse = meshes.build("decimated", p, f, normals if smooth else None, smooth,
+                                  materials, mesh.materials)
         except meshes.MeshError:  # nothing but slivers left: the chain ends here
             break
         if not smooth:  # every model then shades with face normals
@@ -368,6 +377,8 @@ def _save(target: Path, chain: Chain) -> None:
     for i, lv in enumerate(chain.levels[1:]):
         arrays[f"p{i}"], arrays[f"n{i}"], arrays[f"f{i}"] = (
             lv.mesh.positions, lv.mesh.normals, lv.mesh.faces)
+        if lv.mesh.face_material is not None:
+            arrays[f"m{i}"] = lv.mesh.face_material
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     atomic_write(target, lambda f: f.write(buffer.getvalue()))
@@ -378,20 +389,15 @@ def _load(source: Path, mesh: meshes.Mesh) -> Chain | None:
         with np.load(source) as data:
             errors = data["errors"]
             sphere = data["sphere"]
-            levels = [Level(mesh)] + [
-                Level(meshes.Mesh(*(_frozen(data[f"{k}{i}"], dt)
-                                    for k, dt in (("p", np.float64), ("n", np.float64),
-                                                  ("f", np.int32)))), *map(float, e))
-                for i, e in enumerate(errors)]
+            levels = [Level(mesh)]
+            for i, e in enumerate(errors):
+                fm = data[f"m{i}"] if mesh.face_material is not None else None
+                coarse = meshes.make(data[f"p{i}"], data[f"n{i}"], data[f"f{i}"], fm,
+                                      mesh.materials)
+                levels.append(Level(coarse, *map(float, e)))
     except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: build it again
         return None
     return Chain(tuple(levels), sphere[:3].copy(), float(sphere[3]))
-
-
-def _frozen(a: np.ndarray, dtype) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=dtype)
-    a.setflags(write=False)
-    return a
 
 
 def load_or_build(path: Path, smooth: bool, progress=None) -> Chain:

@@ -8,8 +8,10 @@ one set of checks and one error type, `MeshError`.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
+import json
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -23,7 +25,7 @@ from termphong.image import atomic_write
 PROCEDURAL = ("cube", "pyramid", "sphere")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
-DISK_FORMAT = 1  # bump when build() changes what it makes of a file
+DISK_FORMAT = 2  # bump when build() changes what it makes of a file
 
 
 class MeshError(ValueError):
@@ -36,23 +38,56 @@ class MeshError(ValueError):
 
 
 @dataclass(frozen=True)
+class FileMaterial:
+    """A material a mesh file defines (OBJ's MTL, glTF's PBR), as a Phong material.
+
+    `exponent` is the Phong exponent itself (MTL's Ns), not a shininess fraction. `opacity`
+    (MTL's d) and `texture` (map_Kd, a path) are kept for what draws them; today's pipeline
+    draws every face opaque and untextured."""
+
+    name: str
+    ambient: tuple[float, float, float]
+    diffuse: tuple[float, float, float]
+    specular: tuple[float, float, float]
+    exponent: float
+    opacity: float = 1.0
+    texture: str = ""
+
+    @classmethod
+    def from_json(cls, d: dict) -> FileMaterial:
+        """Back from dataclasses.asdict via JSON (which turns tuples into lists)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+    def as_array(self) -> np.ndarray:
+        """The plugin contract's float64 [ka, kd, ks, exponent]."""
+        return np.array([*self.ambient, *self.diffuse, *self.specular, self.exponent],
+                        dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
 class Mesh:
     positions: np.ndarray  # (n, 3) float64
     normals: np.ndarray  # (n, 3) float64, unit
     faces: np.ndarray  # (m, 3) int32
+    face_material: np.ndarray | None = None  # (m,) int32 index into materials, or None
+    materials: tuple[FileMaterial | None, ...] = ()  # None: faces the file gave none
+    warnings: tuple[str, ...] = ()  # what the file asked for and did not get (a missing MTL)
 
     @property
     def triangles(self) -> int:
         return int(self.faces.shape[0])
 
 
-def _make(positions, normals, faces) -> Mesh:
+def make(positions, normals, faces, face_material=None, materials=(), warnings=()) -> Mesh:
+    """A Mesh of contiguous read-only arrays (no checks: `build` checks raw input)."""
     p = np.ascontiguousarray(positions, dtype=np.float64)
     n = np.ascontiguousarray(normals, dtype=np.float64)
     f = np.ascontiguousarray(faces, dtype=np.int32)
-    for a in (p, n, f):
+    fm = None if face_material is None or not materials \
+        else np.ascontiguousarray(face_material, dtype=np.int32)
+    for a in (p, n, f) + ((fm,) if fm is not None else ()):
         a.setflags(write=False)
-    return Mesh(p, n, f)
+    return Mesh(p, n, f, fm, tuple(materials) if fm is not None else (), tuple(warnings))
 
 
 def _faceted(corners: list[list[tuple[float, float, float]]]) -> Mesh:
@@ -66,7 +101,7 @@ def _faceted(corners: list[list[tuple[float, float, float]]]) -> Mesh:
         positions.extend(p)
         normals.extend([n] * len(p))
         faces.extend([base, base + i, base + i + 1] for i in range(1, len(p) - 1))
-    return _make(positions, normals, faces)
+    return make(positions, normals, faces)
 
 
 @lru_cache(maxsize=1)
@@ -107,7 +142,7 @@ def sphere(rings: int, sectors: int) -> Mesh:
     upper = np.stack([a, b, a + 1], axis=-1)[1:]  # the pole rows have one triangle per quad
     lower = np.stack([a + 1, b, b + 1], axis=-1)[:-1]
     faces = np.concatenate([upper.reshape(-1, 3), lower.reshape(-1, 3)])
-    return _make(normals * 0.5, normals, faces)
+    return make(normals * 0.5, normals, faces)
 
 
 def load_file(path: str | Path, smooth: bool = True) -> Mesh:
@@ -124,6 +159,15 @@ def load_file(path: str | Path, smooth: bool = True) -> Mesh:
     if not path.is_file():
         raise MeshError(path, "not a mesh file (it is a directory or a device)")
     return _load_cached(path, smooth, stat.st_mtime_ns, stat.st_size)
+
+
+def warn(mesh: Mesh, shown: object) -> None:
+    """Tell the user, one line each, what the file asked for and did not get (the mesh still
+    draws). Through logging: with no handler set up, Python prints the bare line to stderr."""
+    import logging
+
+    for text in mesh.warnings:
+        logging.getLogger("termphong").warning("warning: %s: %s", shown, text)
 
 
 def file_digest(path: str | Path) -> str:
@@ -159,13 +203,22 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
     if copy is not None:
         try:
             with np.load(copy) as data:
-                return _make(data["positions"], data["normals"], data["faces"])
-        except (OSError, KeyError, ValueError):  # absent or damaged: read the file
+                extra = json.loads(str(data["extra"]))
+                return make(data["positions"], data["normals"], data["faces"],
+                             data["face_material"] if extra["materials"] else None,
+                             [FileMaterial.from_json(m) if m else None for m in extra["materials"]],
+                             extra["warnings"])
+        except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: read the file
             pass
     mesh = _parse(path, smooth)
     if copy is not None:
         buffer = io.BytesIO()
-        np.savez(buffer, positions=mesh.positions, normals=mesh.normals, faces=mesh.faces)
+        extra = {"materials": [dataclasses.asdict(m) if m else None for m in mesh.materials],
+                 "warnings": list(mesh.warnings)}
+        np.savez(buffer, positions=mesh.positions, normals=mesh.normals, faces=mesh.faces,
+                 face_material=(mesh.face_material if mesh.face_material is not None
+                                else np.zeros(0, np.int32)),
+                 extra=np.array(json.dumps(extra)))
         try:
             atomic_write(copy, lambda f: f.write(buffer.getvalue()))
         except OSError:  # a read-only cache: this run still has the mesh
@@ -176,31 +229,113 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
 def _parse(path: Path, smooth: bool) -> Mesh:
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
-    file_normals = None
+    file_normals, face_material, materials, warnings = None, None, [], []
     try:
         if path.suffix.lower() == ".obj":
-            positions, faces, file_normals = _load_obj(path)
+            positions, faces, file_normals, face_material, materials, warnings = _load_obj(path)
         else:
             tm = trimesh.load(path, force="mesh", process=False)
             positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
             if "vertex_normals" in tm._cache.cache:  # the file carried normals
                 file_normals = np.asarray(tm.vertex_normals)
+            pbr = _pbr_material(tm)
+            if pbr is not None:
+                materials, face_material = [pbr], np.zeros(len(faces), np.int32)
     except MeshError:
         raise
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
-    return build(path, positions, faces, file_normals, smooth)
+    return build(path, positions, faces, file_normals, smooth, face_material, materials,
+                 warnings)
+
+
+def _rgb(values, default) -> tuple[float, float, float]:
+    try:
+        rgb = [min(max(float(x), 0.0), 1.0) for x in list(values)[:3]]
+    except (TypeError, ValueError):
+        return default
+    return (rgb[0], rgb[1], rgb[2]) if len(rgb) == 3 else default
+
+
+def _mtl_material(name: str, kw: dict, folder: Path, warnings: list[str]) -> FileMaterial:
+    """An MTL material (trimesh keeps its values, lower-cased, in `kwargs`); Ns is the exponent
+    itself. A map_Kd file that is not there is a warning."""
+    def number(key: str, default: float) -> float:
+        value = kw.get(key, default)
+        value = value[0] if isinstance(value, list | tuple) and value else value
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            return default
+
+    texture = kw.get("map_kd", "")
+    texture = texture[-1] if isinstance(texture, list | tuple) and texture else texture
+    texture = str(texture or "")
+    if texture and not (folder / texture).is_file():
+        warnings.append(f"texture {texture} (map_Kd of {name}) not found: drawn without it")
+    return FileMaterial(name, _rgb(kw.get("ka", ()), (0.0, 0.0, 0.0)),
+                        _rgb(kw.get("kd", ()), (0.8, 0.8, 0.8)),
+                        _rgb(kw.get("ks", ()), (0.0, 0.0, 0.0)),
+                        min(max(number("ns", 1.0), 0.0), 1e5),
+                        min(max(number("d", 1.0), 0.0), 1.0), texture)
+
+
+def _mtl_textures(mtl: Path) -> dict[str, str]:
+    """Each material's map_Kd file name (its last word: options such as -s come first)."""
+    out, current = {}, ""
+    for line in mtl.read_text("utf-8", "replace").splitlines():
+        words = line.split()
+        if len(words) >= 2 and words[0] == "newmtl":
+            current = words[1]
+        elif len(words) >= 2 and words[0].lower() == "map_kd":
+            out[current] = words[-1]
+    return out
+
+
+def _pbr_material(tm) -> FileMaterial | None:
+    """A glTF metallic-roughness material as Phong (docs/scene-format.md states the rule):
+    kd = base * (1 - metallic), ks = 0.04 * (1 - metallic) + base * metallic,
+    ka = 0.2 * kd, exponent = 2 / alpha^2 - 2 with alpha = roughness^2 (1 to 10^4)."""
+    material = getattr(getattr(tm, "visual", None), "material", None)
+    if material is None or not hasattr(material, "baseColorFactor"):
+        return None
+    base = material.baseColorFactor
+    base = np.array([1.0, 1.0, 1.0, 1.0]) if base is None else np.asarray(base, dtype=float)
+    if base.max() > 1.0:  # trimesh may hand it over as 8-bit
+        base = base / 255.0
+    metal = float(material.metallicFactor if material.metallicFactor is not None else 1.0)
+    rough = float(material.roughnessFactor if material.roughnessFactor is not None else 1.0)
+    kd = base[:3] * (1.0 - metal)
+    ks = 0.04 * (1.0 - metal) + base[:3] * metal
+    alpha = max(rough, 1e-3) ** 2
+    exponent = min(max(2.0 / alpha ** 2 - 2.0, 1.0), 1e4)
+    return FileMaterial(str(getattr(material, "name", "") or "material"), _rgb(0.2 * kd, ()),
+                        _rgb(kd, ()), _rgb(ks, ()), exponent,
+                        float(base[3]) if len(base) > 3 else 1.0)
 
 
 def _load_obj(path: Path):
-    """OBJ via trimesh's parser, keeping the file's vertex normals (trimesh.load drops them)."""
+    """OBJ via trimesh's parser, keeping the file's vertex normals (trimesh.load drops them)
+    and its MTL materials, one index per face; a missing MTL file is a warning."""
+    import trimesh
     from trimesh.exchange.obj import load_obj
 
+    warnings: list[str] = []
+    textures: dict[str, str] = {}  # material -> map_Kd (trimesh's parser drops the name)
     with open(path, "rb") as f:
-        kwargs = load_obj(f)
+        data = f.read()
+    for line in data.decode("utf-8", "replace").splitlines():
+        if line.startswith("mtllib"):
+            for name in line.split()[1:]:
+                if not (path.parent / name).is_file():
+                    warnings.append(f"material library {name} not found: drawn without it")
+                else:
+                    textures.update(_mtl_textures(path.parent / name))
+    kwargs = load_obj(io.BytesIO(data), resolver=trimesh.resolvers.FilePathResolver(path))
     geometries = kwargs.get("geometry", {kwargs.get("metadata", {}).get("name", "obj"): kwargs})
-    positions, faces, normals = [], [], []
+    positions, faces, normals, face_material = [], [], [], []
+    materials: dict[str, FileMaterial] = {}
     offset = 0
     has_normals = True
     for geom in geometries.values():
@@ -213,17 +348,30 @@ def _load_obj(path: Path):
             has_normals = False
         else:
             normals.append(np.asarray(n, dtype=np.float64))
+        material = getattr(geom.get("visual"), "material", None)
+        index = -1
+        if material is not None and getattr(material, "kwargs", None) is not None:
+            name = str(getattr(material, "name", "") or f"material {len(materials)}")
+            if name not in materials:
+                kw = dict(material.kwargs, map_kd=textures.get(name, ""))
+                materials[name] = _mtl_material(name, kw, path.parent, warnings)
+            index = list(materials).index(name)
         positions.append(v)
         faces.append(f.reshape(-1, 3) + offset)
+        face_material.append(np.full(len(faces[-1]), index, np.int32))
         offset += len(v)
     if not positions:
         raise MeshError(path, "the mesh has no faces")
     return (np.concatenate(positions), np.concatenate(faces),
-            np.concatenate(normals) if has_normals and normals else None)
+            np.concatenate(normals) if has_normals and normals else None,
+            np.concatenate(face_material) if materials else None, list(materials.values()),
+            warnings)
 
 
-def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
-    """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals."""
+def build(source, positions, faces, normals=None, smooth: bool = True, face_material=None,
+          materials=(), warnings=()) -> Mesh:
+    """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals.
+    `face_material` (an index into `materials` per face, -1 for none) follows the faces."""
     import trimesh
 
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
@@ -243,11 +391,18 @@ def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
     faces = faces[keep]
     if faces.size == 0:
         raise MeshError(source, "every triangle is degenerate (zero area)")
+    fm = None
+    if face_material is not None and len(materials):
+        fm = np.asarray(face_material, dtype=np.int32).reshape(-1)[keep]
+        if (fm < 0).any():  # faces the file gave no material: the scene's fallback
+            materials = (*materials, None)
+            fm = np.where(fm < 0, len(materials) - 1, fm)
+    extra = (fm, materials, warnings)
     face_normals = np.cross(tri[keep, 1] - tri[keep, 0], tri[keep, 2] - tri[keep, 0])
     face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
     if not smooth:  # unshare vertices: three per face, each with the face normal
-        return _make(positions[faces].reshape(-1, 3), np.repeat(face_normals, 3, axis=0),
-                     np.arange(faces.size).reshape(-1, 3))
+        return make(positions[faces].reshape(-1, 3), np.repeat(face_normals, 3, axis=0),
+                     np.arange(faces.size).reshape(-1, 3), *extra)
     if normals is None or not np.isfinite(normals).all():
         tm = trimesh.Trimesh(positions, faces, face_normals=face_normals, process=False)
         normals = np.asarray(tm.vertex_normals, dtype=np.float64)
@@ -259,4 +414,4 @@ def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
         owner[faces.ravel()] = np.repeat(face_normals, 3, axis=0)
         normals[zero] = owner[zero]
         length = np.linalg.norm(normals, axis=1)
-    return _make(positions, normals / length[:, None], faces)
+    return make(positions, normals / length[:, None], faces, *extra)

@@ -88,6 +88,29 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
     return lod_level(scene, obj, chain, width, height, model, pixel_aspect)
 
 
+_parts: dict[int, tuple[meshes.Mesh, list]] = {}
+
+
+def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMaterial | None]]:
+    """`mesh` split into one mesh per file material (the kernels take one material per draw
+    item), each with only its own vertices; made once per mesh (a chain's levels are few)."""
+    key = id(mesh)
+    if key in _parts and _parts[key][0] is mesh:
+        return _parts[key][1]
+    parts = []
+    for index, material in enumerate(mesh.materials):
+        faces = mesh.faces[mesh.face_material == index]
+        if len(faces) == 0:
+            continue
+        used, local = np.unique(faces, return_inverse=True)
+        parts.append((meshes.make(mesh.positions[used], mesh.normals[used],
+                                  local.reshape(-1, 3)), material))
+    if len(_parts) > 64:
+        _parts.clear()
+    _parts[key] = (mesh, parts)
+    return parts
+
+
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Object space to world space: positions by `model`, normals by its inverse transpose."""
     positions = mesh.positions @ model[:3, :3].T + model[:3, 3]
@@ -134,7 +157,15 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
     items = []
     for obj in scene.objects:
         mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait)
-        p, n = _place(mesh, object_model(obj, time))
+        placed = object_model(obj, time)
+        if obj.material.kind == "file" and mesh.face_material is not None:
+            for part, material in by_material(mesh):
+                p, n = _place(part, placed)
+                array = scene.material_array(obj) if material is None else material.as_array()
+                label = obj.name if material is None else f"{obj.name}: {material.name}"
+                items.append(DrawItem(p, n, part.faces, array, None, label))
+            continue
+        p, n = _place(mesh, placed)
         items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
     for i, (model, colour) in enumerate(lamps(scene, time)):
         p, n = _place(meshes.cube(), model)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong.meshes import MeshError, load_file
+from termphong.meshes import MeshError, load_file, warn
 from termphong.scene.model import (
     MAX_COORD,
     Camera,
@@ -20,7 +20,7 @@ from termphong.scene.model import (
     SceneError,
     SceneObject,
     Vec3,
-    default_material,
+    file_material,
 )
 from termphong.scene.validate import fmt
 
@@ -33,13 +33,15 @@ def bounding_sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def scene_from_mesh(path: str | Path) -> Scene:
-    """A default scene around one mesh file: pearl, one light behind the camera, framed view."""
+    """A default scene around one mesh file: its own materials (pearl where it has none), one
+    light behind the camera, framed view."""
     p = Path(path).expanduser()
     resolved = p.resolve()
     try:
         mesh = load_file(resolved)  # smooth, as the object below: the renderer reuses it
     except MeshError as e:
         raise SceneError(f"{path}: {e.reason}") from None
+    warn(mesh, path)
     centre, radius = bounding_sphere(mesh.positions[mesh.faces.ravel()])
     if radius >= MAX_COORD / 10 or np.abs(centre).max() >= MAX_COORD / 10:
         raise SceneError(f"{path}: not a usable mesh: coordinates beyond {fmt(MAX_COORD / 10)}")
@@ -51,7 +53,7 @@ def scene_from_mesh(path: str | Path) -> Scene:
         title=p.name,
         camera=camera,
         lights=[Light(position=_vec(light), lamp=0.0)],
-        objects=[SceneObject(name=p.stem, mesh=p.name, material=default_material(),
+        objects=[SceneObject(name=p.stem, mesh=p.name, material=file_material(),
                              mesh_path=resolved)],
         path=resolved,
     )

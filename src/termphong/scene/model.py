@@ -39,7 +39,7 @@ class SceneError(Exception):
 class MaterialSpec:
     """A material as the scene file gave it, so saving writes it back the same way."""
 
-    kind: str  # 'preset' | 'mix' | 'custom'
+    kind: str  # 'preset' | 'mix' | 'custom' | 'file' (a mesh file's own materials)
     preset: str = ""
     mix_a: str = ""
     mix_b: str = ""
@@ -47,7 +47,10 @@ class MaterialSpec:
     custom: Material | None = None
 
     def resolve(self) -> Material:
-        """The effective Material (mix follows materials.mix: a*t + b*(1-t))."""
+        """The effective Material (mix follows materials.mix: a*t + b*(1-t)); for "file", what
+        faces the file gives no material get (and what the panel starts editing from)."""
+        if self.kind == "file":
+            return PRESETS[DEFAULT_PRESET]
         if self.kind == "preset":
             return PRESETS[self.preset]
         if self.kind == "mix":
@@ -59,6 +62,11 @@ class MaterialSpec:
 
 def default_material() -> MaterialSpec:
     return MaterialSpec("preset", preset=DEFAULT_PRESET)
+
+
+def file_material() -> MaterialSpec:
+    """A mesh file's default: the materials the file defines (pearl where it defines none)."""
+    return MaterialSpec("file")
 
 
 @dataclass

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from termphong.meshes import MeshError, load_file
+from termphong.meshes import MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
     GAMMAS,
@@ -27,6 +27,7 @@ from termphong.scene.model import (
     MaterialSpec,
     Scene,
     SceneObject,
+    file_material,
 )
 
 
@@ -129,6 +130,11 @@ def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Conte
     if "segments" in raw and obj.mesh != "sphere":
         raise v.Invalid(_join(where, "segments"),
                         f'only spheres have segments (this mesh is "{obj.mesh}")')
+    if obj.is_mesh_file and "material" not in raw:
+        obj.material = file_material()
+    if obj.material.kind == "file" and not obj.is_mesh_file:
+        raise v.Invalid(_join(where, "material"),
+                        f'only mesh files have their own materials (this mesh is "{obj.mesh}")')
     for key in ("smooth", "lod"):
         if key in raw and not obj.is_mesh_file:
             raise v.Invalid(_join(where, key),
@@ -136,9 +142,10 @@ def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Conte
     if obj.is_mesh_file:
         resolved = (ctx.base / Path(obj.mesh).expanduser()).resolve()
         try:
-            load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
+            mesh = load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
         except MeshError as e:
             raise v.Invalid(_join(where, "mesh"), str(e)) from None
+        warn(mesh, resolved)
         obj.mesh_path = resolved
 
 
@@ -151,6 +158,8 @@ def _finish_dump_object(obj: SceneObject, out: dict[str, Any], ctx: Context) -> 
 
 
 def _dump_material(spec: MaterialSpec) -> Any:
+    if spec.kind == "file":
+        return "file"
     if spec.kind == "preset":
         return spec.preset
     if spec.kind == "mix":

@@ -252,7 +252,10 @@ _MIX_T = number(Range(0.0, 1.0))
 
 
 def material(value: Any, where: str) -> MaterialSpec:
-    """A preset name, { mix = [a, b], t = 0.5 }, or { ambient, diffuse, specular, shininess }."""
+    """A preset name, "file", { mix = [a, b], t = 0.5 }, or { ambient, diffuse, specular,
+    shininess }."""
+    if value == "file":
+        return MaterialSpec("file")
     if isinstance(value, str):
         return MaterialSpec("preset", preset=preset(value, where))
     if not isinstance(value, dict):

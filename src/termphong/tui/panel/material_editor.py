@@ -115,6 +115,9 @@ class MaterialEditor(Editor):
                     for part in PARTS:
                         yield ColorEditor(label=part, id=part)
                     yield sliders["shininess"]
+                with Vertical(id="file-editor"):  # material = "file": a mesh file's own
+                    yield Static("the mesh file's own materials: a mode above overrides them",
+                                 classes="note")
             yield Static(id="exponent")
             yield Static("position", classes="field")
             for id in ("object-x", "object-y", "object-z", "size", "spin"):
@@ -151,7 +154,7 @@ class MaterialEditor(Editor):
         elif spec.kind == "mix":
             self.set_select(self.query_one("#mix-a", Select), spec.mix_a)
             self.set_select(self.query_one("#mix-b", Select), spec.mix_b)
-        else:
+        elif spec.kind == "custom":
             material = spec.resolve()
             for part in PARTS:
                 self.query_one(f"#{part}", ColorEditor).rgb = getattr(material, part)
