@@ -15,7 +15,8 @@ collapsed into it. The means and the quantile are taken over at most SAMPLES ver
 
 Normals are carried through: a coarse vertex gets the area-weighted mean of the file normals of
 the vertices collapsed into it (so a scan keeps its own shading, not a coarse recomputation);
-with `smooth = false` coarse levels get one normal per face, as the file's level does.
+with `smooth = false` coarse levels get one normal per face, as the file's level does. A
+coarse face takes the material of the file's face it lies on (meshes.Mesh.face_material).
 
 In the viewer the chain is built in a child process (`chain(..., wait=False)` draws the
 file's own mesh until it is ready; `progress()` tells the status bar how far it is).

@@ -1,4 +1,5 @@
-"""How finely to tessellate a procedural sphere: no finer than the view and the shader need.
+"""How finely to tessellate a procedural sphere, and which level of detail of a mesh file to
+draw (`lod_level`, at the end): no finer than the view and the shader need.
 
 `auto_segments` is called by the pipeline for every frame, so it is closed-form: no rendering.
 It takes the coarsest UV sphere (sectors = 2 * rings, square quads at the equator) that meets
