@@ -195,3 +195,27 @@ def test_a_big_file_keeps_its_materials_in_the_disk_copy(tmp_path, monkeypatch):
     again = meshes.load_file(path)
     assert again.materials == first.materials
     np.testing.assert_array_equal(again.face_material, first.face_material)
+
+
+def test_a_gltf_scene_keeps_each_mesh_its_material(tmp_path):
+    def pbr(name, rgb, metal, rough):
+        return trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
+            name=name, baseColorFactor=[*rgb, 1.0], metallicFactor=metal,
+            roughnessFactor=rough))
+
+    box = trimesh.creation.box()
+    box.visual = pbr("red", (1.0, 0.0, 0.0), 0.0, 1.0)
+    ball = trimesh.creation.icosphere(2)
+    ball.visual = pbr("blue", (0.0, 0.0, 1.0), 1.0, 0.2)
+    scene = trimesh.Scene()
+    scene.add_geometry(box, node_name="box")
+    scene.add_geometry(ball, node_name="ball",
+                       transform=trimesh.transformations.translation_matrix([2.0, 0.0, 0.0]))
+    scene.export(tmp_path / "two.glb")
+    mesh = meshes.load_file(tmp_path / "two.glb")
+    assert mesh.triangles == 12 + 320
+    centre_x = mesh.positions[mesh.faces].mean(axis=1)[:, 0]
+    names = np.array([mesh.materials[i].name for i in mesh.face_material])
+    assert (names[centre_x > 1.0] == "blue").all() and (names[centre_x < 1.0] == "red").all()
+    blue = next(m for m in mesh.materials if m.name == "blue")
+    assert blue.diffuse == (0.0, 0.0, 0.0) and blue.specular == (0.0, 0.0, 1.0)  # a metal

@@ -233,6 +233,8 @@ def _parse(path: Path, smooth: bool) -> Mesh:
     try:
         if path.suffix.lower() == ".obj":
             positions, faces, file_normals, face_material, materials, warnings = _load_obj(path)
+        elif path.suffix.lower() in (".glb", ".gltf"):
+            positions, faces, file_normals, face_material, materials = _load_gltf(path)
         else:
             tm = trimesh.load(path, force="mesh", process=False)
             positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
@@ -313,6 +315,37 @@ def _pbr_material(tm) -> FileMaterial | None:
     return FileMaterial(str(getattr(material, "name", "") or "material"), _rgb(0.2 * kd, ()),
                         _rgb(kd, ()), _rgb(ks, ()), exponent,
                         float(base[3]) if len(base) > 3 else 1.0)
+
+
+def _load_gltf(path: Path):
+    """glTF/GLB: every mesh of the file's scene, placed by its node transform, each with its
+    own metallic-roughness material (trimesh's force="mesh" would merge them into one)."""
+    import trimesh
+
+    loaded = trimesh.load(path, process=False)
+    parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+    parts = [g for g in parts if isinstance(g, trimesh.Trimesh) and len(g.faces)]
+    if not parts:
+        raise MeshError(path, "the mesh has no faces")
+    positions, faces, normals, face_material, materials = [], [], [], [], []
+    offset = 0
+    for g in parts:
+        positions.append(np.asarray(g.vertices, dtype=np.float64))
+        faces.append(np.asarray(g.faces, dtype=np.int64) + offset)
+        offset += len(g.vertices)
+        if normals is not None and "vertex_normals" in g._cache.cache:  # the file's own
+            normals.append(np.asarray(g.vertex_normals, dtype=np.float64))
+        else:
+            normals = None
+        material = _pbr_material(g)
+        index = -1
+        if material is not None:
+            materials.append(material)
+            index = len(materials) - 1
+        face_material.append(np.full(len(g.faces), index))
+    return (np.concatenate(positions), np.concatenate(faces),
+            np.concatenate(normals) if normals else None,
+            np.concatenate(face_material) if materials else None, materials)
 
 
 def _load_obj(path: Path):
