@@ -96,7 +96,7 @@ def spinning_scene(mesh: Path, lod: int | str, folder: Path) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--count", type=int, default=60000, help="the fixed lod count run")
+    parser.add_argument("--count", type=int, default=15000, help="the fixed lod count run")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
