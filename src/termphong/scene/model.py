@@ -28,6 +28,7 @@ MAX_COORD = 1e6  # positions, scales
 MAX_LIGHT = 100.0  # light colours may exceed 1 (an HDR-ish intensity); materials may not
 MAX_EXPONENT = 1e5  # shininess * shininess_scale
 MAX_SEGMENTS = 1024
+MAX_TRIANGLES = 10**9  # a lod triangle count
 
 
 class SceneError(Exception):
@@ -38,7 +39,7 @@ class SceneError(Exception):
 class MaterialSpec:
     """A material as the scene file gave it, so saving writes it back the same way."""
 
-    kind: str  # 'preset' | 'mix' | 'custom'
+    kind: str  # 'preset' | 'mix' | 'custom' | 'file' (a mesh file's own materials)
     preset: str = ""
     mix_a: str = ""
     mix_b: str = ""
@@ -46,7 +47,10 @@ class MaterialSpec:
     custom: Material | None = None
 
     def resolve(self) -> Material:
-        """The effective Material (mix follows materials.mix: a*t + b*(1-t))."""
+        """The effective Material (mix follows materials.mix: a*t + b*(1-t)); for "file", what
+        faces the file gives no material get (and what the panel starts editing from)."""
+        if self.kind == "file":
+            return PRESETS[DEFAULT_PRESET]
         if self.kind == "preset":
             return PRESETS[self.preset]
         if self.kind == "mix":
@@ -58,6 +62,11 @@ class MaterialSpec:
 
 def default_material() -> MaterialSpec:
     return MaterialSpec("preset", preset=DEFAULT_PRESET)
+
+
+def file_material() -> MaterialSpec:
+    """A mesh file's default: the materials the file defines (pearl where it defines none)."""
+    return MaterialSpec("file")
 
 
 @dataclass
@@ -97,6 +106,7 @@ class SceneObject:
     spin: float = 0.0  # degrees per second
     segments: tuple[int, int] | str = "auto"  # spheres only: (rings, sectors) or 'auto'
     smooth: bool = True  # mesh files only
+    lod: int | str = "auto"  # mesh files only: 'auto' | 'full' | a triangle count
     mesh_path: Path | None = None  # mesh files only: the resolved absolute path
 
     @property
@@ -108,7 +118,7 @@ class SceneObject:
         # saved elsewhere spells it relative to its new directory but draws the same thing.
         mesh = self.mesh_path if self.mesh_path is not None else self.mesh
         return (self.name, mesh, self.material, self.position, self.scale, self.axis,
-                self.angle, self.spin, self.segments, self.smooth)
+                self.angle, self.spin, self.segments, self.smooth, self.lod)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SceneObject):

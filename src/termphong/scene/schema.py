@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from termphong.meshes import MeshError, load_file
+from termphong.meshes import MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
     GAMMAS,
@@ -27,6 +27,7 @@ from termphong.scene.model import (
     MaterialSpec,
     Scene,
     SceneObject,
+    file_material,
 )
 
 
@@ -129,15 +130,22 @@ def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Conte
     if "segments" in raw and obj.mesh != "sphere":
         raise v.Invalid(_join(where, "segments"),
                         f'only spheres have segments (this mesh is "{obj.mesh}")')
-    if "smooth" in raw and not obj.is_mesh_file:
-        raise v.Invalid(_join(where, "smooth"),
-                        f'only mesh files have smooth (this mesh is "{obj.mesh}")')
+    if obj.is_mesh_file and "material" not in raw:
+        obj.material = file_material()
+    if obj.material.kind == "file" and not obj.is_mesh_file:
+        raise v.Invalid(_join(where, "material"),
+                        f'only mesh files have their own materials (this mesh is "{obj.mesh}")')
+    for key in ("smooth", "lod"):
+        if key in raw and not obj.is_mesh_file:
+            raise v.Invalid(_join(where, key),
+                            f'only mesh files have {key} (this mesh is "{obj.mesh}")')
     if obj.is_mesh_file:
         resolved = (ctx.base / Path(obj.mesh).expanduser()).resolve()
         try:
-            load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
+            mesh = load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
         except MeshError as e:
             raise v.Invalid(_join(where, "mesh"), str(e)) from None
+        warn(mesh, resolved)
         obj.mesh_path = resolved
 
 
@@ -150,6 +158,8 @@ def _finish_dump_object(obj: SceneObject, out: dict[str, Any], ctx: Context) -> 
 
 
 def _dump_material(spec: MaterialSpec) -> Any:
+    if spec.kind == "file":
+        return "file"
     if spec.kind == "preset":
         return spec.preset
     if spec.kind == "mix":
@@ -189,6 +199,7 @@ _OBJECT = _Section(SceneObject, {
     "spin": _simple(v.number(v.COORD)),
     "segments": _simple(v.segments),
     "smooth": _simple(v.boolean),
+    "lod": _simple(v.lod),
 }, finish=_finish_object, finish_dump=_finish_dump_object)
 
 

@@ -18,6 +18,7 @@ from termphong.scene.model import (
     MAX_COORD,
     MAX_EXPONENT,
     MAX_SEGMENTS,
+    MAX_TRIANGLES,
     MESH_EXTENSIONS,
     PRIMITIVES,
     RGB,
@@ -182,6 +183,18 @@ def segments(value: Any, where: str) -> tuple[int, int] | str:
     raise expected(where, what, value)
 
 
+def lod(value: Any, where: str) -> int | str:
+    what = f'"auto", "full" or a triangle count in [1, {fmt(MAX_TRIANGLES)}]'
+    if value in ("auto", "full"):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_TRIANGLES:
+        return value
+    if isinstance(value, str):
+        raise Invalid(where, f'unknown value "{value}"{suggest(value, ("auto", "full"))} '
+                              f"(allowed: {what})")
+    raise expected(where, what, value)
+
+
 def text(nonempty: bool = False) -> Callable[[Any, str], str]:
     what = "a non-empty string" if nonempty else "a string"
 
@@ -239,7 +252,10 @@ _MIX_T = number(Range(0.0, 1.0))
 
 
 def material(value: Any, where: str) -> MaterialSpec:
-    """A preset name, { mix = [a, b], t = 0.5 }, or { ambient, diffuse, specular, shininess }."""
+    """A preset name, "file", { mix = [a, b], t = 0.5 }, or { ambient, diffuse, specular,
+    shininess }."""
+    if value == "file":
+        return MaterialSpec("file")
     if isinstance(value, str):
         return MaterialSpec("preset", preset=preset(value, where))
     if not isinstance(value, dict):
