@@ -190,11 +190,12 @@ def test_a_file_triangle_count_for_the_status_bar():
 
 
 def test_the_stats_line_reports_triangles():
-    from termphong.tui.view import Frame
+    from termphong.tui.view import Clock, Frame, ViewState
 
+    state = ViewState(termphong.load_scene("seed"), (), Clock(), (40, 12))
     stats = Stats()
     for n in (100, 300, 200):
-        stats.add(Frame(state=None, time=0.0, triangles=n))  # type: ignore[arg-type]
+        stats.add(Frame(state=state, time=0.0, triangles=n))
     assert stats.summary(0)["triangles"] == 200
 
 
@@ -271,7 +272,8 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
 
     first, last = asyncio.run(run())
     assert "20,480/20,480 triangles (detail ball.ply 0%)" in first
-    assert last.endswith("/20,480 triangles") and not last.startswith("20,480/")
+    drawn = next(part for part in last.split(" │ ") if part.endswith("/20,480 triangles"))
+    assert not drawn.startswith("20,480/")  # a coarser level, once the chain is built
 
 
 def test_a_chain_on_disk_is_read_at_once_even_without_waiting(tmp_path, monkeypatch):

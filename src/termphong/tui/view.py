@@ -686,7 +686,7 @@ class Stats:
         return len(times) / window if times else 0.0
 
     def summary(self, written: int, end: float | None = None) -> dict[str, float | int]:
-        """The DESIGN.md stats line: seconds run from the first frame shown."""
+        """The stats line (docs/cli.md): seconds run from the first frame shown."""
         seconds = max((end or time.monotonic()) - (self.first or time.monotonic()), 1e-9)
         return {
             "frames": self.frames,
