@@ -11,13 +11,30 @@ import os
 import sys
 from pathlib import Path
 
+from termphong.limits import LimitError
+from termphong.text import safe_text
+
 COMMANDS = ("render", "shaders", "materials", "scenes", "bench")
 MAX_PIXELS = 8192 * 8192
 MAX_FRAMES = 100_000
+MAX_TIME = 1e9  # seconds of scene time: spin * time stays finite (spin < 1e6 degrees/s)
 
 
 class UsageError(Exception):
     """Bad input found after argument parsing: printed as one line, exit status 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: "termphong render: the following arguments are
+    required: scene (termphong render --help)" instead of a usage block and the error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: {safe_text(message)} (see {self.prog} --help)\n")
+
+
+def _g(x: float) -> str:
+    """1e9 rather than 1e+09."""
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -49,13 +66,14 @@ def _finite(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
-    if value != value or abs(value) == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number, not {text}")
+    if not abs(value) <= MAX_TIME:
+        raise argparse.ArgumentTypeError(f"must be a number from -{_g(MAX_TIME)} to "
+                                         f"{_g(MAX_TIME)} (seconds), not {text}")
     return value
 
 
 def _viewer_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="termphong",
         description="A shading-model viewer for the terminal: flat, Gouraud, Phong and "
         "Blinn-Phong, live. Other commands: " + ", ".join(COMMANDS) + " (termphong CMD --help).",
@@ -87,7 +105,7 @@ def _viewer_parser() -> argparse.ArgumentParser:
 
 
 def _render_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="termphong render",
+    p = ArgumentParser(prog="termphong render",
                                 description="Render a scene or mesh to PNG, NPY or an animation "
                                 "(GIF, APNG, WebP), no terminal needed.")
     p.add_argument("scene", help="a scene (.toml), a mesh file or a bundled scene's name")
@@ -119,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             return {"render": cmd_render, "shaders": cmd_shaders, "materials": cmd_materials,
                     "scenes": cmd_scenes, "bench": cmd_bench}[argv[0]](argv[1:])
         return cmd_view(argv)
-    except UsageError as exc:
-        print(f"termphong: {exc}", file=sys.stderr)
+    except (UsageError, LimitError) as exc:  # the message may quote a file: escape it
+        print(f"termphong: {safe_text(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("termphong: interrupted", file=sys.stderr)
@@ -133,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a fault of our own: one line, the traceback only on request
         if os.environ.get("TERMPHONG_DEBUG"):
             raise
-        print(f"termphong: internal error: {type(exc).__name__}: {exc} "
+        print(f"termphong: internal error: {type(exc).__name__}: {safe_text(exc)} "
               "(set TERMPHONG_DEBUG=1 for the traceback)", file=sys.stderr)
         return 1
 
@@ -148,13 +166,15 @@ def _load(path: str):
 
 
 def _shader(name: str | None, scene):
-    """The ShadingModel `--shader` (or else the scene) names: resolved here, once."""
+    """The ShadingModel `--shader` (or else the scene) names: resolved here, once. A name
+    from the scene is reported with the scene's file and key."""
     from termphong.plugins import ShaderError, get_shader
 
     try:
         return get_shader(name or scene.shader)
     except ShaderError as exc:
-        raise UsageError(str(exc)) from None
+        where = "" if name or scene.path is None else f"{scene.path}: shader: "
+        raise UsageError(f"{where}{exc}") from None
 
 
 def _progress(done: int, total: int, width: int = 20) -> None:
@@ -165,7 +185,12 @@ def _progress(done: int, total: int, width: int = 20) -> None:
 
 def cmd_render(argv: list[str]) -> int:
     args = _render_parser().parse_args(argv)
-    from termphong.image import ANIMATION_FORMATS, MAX_ANIMATION_BYTES
+    from termphong.image import (
+        ANIMATION_FORMATS,
+        MAX_ANIMATION_BYTES,
+        NotRegularFile,
+        regular_target,
+    )
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -188,6 +213,16 @@ def cmd_render(argv: list[str]) -> int:
                          f"{MAX_ANIMATION_BYTES / 1e9:.1f} GB (fewer frames or a smaller --size)")
     if not out.parent.is_dir():  # Path("x.png").parent is "."
         raise UsageError(f"{out}: the folder {out.parent} does not exist")
+    last = args.time + (count - 1) / args.fps
+    if not abs(last) <= MAX_TIME:
+        raise UsageError(f"--frames {count} at --fps {_g(args.fps)} end at scene time "
+                         f"{_g(last)}: at most {_g(MAX_TIME)} seconds")
+    try:  # refuse a device or FIFO before rendering, not after (atomic_write checks again)
+        for i in range(count if args.frames and not animation else 1):
+            regular_target(out.with_name(f"{out.stem}_{i:04d}{out.suffix}")
+                           if args.frames and not animation else out)
+    except NotRegularFile as exc:
+        raise UsageError(f"{exc.filename}: cannot write: {exc.strerror}") from None
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
     import dataclasses
@@ -219,7 +254,7 @@ def cmd_render(argv: list[str]) -> int:
     except (MeshError, ShaderError) as exc:  # a broken mesh, or a plugin that won't compile
         raise UsageError(str(exc)) from None
     except OSError as exc:
-        raise UsageError(f"{out}: cannot write: {exc.strerror or exc}") from None
+        raise UsageError(f"{exc.filename or out}: cannot write: {exc.strerror or exc}") from None
     finally:
         if show_progress:
             print(file=sys.stderr)
@@ -227,21 +262,22 @@ def cmd_render(argv: list[str]) -> int:
 
 
 def cmd_shaders(argv: list[str]) -> int:
-    argparse.ArgumentParser(prog="termphong shaders",
+    ArgumentParser(prog="termphong shaders",
                             description="List the shading plugins: name, stage, "
                             "distribution, description.").parse_args(argv)
     from termphong.plugins import discover
 
     models, errors = discover()
-    for m in models.values():
-        print(f"{m.name:<10} {m.stage.value:<7} {m.distribution:<16} {m.description}")
+    for m in models.values():  # a plugin's strings are its author's: escape them
+        print(safe_text(f"{m.name:<10} {m.stage.value:<7} {m.distribution:<16} "
+                        f"{m.description}"))
     for e in errors:
-        print(f"termphong: {e}", file=sys.stderr)
+        print(f"termphong: {safe_text(e)}", file=sys.stderr)
     return 0
 
 
 def cmd_materials(argv: list[str]) -> int:
-    argparse.ArgumentParser(prog="termphong materials",
+    ArgumentParser(prog="termphong materials",
                             description="List the material presets (ambient, diffuse, "
                             "specular, shininess).").parse_args(argv)
     from termphong.materials import PRESETS
@@ -257,7 +293,7 @@ def cmd_materials(argv: list[str]) -> int:
 
 
 def cmd_scenes(argv: list[str]) -> int:
-    argparse.ArgumentParser(prog="termphong scenes",
+    ArgumentParser(prog="termphong scenes",
                             description="List the bundled scenes: name and title. A name works "
                             "wherever a scene path does (termphong mix, termphong render seed "
                             "-o seed.png); an existing file of that name wins.").parse_args(argv)
@@ -266,7 +302,7 @@ def cmd_scenes(argv: list[str]) -> int:
     scenes = bundled_scenes()
     width = max((len(name) for name, _ in scenes), default=0)
     for name, title in scenes:
-        print(f"{name:<{width}}  {title}".rstrip())
+        print(safe_text(f"{name:<{width}}  {title}".rstrip()))
     return 0
 
 

@@ -3,7 +3,9 @@ WebP) via Pillow, NPY via numpy."""
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -32,14 +34,47 @@ def to_rgb8(frame: np.ndarray, gamma: str = "linear") -> np.ndarray:
     return np.ascontiguousarray(np.rint(x * 255.0).astype(np.uint8))
 
 
+class NotRegularFile(OSError):
+    """The output path is, or links to, something other than a regular file."""
+
+    def __init__(self, path: str | Path, target: Path, mode: int) -> None:
+        link = f" ({target})" if Path(os.path.abspath(path)) != target else ""
+        super().__init__(errno.EEXIST, f"it is {_kind(mode)}{link}, not a regular file; "
+                                       "only regular files are replaced")
+        self.filename = str(path)
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+def regular_target(path: str | Path) -> Path:
+    """The file `path` names, links followed; NotRegularFile if it exists and is not regular."""
+    target = Path(path).resolve()
+    try:
+        mode = target.stat().st_mode
+    except FileNotFoundError:
+        return target
+    if not stat.S_ISREG(mode):
+        raise NotRegularFile(path, target, mode)
+    return target
+
+
 def atomic_write(path: str | Path, write) -> Path:
     """Call write(file_object) on a temporary file beside `path`, then rename it into place.
 
     A failure leaves no partial file; the data is on disk before the rename, and the file gets
     the permissions the old one had (or 0644: mkstemp's 0600 would hide it from other users).
-    A symbolic link is written through, not replaced.
+    A symbolic link is written through, not replaced. Only a regular file is ever replaced: a
+    device, FIFO, socket or directory at `path` (or behind its link) is refused with
+    NotRegularFile before anything is written, so `-o` naming /dev/full cannot turn it into a PNG.
     """
-    target = Path(path).resolve()
+    target = regular_target(path)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:

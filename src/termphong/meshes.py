@@ -8,22 +8,29 @@ one set of checks and one error type, `MeshError`.
 
 from __future__ import annotations
 
+import io
 import math
+import stat
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from termphong.limits import limit, override_hint
+from termphong.text import safe_text
+
 PROCEDURAL = ("cube", "pyramid", "sphere")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+MAX_MESH_COORD = 1e12  # |x|, |y|, |z| of a mesh file's vertices
 
 
 class MeshError(ValueError):
     """A mesh file that cannot be used. str() is "path: reason", one line for the user."""
 
     def __init__(self, path: object, reason: str) -> None:
-        super().__init__(f"{path}: {reason}")
+        reason = safe_text(reason)  # a path or a parser's message quotes the file: escape it
+        super().__init__(f"{safe_text(path)}: {reason}")
         self.path = path
         self.reason = reason
 
@@ -106,30 +113,42 @@ def sphere(rings: int, sectors: int) -> Mesh:
 def load_file(path: str | Path, smooth: bool = True) -> Mesh:
     """Load OBJ/STL/PLY/GLB/glTF/OFF; the file's own normals where it has them, else smooth ones.
 
-    Cached by path, `smooth` and the file's modification time and size, so the scene loader's
-    check and the renderer's first frame read a file once, and an edited file is read again.
+    The type comes from the name as given, so a link `bunny.obj` to an extensionless blob
+    works. Only a regular file is read (never a device or FIFO), and at most MAX_MESH_BYTES of
+    it. Cached by path, `smooth` and the file's modification time and size, so the scene
+    loader's check and the renderer's first frame read a file once, and an edited file is read
+    again.
     """
     path = Path(path)
     try:
-        stat = path.stat()
+        info = path.stat()
     except OSError:
         raise MeshError(path, "no such mesh file") from None
-    if not path.is_file():
-        raise MeshError(path, "not a mesh file (it is a directory or a device)")
-    return _load_cached(path, smooth, stat.st_mtime_ns, stat.st_size)
+    if not stat.S_ISREG(info.st_mode):
+        raise MeshError(path, "not a mesh file: it is a directory, device, FIFO or socket")
+    most = limit("MAX_MESH_BYTES")
+    if info.st_size > most:
+        raise MeshError(path, f"the file is {info.st_size} bytes, over the limit of {most} "
+                              + override_hint("MAX_MESH_BYTES"))
+    return _load_cached(path, smooth, info.st_mtime_ns, info.st_size, most,
+                        limit("MAX_FACES"))
 
 
 @lru_cache(maxsize=16)
-def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
+def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: int,
+                 max_faces: int) -> Mesh:
     """load_file's work; `mtime_ns` and `size` only key the cache."""
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
+    data = _read_bytes(path, max_bytes)
+    suffix = path.suffix.lower()
     file_normals = None
     try:
-        if path.suffix.lower() == ".obj":
-            positions, faces, file_normals = _load_obj(path)
+        if suffix == ".obj":
+            positions, faces, file_normals = _load_obj(path, data)
         else:
-            tm = trimesh.load(path, force="mesh", process=False)
+            tm = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                              resolver=trimesh.resolvers.FilePathResolver(path), process=False)
             positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
             if "vertex_normals" in tm._cache.cache:  # the file carried normals
                 file_normals = np.asarray(tm.vertex_normals)
@@ -138,15 +157,40 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
+    count = len(faces)
+    if count > max_faces:
+        raise MeshError(path, f"{count} faces, over the limit of {max_faces} "
+                              + override_hint("MAX_FACES"))
     return build(path, positions, faces, file_normals, smooth)
 
 
-def _load_obj(path: Path):
+def _read_bytes(path: Path, most: int) -> bytes:
+    """The file's bytes, refusing one that grew past `most` since it was measured."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read(most + 1)
+    except OSError as exc:
+        raise MeshError(path, f"cannot read: {exc.strerror or exc}") from None
+    if len(data) > most:
+        raise MeshError(path, f"the file is over the limit of {most} bytes "
+                              + override_hint("MAX_MESH_BYTES"))
+    return data
+
+
+def _decode(data: bytes) -> str:
+    """UTF-8, else Latin-1: OBJ's syntax is ASCII, so only comments and names can differ, and
+    Latin-1 maps every byte (trimesh would ask charset_normalizer to guess instead)."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _load_obj(path: Path, data: bytes):
     """OBJ via trimesh's parser, keeping the file's vertex normals (trimesh.load drops them)."""
     from trimesh.exchange.obj import load_obj
 
-    with open(path, "rb") as f:
-        kwargs = load_obj(f)
+    kwargs = load_obj(io.StringIO(_decode(data)))
     geometries = kwargs.get("geometry", {kwargs.get("metadata", {}).get("name", "obj"): kwargs})
     positions, faces, normals = [], [], []
     offset = 0
@@ -180,6 +224,10 @@ def build(source, positions, faces, normals=None, smooth: bool = True) -> Mesh:
     if bad:
         raise MeshError(source, f"{bad} {'vertex has' if bad == 1 else 'vertices have'} NaN "
                                 "or infinite coordinates")
+    big = float(np.abs(positions).max(initial=0.0))
+    if big > MAX_MESH_COORD:  # beyond it areas and normals overflow (numpy would warn)
+        raise MeshError(source, f"coordinates up to {big:.3g}: at most {MAX_MESH_COORD:.0e} "
+                                "in magnitude".replace("e+", "e"))
     if faces.size == 0:
         raise MeshError(source, "the mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(positions):

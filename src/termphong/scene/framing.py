@@ -7,6 +7,7 @@ is exactly what is drawn: degenerate triangles already dropped, NaN vertices alr
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import numpy as np
 from termphong.meshes import MeshError, load_file
 from termphong.scene.model import (
     MAX_COORD,
+    MAX_DEPTH_RATIO,
     Camera,
     Light,
     Scene,
@@ -35,7 +37,7 @@ def bounding_sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
 def scene_from_mesh(path: str | Path) -> Scene:
     """A default scene around one mesh file: pearl, one light behind the camera, framed view."""
     p = Path(path).expanduser()
-    resolved = p.resolve()
+    resolved = Path(os.path.abspath(p))  # links kept: the link's name gives the mesh's type
     try:
         mesh = load_file(resolved)  # smooth, as the object below: the renderer reuses it
     except MeshError as e:
@@ -66,5 +68,7 @@ def _framing_camera(centre: np.ndarray, radius: float, fov: float = 45.0,
     """A camera slightly above the front, far enough that the sphere fits the vertical fov."""
     distance = margin * radius / math.sin(math.radians(fov) / 2.0)
     direction = np.array([0.0, 0.3, 1.0]) / math.hypot(0.3, 1.0)
+    far = max(100.0, 10.0 * (distance + radius))
+    near = max(min(0.1, 0.05 * radius), 2.0 * far / MAX_DEPTH_RATIO)  # the scene's own bound
     return Camera(position=_vec(centre + distance * direction), target=_vec(centre), fov=fov,
-                  near=min(0.1, 0.05 * radius), far=max(100.0, 10.0 * (distance + radius)))
+                  near=near, far=far)

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 import tomllib
 from pathlib import Path
 
+from termphong.limits import limit, override_hint
 from termphong.scene.bundled import bundled_scene_path, find_bundled, unknown_name
 from termphong.scene.framing import scene_from_mesh
 from termphong.scene.model import MESH_EXTENSIONS, Scene, SceneError
@@ -24,6 +26,8 @@ def parse_text(text: str, shown: str, base: Path) -> Scene:
     """TOML text -> validated Scene; every error becomes SceneError naming `shown`."""
     try:
         raw = tomllib.loads(text)
+    except RecursionError:  # tomllib recurses once per level of nested arrays and tables
+        raise SceneError(f"{shown}: invalid TOML: arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as e:
         msg = str(e)
         line, col = getattr(e, "lineno", None), getattr(e, "colno", None)
@@ -39,6 +43,30 @@ def parse_text(text: str, shown: str, base: Path) -> Scene:
         return parse_table(raw, "", SCENE, Context(base))
     except Invalid as e:
         raise SceneError(f"{shown}: {e}") from None
+    except RecursionError:  # a deep value that tomllib took but a message could not show
+        raise SceneError(f"{shown}: arrays or tables nested too deeply") from None
+
+
+def _read_scene_bytes(p: Path, shown: str) -> bytes:
+    """A scene file's bytes: a regular file only (never a device or FIFO), at most
+    MAX_SCENE_BYTES of it."""
+    most = limit("MAX_SCENE_BYTES")
+    try:
+        info = p.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise SceneError(f"{shown}: not a scene or mesh file: it is a device, FIFO or "
+                             "socket, and termphong reads only regular files")
+        if info.st_size > most:
+            raise SceneError(f"{shown}: the scene file is {info.st_size} bytes, over the limit "
+                             f"of {most} {override_hint('MAX_SCENE_BYTES')}")
+        with open(p, "rb") as f:
+            data = f.read(most + 1)
+    except OSError as e:
+        raise SceneError(f"{shown}: cannot read: {e.strerror or e}") from None
+    if len(data) > most:  # it grew after the stat
+        raise SceneError(f"{shown}: the scene file is over the limit of {most} bytes "
+                         + override_hint("MAX_SCENE_BYTES"))
+    return data
 
 
 def _is_name(text: str) -> bool:
@@ -65,10 +93,7 @@ def load_scene(path: str | Path) -> Scene:
         raise SceneError(f"{shown}: is a directory, not a scene or mesh file")
     if p.suffix.lower() in MESH_EXTENSIONS:
         return scene_from_mesh(p)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise SceneError(f"{shown}: cannot read: {e.strerror or e}") from None
+    data = _read_scene_bytes(p, shown)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:

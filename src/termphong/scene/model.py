@@ -14,6 +14,7 @@ import numpy as np
 
 from termphong.materials import PRESETS, Material, mix
 from termphong.meshes import MESH_SUFFIXES, PROCEDURAL
+from termphong.text import safe_text
 
 RGB = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
@@ -25,13 +26,22 @@ DEFAULT_PRESET = "pearl"  # soft and light: reads well on any mesh under any sha
 
 # Bounds. Generous, but they keep NaN, absurd sizes and overflowing exponents out of the renderer.
 MAX_COORD = 1e6  # positions, scales
+MIN_SCALE = 1.0 / MAX_COORD  # smaller, the model matrix's inverse overflows
+MAX_DEPTH_RATIO = 1e9  # far / near; beyond it depth values collapse and objects vanish
 MAX_LIGHT = 100.0  # light colours may exceed 1 (an HDR-ish intensity); materials may not
 MAX_EXPONENT = 1e5  # shininess * shininess_scale
 MAX_SEGMENTS = 1024
 
 
 class SceneError(Exception):
-    """Bad scene or mesh input: the message is complete and meant for the user, no traceback."""
+    """Bad scene or mesh input: the message is complete and meant for the user, no traceback.
+
+    It quotes file text (key names, paths, values), so its control characters are escaped here,
+    once for every message: a scene cannot send escape sequences to the terminal.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(safe_text(message))
 
 
 @dataclass

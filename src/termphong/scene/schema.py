@@ -15,11 +15,13 @@ from typing import Any
 
 import numpy as np
 
+from termphong.limits import limit, override_hint
 from termphong.meshes import MeshError, load_file
 from termphong.scene import validate as v
 from termphong.scene.model import (
     GAMMAS,
     MAX_COORD,
+    MAX_DEPTH_RATIO,
     MAX_EXPONENT,
     MAX_LIGHT,
     Camera,
@@ -57,6 +59,7 @@ class _Section:
     keys: dict[str, _Key]
     finish: Callable[[Any, dict[str, Any], str, Context], None] | None = None
     finish_dump: Callable[[Any, dict[str, Any], Context], None] | None = None
+    label: str = ""  # where its keys go, as a message says it: "[camera]"
 
 
 def _defaults(cls: type) -> dict[str, Any]:
@@ -72,12 +75,22 @@ def _defaults(cls: type) -> dict[str, Any]:
 def parse_table(raw: Any, where: str, section: _Section, ctx: Context) -> Any:
     if not isinstance(raw, dict):
         raise v.expected(where, "a table", raw)
-    v.check_keys(raw, where, section.keys)
+    v.check_keys(raw, where, section.keys, _elsewhere(section))
     values = {k: section.keys[k].parse(v, _join(where, k), ctx) for k, v in raw.items()}
     obj = section.cls(**values)
     if section.finish is not None:
         section.finish(obj, raw, where, ctx)
     return obj
+
+
+def _elsewhere(section: _Section) -> dict[str, str]:
+    """key -> the other sections that take it ("[camera] or [[lights]]"), for messages."""
+    places: dict[str, list[str]] = {}
+    for other in (SCENE, _CAMERA, _LIGHT, _OBJECT):
+        if other is not section:
+            for key in other.keys:
+                places.setdefault(key, []).append(other.label)
+    return {key: " or ".join(labels) for key, labels in places.items()}
 
 
 def dump_table(obj: Any, section: _Section, ctx: Context) -> dict[str, Any]:
@@ -101,10 +114,15 @@ def _table_key(section: _Section, always: bool = False) -> _Key:
                 lambda value, ctx: dump_table(value, section, ctx), always=always)
 
 
-def _array_key(section: _Section, always: bool = False) -> _Key:
+def _array_key(section: _Section, most: str, always: bool = False) -> _Key:
+    """An array of tables of at most limit(`most`) items, counted before any is parsed."""
+
     def parse(value: Any, where: str, ctx: Context) -> list[Any]:
         if not isinstance(value, list):
             raise v.expected(where, f"an array of tables ([[{where}]])", value)
+        if len(value) > limit(most):
+            raise v.Invalid(where, f"{len(value)} {where}, over the limit of {limit(most)} "
+                                   + override_hint(most))
         return [parse_table(item, f"{where}[{i}]", section, ctx)
                 for i, item in enumerate(value)]
 
@@ -116,6 +134,11 @@ def _finish_camera(cam: Camera, raw: dict[str, Any], where: str, ctx: Context) -
     if not cam.near < cam.far:
         raise v.Invalid(where, f"near ({v.fmt(cam.near)}) must be less than far "
                                f"({v.fmt(cam.far)})")
+    if cam.near * MAX_DEPTH_RATIO < cam.far:
+        raise v.Invalid(_join(where, "near"),
+                        f"near ({v.fmt(cam.near)}) must be at least far / {v.fmt(MAX_DEPTH_RATIO)}"
+                        f" ({v.fmt(cam.far / MAX_DEPTH_RATIO)}): closer, the depth buffer "
+                        "cannot tell surfaces apart and objects vanish")
     view = np.subtract(cam.target, cam.position)
     if np.linalg.norm(view) < 1e-9:
         raise v.Invalid(_join(where, "target"), "the camera's target equals its position")
@@ -133,7 +156,8 @@ def _finish_object(obj: SceneObject, raw: dict[str, Any], where: str, ctx: Conte
         raise v.Invalid(_join(where, "smooth"),
                         f'only mesh files have smooth (this mesh is "{obj.mesh}")')
     if obj.is_mesh_file:
-        resolved = (ctx.base / Path(obj.mesh).expanduser()).resolve()
+        # absolute, links kept: a link's name gives the mesh's type
+        resolved = Path(os.path.abspath(ctx.base / Path(obj.mesh).expanduser()))
         try:
             load_file(resolved, obj.smooth)  # cached: the renderer gets this very Mesh
         except MeshError as e:
@@ -166,7 +190,7 @@ _CAMERA = _Section(Camera, {
     "fov": _simple(v.number(v.Range(1.0, 170.0))),
     "near": _simple(v.number(v.Range(0.0, MAX_COORD, lo_open=True))),
     "far": _simple(v.number(v.Range(0.0, MAX_COORD, lo_open=True))),
-}, finish=_finish_camera)
+}, finish=_finish_camera, label="[camera]")
 
 _LIGHT = _Section(Light, {
     "position": _simple(v.vector, always=True),
@@ -174,7 +198,7 @@ _LIGHT = _Section(Light, {
     "diffuse": _simple(v.colour(MAX_LIGHT)),
     "specular": _simple(v.colour(MAX_LIGHT)),
     "lamp": _simple(v.number(v.Range(0.0, MAX_COORD, hi_open=True))),
-})
+}, label="[[lights]]")
 
 _OBJECT = _Section(SceneObject, {
     "name": _simple(v.text(nonempty=True), always=True),
@@ -189,10 +213,23 @@ _OBJECT = _Section(SceneObject, {
     "spin": _simple(v.number(v.COORD)),
     "segments": _simple(v.segments),
     "smooth": _simple(v.boolean),
-}, finish=_finish_object, finish_dump=_finish_dump_object)
+}, finish=_finish_object, finish_dump=_finish_dump_object, label="[[objects]]")
+
+
+def _triangles(obj: SceneObject) -> int:
+    """Triangles of an object whose size does not depend on the frame ("auto" spheres do)."""
+    if obj.mesh == "sphere":
+        return 0 if obj.segments == "auto" else 2 * obj.segments[1] * (obj.segments[0] - 1)
+    if obj.mesh_path is not None:
+        return load_file(obj.mesh_path, obj.smooth).triangles  # cached: already loaded
+    return {"cube": 12, "pyramid": 6}.get(obj.mesh, 0)
 
 
 def _finish_scene(scene: Scene, raw: dict[str, Any], where: str, ctx: Context) -> None:
+    total, most = sum(_triangles(obj) for obj in scene.objects), limit("MAX_FACES")
+    if total > most:
+        raise v.Invalid("objects", f"{total} triangles in all, over the limit of {most} "
+                                   + override_hint("MAX_FACES"))
     for i, obj in enumerate(scene.objects):
         exponent = obj.material.resolve().shininess * scene.shininess_scale
         if exponent > MAX_EXPONENT:
@@ -208,6 +245,6 @@ SCENE = _Section(Scene, {
     "gamma": _simple(v.choice(GAMMAS)),
     "shader": _simple(v.text(nonempty=True)),
     "camera": _table_key(_CAMERA, always=True),
-    "lights": _array_key(_LIGHT, always=True),
-    "objects": _array_key(_OBJECT),
-}, finish=_finish_scene)
+    "lights": _array_key(_LIGHT, "MAX_LIGHTS", always=True),
+    "objects": _array_key(_OBJECT, "MAX_OBJECTS"),
+}, finish=_finish_scene, label="the top level (before any [table])")

@@ -6,6 +6,7 @@ of tables, inline tables below that) that a writer of our own is shorter than a 
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
 import re
@@ -37,6 +38,8 @@ def toml_value(value: Any, lenient: bool = False) -> str:
     if isinstance(value, dict):
         body = ", ".join(f"{_toml_key(k)} = {toml_value(v, lenient)}" for k, v in value.items())
         return "{ " + body + " }" if body else "{}"
+    if isinstance(value, datetime.date | datetime.time):  # TOML's own spelling: 1979-05-27
+        return value.isoformat()
     if lenient:
         return repr(value)
     raise TypeError(f"cannot write {value!r} as TOML")

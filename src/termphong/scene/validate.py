@@ -6,9 +6,10 @@ exists; the loader prefixes the file name, so the whole line reads as one comple
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from termphong.scene.model import (
     MAX_EXPONENT,
     MAX_SEGMENTS,
     MESH_EXTENSIONS,
+    MIN_SCALE,
     PRIMITIVES,
     RGB,
     MaterialSpec,
@@ -43,6 +45,8 @@ def _show(value: Any) -> str:
         return f"{text} (a string)"
     if isinstance(value, bool):
         return f"{text} (a boolean)"
+    if isinstance(value, datetime.date | datetime.time):
+        return f"{text} (a date or time)"
     if isinstance(value, dict):
         return "a table" if not value else f"a table {text}"
     if isinstance(value, list):
@@ -67,9 +71,9 @@ def suggest(word: str, options: Iterable[str], n: int = 1) -> str:
 
 def fmt(x: float) -> str:
     """A bound or value for a message: 1e6 rather than 1000000.0, 45 rather than 45.0."""
-    if x >= 1e4 and math.log10(x).is_integer():
+    if x > 0 and (x >= 1e4 or x <= 1e-4) and math.log10(x).is_integer():
         return f"1e{int(math.log10(x))}"
-    return f"{x:g}".replace("e+0", "e").replace("e+", "e")
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
 
 
 def _as_float(value: Any) -> float | None:
@@ -111,7 +115,7 @@ class Range:
 
 
 COORD = Range(-MAX_COORD, MAX_COORD, True, True)
-SIZE = Range(0.0, MAX_COORD, True, True)
+SIZE = Range(MIN_SCALE, MAX_COORD, False, True)
 
 
 def number(rng: Range = Range()) -> Callable[[Any, str], float]:
@@ -161,7 +165,7 @@ def axis(value: Any, where: str) -> Vec3:
 
 
 def scale(value: Any, where: str) -> Vec3:
-    what = f"a number or [x, y, z], each > 0 and < {fmt(MAX_COORD)}"
+    what = f"a number or [x, y, z], each {SIZE.describe()}"
     if not isinstance(value, list):
         x = _as_float(value)
         if x is None or x not in SIZE:
@@ -233,6 +237,9 @@ def preset(value: Any, where: str) -> str:
 
 _MIX_KEYS = ("mix", "t")
 _CUSTOM_KEYS = ("ambient", "diffuse", "specular", "shininess")
+_MIX_PLACE = "a mixed material { mix = [a, b], t = 0.5 }, not beside ambient/diffuse/..."
+_CUSTOM_PLACE = ("a custom material { ambient, diffuse, specular, shininess }, not beside "
+                 "mix (a material is one or the other)")
 _MATERIAL_COLOUR = colour(1.0)
 _SHININESS = number(Range(0.0, MAX_EXPONENT))
 _MIX_T = number(Range(0.0, 1.0))
@@ -244,8 +251,9 @@ def material(value: Any, where: str) -> MaterialSpec:
         return MaterialSpec("preset", preset=preset(value, where))
     if not isinstance(value, dict):
         raise expected(where, "a preset name or an inline table", value)
-    kind_keys = _MIX_KEYS if "mix" in value else _CUSTOM_KEYS
-    check_keys(value, where, kind_keys, also=_MIX_KEYS + _CUSTOM_KEYS)
+    kind_keys, other, place = ((_MIX_KEYS, _CUSTOM_KEYS, _CUSTOM_PLACE) if "mix" in value
+                               else (_CUSTOM_KEYS, _MIX_KEYS, _MIX_PLACE))
+    check_keys(value, where, kind_keys, elsewhere=dict.fromkeys(other, place))
     if "mix" in value:
         parents = value["mix"]
         if not isinstance(parents, list) or len(parents) != 2:
@@ -268,10 +276,13 @@ def material(value: Any, where: str) -> MaterialSpec:
 
 
 def check_keys(raw: dict[str, Any], where: str, allowed: Iterable[str],
-                also: Iterable[str] = ()) -> None:
+                elsewhere: Mapping[str, str] | None = None) -> None:
+    """Refuse a key not in `allowed`: say where it belongs if `elsewhere` (key -> the places
+    that take it) knows it, else suggest the closest allowed key."""
     allowed = list(allowed)
     for key in raw:
         if key not in allowed:
-            hint = suggest(key, list(allowed) + [k for k in also if k not in allowed])
+            place = (elsewhere or {}).get(key)
+            hint = f"; it belongs in {place}" if place else suggest(key, allowed)
             listing = ", ".join(allowed)
             raise Invalid(where, f'unknown key "{key}"{hint} (allowed: {listing})')
