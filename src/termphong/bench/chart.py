@@ -8,13 +8,14 @@ and time against pixels.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from termphong.image import atomic_write  # noqa: E402
 
 README_SIZE = (640, 480)
 
@@ -80,10 +81,10 @@ def _chart(rows, size: tuple[int, int], path: Path) -> None:
         ax.grid(True, which="both", alpha=0.3)
     ax_tri.legend(fontsize=7)
     fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:  # atomic: a full disk leaves neither a partial chart nor a temporary file
+        atomic_write(path, lambda f: fig.savefig(f, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def write_charts(rows, out: Path) -> list[Path]:

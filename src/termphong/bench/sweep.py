@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import io
 import json
 import math
 import os
@@ -33,10 +34,13 @@ import numpy as np
 
 from termphong import pipeline, tessellation
 from termphong.bench import references
+from termphong.cli import ArgumentParser
+from termphong.image import atomic_write
 from termphong.materials import Material
 from termphong.plugins import discover
 from termphong.scene import Camera, Light, MaterialSpec, Scene, SceneObject
 from termphong.shading import ShadingModel
+from termphong.text import safe_text
 
 SECTORS_PER_RING = 2  # square quads at the equator: ~15% less error per triangle than 1 (measured)
 
@@ -274,17 +278,15 @@ def write_results(rows: list[Row], extra: dict, out: Path) -> list[Path]:
     """results.csv and results.json, each written atomically."""
     names = [f.name for f in dataclasses.fields(Row)]
     csv_path, json_path = out / "results.csv", out / "results.json"
-    tmp = csv_path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f)
-        writer.writerow(names)
-        for r in rows:
-            writer.writerow([_cell(getattr(r, n)) for n in names])
-    os.replace(tmp, csv_path)
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(names)
+    for r in rows:
+        writer.writerow([_cell(getattr(r, n)) for n in names])
+    atomic_write(csv_path, lambda f: f.write(text.getvalue().encode("utf-8")))
     doc = {**extra, "rows": [_jsonable(dataclasses.asdict(r)) for r in rows]}
-    tmp = json_path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_jsonable(doc), indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, json_path)
+    data = (json.dumps(_jsonable(doc), indent=1) + "\n").encode("utf-8")
+    atomic_write(json_path, lambda f: f.write(data))
     return [csv_path, json_path]
 
 
@@ -332,7 +334,7 @@ def summary(rows: list[Row], saved: list[dict]) -> str:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="termphong bench",
         description="Speed against accuracy: every shading model x sphere tessellation x frame "
                     "size, against the true sphere. Writes results.csv, results.json and "
@@ -352,7 +354,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `termphong bench`; returns the exit status (2 for bad arguments)."""
     try:
         args = parse_args(list(sys.argv[1:] if argv is None else argv))
-    except SystemExit as exc:  # argparse has printed its message
+    except SystemExit as exc:  # argparse has printed its one-line message
         return int(exc.code or 0)
     out = Path(args.out).expanduser()
     if out.exists() and not out.is_dir():
@@ -370,12 +372,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     found, errors = discover()
     for e in errors:
-        print(f"termphong bench: skipping {e}", file=sys.stderr)
+        print(f"termphong bench: skipping {safe_text(e)}", file=sys.stderr)
     models = list(found.values())
     if args.shader:
         unknown = [n for n in args.shader if n not in found]
         if unknown:
-            print(f"termphong bench: unknown shader {', '.join(map(repr, unknown))} "
+            print(f"termphong bench: unknown shader {safe_text(', '.join(map(repr, unknown)))} "
                   f"(available: {', '.join(found) or 'none'})", file=sys.stderr)
             return 2
         models = [found[n] for n in args.shader]
@@ -397,11 +399,16 @@ def main(argv: list[str] | None = None) -> int:
                   "sectors_per_ring": SECTORS_PER_RING},
         "auto": saved,
     }
-    written = write_results(rows, extra, out)
-    if not args.no_chart:
-        from termphong.bench import chart  # matplotlib is slow to import: only when charting
+    try:  # a full disk or a device in the way: one line, and no temporary file left
+        written = write_results(rows, extra, out)
+        if not args.no_chart:
+            from termphong.bench import chart  # matplotlib is slow to import: only to chart
 
-        written += chart.write_charts(rows, out)
+            written += chart.write_charts(rows, out)
+    except OSError as exc:
+        print(f"termphong bench: {safe_text(exc.filename or args.out)}: cannot write: "
+              f"{exc.strerror or exc}", file=sys.stderr)
+        return 2
     print(summary(rows, saved))
     print(f"\n{len(rows)} configurations in {duration:.1f} s; wrote "
           + ", ".join(str(p) for p in written))

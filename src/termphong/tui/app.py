@@ -30,6 +30,7 @@ from termphong.plugins import discover
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.shading import ShadingModel, expect_model
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
+from termphong.text import safe_text
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
@@ -234,7 +235,8 @@ class TermphongApp(App[int]):
         self.set_interval(STATUS_PERIOD, self._update_status)
         self._update_status()
         for error in discover()[1]:
-            self.notify(str(error), title="shading plugin", severity="warning", timeout=8)
+            self.notify(safe_text(error), title="shading plugin", severity="warning", timeout=8,
+                        markup=False)
         if self.exit_after is not None:
             self.set_timer(self.exit_after, self._stop)
         self._warm_kernels()
@@ -250,8 +252,8 @@ class TermphongApp(App[int]):
             try:
                 pass_for(model).compile_check()  # each model's own (illuminate, stage) pass
             except (ShaderError, ImportError, OSError) as exc:
-                self.call_from_thread(self.notify, str(exc), title="shading plugin",
-                                      severity="warning", timeout=8)
+                self.call_from_thread(self.notify, safe_text(exc), title="shading plugin",
+                                      severity="warning", timeout=8, markup=False)
 
 
     def _pixel_aspect(self) -> float:
@@ -287,8 +289,8 @@ class TermphongApp(App[int]):
         """Hand the view a copy of the scene as it is now."""
         shown = self.drawing if self.compare else self.drawing[:1]
         self.view.show(self.scene, tuple(shown))
-        self.query_one("#left-label", Label).update(f"◀ {self.drawing[0].title}")
-        self.query_one("#right-label", Label).update(f"{self.drawing[1].title} ▶")
+        self.query_one("#left-label", Label).update(f"◀ {safe_text(self.drawing[0].title)}")
+        self.query_one("#right-label", Label).update(f"{safe_text(self.drawing[1].title)} ▶")
         self._update_status()
 
     def set_shader(self, model: ShadingModel, index: int = 0) -> None:
@@ -331,8 +333,8 @@ class TermphongApp(App[int]):
         fallback = self._good[message.index]
         if fallback.name == message.shader:
             fallback = next((m for m in self.models if m.name != message.shader), fallback)
-        self.notify(f"{message.shader}: {message.error}. Back to {fallback.name}.",
-                    title="shader failed", severity="error", timeout=8)
+        self.notify(safe_text(f"{message.shader}: {message.error}. Back to {fallback.name}."),
+                    title="shader failed", severity="error", timeout=8, markup=False)
         if fallback.name != message.shader:
             self.drawing[message.index] = fallback
             self._redraw()
@@ -422,9 +424,11 @@ class TermphongApp(App[int]):
                 image, _ = render_part(state.scene, w, h, state.shaders[0], frame.time)
                 save_image(image, path, state.scene.gamma)
         except Exception as exc:  # a full disk or a bad folder must not end the session
-            self.call_from_thread(self.notify, f"export failed: {exc}", severity="error")
+            self.call_from_thread(self.notify, f"export failed: {safe_text(exc)}",
+                                  severity="error", markup=False)
             return
-        self.call_from_thread(self.notify, f"{small}\n{large}", title="exported")
+        self.call_from_thread(self.notify, f"{safe_text(small)}\n{safe_text(large)}",
+                              title="exported", markup=False)
 
     def action_turntable(self) -> None:
         frame = self.view.frame
@@ -446,7 +450,8 @@ class TermphongApp(App[int]):
         step = 1.0 / TURNTABLE_FPS if state.clock.playing else 0.0
         path = _free(self.export_dir / datetime.now().strftime("termphong-%Y%m%d-%H%M%S.gif"))
         # notify is thread-safe, and unlike call_from_thread never waits on a closing app
-        self.notify(f"{n} frames at {size[0]}x{size[1]}: {path.name}", title="turntable")
+        self.notify(f"{n} frames at {size[0]}x{size[1]}: {safe_text(path.name)}",
+                    title="turntable", markup=False)
 
         def frames():
             for i in range(n):
@@ -464,9 +469,9 @@ class TermphongApp(App[int]):
         except WorkerCancelled:
             return
         except Exception as exc:  # a full disk or a bad folder must not end the session
-            self.notify(f"turntable failed: {exc}", severity="error")
+            self.notify(f"turntable failed: {safe_text(exc)}", severity="error", markup=False)
             return
-        self.notify(str(path), title="exported")
+        self.notify(safe_text(path), title="exported", markup=False)
 
     def action_save(self) -> None:
         target = save_target(self.scene, self.export_dir)
@@ -474,12 +479,13 @@ class TermphongApp(App[int]):
         try:
             save_scene(scene, target)
         except SceneError as exc:
-            self.notify(str(exc), title="not saved", severity="error", timeout=8)
+            self.notify(safe_text(exc), title="not saved", severity="error", timeout=8,
+                        markup=False)
             return
         self.scene.path = target.resolve()
         self.scene.shader = self.shaders[0]
         self.dirty = False
-        self.notify(str(target), title="saved")
+        self.notify(safe_text(target), title="saved", markup=False)
 
     # quitting ------------------------------------------------------------------------------
 
@@ -509,7 +515,8 @@ class TermphongApp(App[int]):
                 self.get_key_display(Binding(k, "")) for k in b.key.split(","))
             if b.action.startswith("shader("):
                 if b.key == "1":
-                    names = ", ".join(f"{i + 1} {m.name}" for i, m in enumerate(self.models[:9]))
+                    names = safe_text(", ".join(f"{i + 1} {m.name}"
+                                                for i, m in enumerate(self.models[:9])))
                     rows.append(("1 .. 9", f"Pick a shader ({names})"))
             else:
                 rows.append((keys, b.description))
@@ -528,7 +535,7 @@ class TermphongApp(App[int]):
         the rate is in whole KB/s), so an idle status line stops changing.
         """
         frame = self.view.frame
-        names = " | ".join(self.shaders if self.compare else self.shaders[:1])
+        names = safe_text(" | ".join(self.shaders if self.compare else self.shaders[:1]))
         if self.view.paused:
             fps = "PAUSED"
         elif frame is not None and not frame.state.moving:

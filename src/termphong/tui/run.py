@@ -20,12 +20,14 @@ from termphong.terminal.link import (
     default_fps,
     default_quality,
 )
+from termphong.text import safe_text
 
 NOT_A_TERMINAL = ("termphong: {reason}. The viewer needs a full-screen terminal; to write an "
                   "image instead use: termphong render {scene} -o frame.png")
 
 
 def _error(message: str) -> int:
+    message = safe_text(message)  # it may quote a file or a plugin
     print(f"termphong: {message}" if not message.startswith("termphong") else message,
           file=sys.stderr)
     return 2
@@ -92,8 +94,9 @@ def run_viewer(args: Any) -> int:
 
     try:  # resolved here, once: the app and everything below it take the ShadingModel
         shader = get_shader(opt.get("shader") or scene.shader)
-    except ShaderError as exc:
-        return _error(str(exc))
+    except ShaderError as exc:  # a name from the scene: say which file
+        where = "" if opt.get("shader") or scene.path is None else f"{scene.path}: shader: "
+        return _error(f"{where}{exc}")
 
     # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,
     # its and our frame cap, beat against each other and drop frames: let the cap be ours.

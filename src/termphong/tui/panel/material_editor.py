@@ -28,6 +28,7 @@ from textual.widgets import ContentSwitcher, RadioButton, RadioSet, Select, Stat
 
 from termphong.materials import PRESETS, Material
 from termphong.scene import MaterialSpec, Scene, SceneObject
+from termphong.text import safe_text
 from termphong.tui.color_editor import ColorEditor, to_hex
 from termphong.tui.panel.editor import NO_ITEM, Choice, Editor, merge_colour
 from termphong.tui.panel.scalars import OBJECT_SCALARS
@@ -88,7 +89,7 @@ class MaterialEditor(Editor):
 
     def describe(self, what: str) -> str:
         obj = self.subject
-        return f"{obj.name}: {what}" if obj is not None else what
+        return f"{safe_text(obj.name)}: {what}" if obj is not None else what
 
     def sync_from_scene(self, scene: Scene) -> None:
         """Show `scene`; the picked object stays picked where it still exists."""
@@ -122,7 +123,7 @@ class MaterialEditor(Editor):
         yield Static("The scene has no objects.", classes="note", id="no-objects")
 
     def _options(self) -> list[tuple[str, int]]:
-        options = [(f"{obj.name} ({PurePath(obj.mesh).name})", i)
+        options = [(safe_text(f"{obj.name} ({PurePath(obj.mesh).name})"), i)
                    for i, obj in enumerate(self.scene.objects)]
         return options or [("no objects", NO_ITEM)]
 

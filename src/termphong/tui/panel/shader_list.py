@@ -13,15 +13,16 @@ from textual.widgets import OptionList
 from textual.widgets.option_list import Option
 
 from termphong.shading import ShadingModel
+from termphong.text import safe_text
 from termphong.tui.panel.editor import ShaderPicked
 
 
 def shader_prompt(model: ShadingModel, current: bool) -> Group:
     """Title, name and stage on one line, the description below; ● marks the one in use."""
     head = Text.assemble(("● " if current else "○ ", "bold green" if current else ""),
-                         (model.title, "bold"),
-                         (f"  {model.name} · {model.stage.value}", "dim"))
-    return Group(head, Padding(Text(model.description, style="dim"), (0, 0, 0, 2)))
+                         (safe_text(model.title), "bold"),
+                         (safe_text(f"  {model.name} · {model.stage.value}"), "dim"))
+    return Group(head, Padding(Text(safe_text(model.description), style="dim"), (0, 0, 0, 2)))
 
 
 class ShaderList(OptionList):
