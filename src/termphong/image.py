@@ -83,11 +83,13 @@ def atomic_write(path: str | Path, write) -> Path:
             os.fsync(f.fileno())
         os.chmod(tmp, target.stat().st_mode & 0o777 if target.exists() else 0o644)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None:  # a write's ENOSPC names none
+            exc.filename = str(path)
         raise
     return Path(path)
 

@@ -147,6 +147,8 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
         if suffix == ".obj":
             positions, faces, file_normals = _load_obj(path, data)
         else:
+            if suffix in _TEXT_HEADED:
+                data = _utf8_text(data, _TEXT_HEADED[suffix])
             tm = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
                               resolver=trimesh.resolvers.FilePathResolver(path), process=False)
             positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
@@ -175,6 +177,19 @@ def _read_bytes(path: Path, most: int) -> bytes:
         raise MeshError(path, f"the file is over the limit of {most} bytes "
                               + override_hint("MAX_MESH_BYTES"))
     return data
+
+
+# Formats whose text (all of an OFF; a PLY's header, up to end_header) trimesh decodes as UTF-8,
+# failing or guessing on anything else: given as UTF-8 always (see _decode).
+_TEXT_HEADED = {".off": None, ".ply": b"end_header"}
+
+
+def _utf8_text(data: bytes, end: bytes | None) -> bytes:
+    """`data` with its text part (up to `end`, or all of it) re-encoded from _decode's guess."""
+    cut = len(data) if end is None else data.find(end)
+    if cut < 0:
+        return data
+    return _decode(data[:cut]).encode("utf-8") + data[cut:]
 
 
 def _decode(data: bytes) -> str:
