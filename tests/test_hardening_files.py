@@ -144,8 +144,11 @@ def test_a_device_is_never_read():
 def test_a_fifo_scene_is_not_opened(tmp_path):
     fifo = tmp_path / "scene.toml"
     os.mkfifo(fifo)
-    with pytest.raises(SceneError, match="FIFO"):
-        load_scene(fifo)
+    try:  # opening a FIFO for reading would wait for a writer: a subprocess, bounded
+        proc = run("render", str(fifo), "-o", str(tmp_path / "x.png"), timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail("termphong opened the FIFO and waited for a writer")
+    one_line_error(proc, "scene.toml", "FIFO")
 
 
 def test_scene_size_limit_and_its_override(tmp_path, monkeypatch):
