@@ -44,6 +44,19 @@ def one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> str:
     return err
 
 
+@pytest.fixture
+def device(tmp_path) -> Path:
+    """A private character device like /dev/full (1, 7): a regression replaces this node, never
+    the machine's own /dev/full (which an old termphong did turn into a PNG)."""
+    node = tmp_path / "dev" / "full"
+    node.parent.mkdir()
+    try:
+        os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    except OSError as exc:
+        pytest.skip(f"cannot make a device node here: {exc}")
+    return node
+
+
 def scene_error(tmp_path: Path, text: str, name: str = "s.toml") -> str:
     path = tmp_path / name
     path.write_text(textwrap.dedent(text), encoding="utf-8")
@@ -95,12 +108,12 @@ def test_panel_shader_prompt_escapes_plugin_text():
 # --- 1: outputs ----------------------------------------------------------------------------
 
 
-def test_output_link_to_a_device_is_refused(tmp_path):
+def test_output_link_to_a_device_is_refused(tmp_path, device):
     link = tmp_path / "full.png"
-    link.symlink_to("/dev/full")
+    link.symlink_to(device)
     one_line_error(run("render", SEED, "-o", str(link), "--size", "8x6"),
                    "character device", "not a regular file")
-    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    assert stat.S_ISCHR(os.stat(device).st_mode)
     assert link.is_symlink()
 
 
@@ -111,14 +124,15 @@ def test_output_fifo_is_refused_without_blocking(tmp_path):
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
 
 
-def test_atomic_write_refuses_every_non_regular_file(tmp_path):
+def test_atomic_write_refuses_every_non_regular_file(tmp_path, device):
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
-    for path in (fifo, tmp_path, Path("/dev/null")):
+    for path in (fifo, tmp_path, device):
         with pytest.raises(NotRegularFile):
             atomic_write(path, lambda f: f.write(b"x"))
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo"]  # no temporary left
+    assert stat.S_ISCHR(os.stat(device).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dev", "fifo"]  # no temporary left
+    assert os.listdir(device.parent) == ["full"]
 
 
 def test_output_link_to_a_regular_file_is_written_through(tmp_path, warm_shaders):
@@ -136,9 +150,18 @@ def test_output_link_to_a_regular_file_is_written_through(tmp_path, warm_shaders
 # --- 3: limits -----------------------------------------------------------------------------
 
 
-def test_a_device_is_never_read():
-    one_line_error(run("render", "/dev/zero", "-o", "/tmp/never.png", timeout=60),
-                   "/dev/zero", "regular files")
+def test_a_device_is_never_read(tmp_path):
+    # /dev/zero itself is safe to name (reading it changes nothing), but a regression would
+    # read it until memory runs out: cap the child's address space.
+    def cap() -> None:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    proc = subprocess.run([sys.executable, "-m", "termphong", "render", "/dev/zero", "-o",
+                           str(tmp_path / "x.png")], capture_output=True, timeout=60,
+                          preexec_fn=cap)
+    one_line_error(proc, "/dev/zero", "regular files")
 
 
 def test_a_fifo_scene_is_not_opened(tmp_path):
