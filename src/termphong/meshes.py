@@ -13,6 +13,7 @@ import hashlib
 import io
 import json
 import math
+import stat
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -21,18 +22,22 @@ import numpy as np
 
 from termphong.cache import data_dir
 from termphong.image import atomic_write
+from termphong.limits import limit, override_hint
+from termphong.text import safe_text
 
 PROCEDURAL = ("cube", "pyramid", "sphere")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
 DISK_FORMAT = 2  # bump when build() changes what it makes of a file
+MAX_MESH_COORD = 1e12  # |x|, |y|, |z| of a mesh file's vertices
 
 
 class MeshError(ValueError):
     """A mesh file that cannot be used. str() is "path: reason", one line for the user."""
 
     def __init__(self, path: object, reason: str) -> None:
-        super().__init__(f"{path}: {reason}")
+        reason = safe_text(reason)  # a path or a parser's message quotes the file: escape it
+        super().__init__(f"{safe_text(path)}: {reason}")
         self.path = path
         self.reason = reason
 
@@ -148,17 +153,24 @@ def sphere(rings: int, sectors: int) -> Mesh:
 def load_file(path: str | Path, smooth: bool = True) -> Mesh:
     """Load OBJ/STL/PLY/GLB/glTF/OFF; the file's own normals where it has them, else smooth ones.
 
-    Cached by path, `smooth` and the file's modification time and size, so the scene loader's
-    check and the renderer's first frame read a file once, and an edited file is read again.
+    The type comes from the name as given, so a link `bunny.obj` to an extensionless blob
+    works. Only a regular file is read (never a device or FIFO), and at most MAX_MESH_BYTES of
+    it. Cached by path, `smooth` and the file's modification time and size, so the scene
+    loader's check and the renderer's first frame read a file once, and an edited file is read
+    again.
     """
     path = Path(path)
     try:
-        stat = path.stat()
+        info = path.stat()
     except OSError:
         raise MeshError(path, "no such mesh file") from None
-    if not path.is_file():
-        raise MeshError(path, "not a mesh file (it is a directory or a device)")
-    return _load_cached(path, smooth, stat.st_mtime_ns, stat.st_size)
+    if not stat.S_ISREG(info.st_mode):
+        raise MeshError(path, "not a mesh file: it is a directory, device, FIFO or socket")
+    most = limit("MAX_MESH_BYTES")
+    if info.st_size > most:
+        raise MeshError(path, f"the file is {info.st_size} bytes, over the limit of {most} "
+                              + override_hint("MAX_MESH_BYTES"))
+    return _load_cached(path, smooth, info.st_mtime_ns, info.st_size, most, limit("MAX_FACES"))
 
 
 def warn(mesh: Mesh, shown: object) -> None:
@@ -196,7 +208,8 @@ def _disk_copy(path: Path, smooth: bool, size: int) -> Path | None:
 
 
 @lru_cache(maxsize=16)
-def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
+def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: int,
+                 max_faces: int) -> Mesh:
     """load_file's work; `mtime_ns` and `size` only key the cache. A big file's checked mesh
     is also kept on disk by content: reading it back skips parsing and the normals."""
     copy = _disk_copy(path, smooth, size)
@@ -210,7 +223,7 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
                              extra["warnings"])
         except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: read the file
             pass
-    mesh = _parse(path, smooth)
+    mesh = _parse(path, smooth, max_bytes, max_faces)
     if copy is not None:
         buffer = io.BytesIO()
         extra = {"materials": [dataclasses.asdict(m) if m else None for m in mesh.materials],
@@ -226,17 +239,23 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int) -> Mesh:
     return mesh
 
 
-def _parse(path: Path, smooth: bool) -> Mesh:
+def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
+    data = _read_bytes(path, max_bytes)
+    suffix = path.suffix.lower()
     file_normals, face_material, materials, warnings = None, None, [], []
     try:
-        if path.suffix.lower() == ".obj":
-            positions, faces, file_normals, face_material, materials, warnings = _load_obj(path)
-        elif path.suffix.lower() in (".glb", ".gltf"):
-            positions, faces, file_normals, face_material, materials = _load_gltf(path)
+        if suffix == ".obj":
+            positions, faces, file_normals, face_material, materials, warnings = _load_obj(
+                path, data)
+        elif suffix in (".glb", ".gltf"):
+            positions, faces, file_normals, face_material, materials = _load_gltf(path, data)
         else:
-            tm = trimesh.load(path, force="mesh", process=False)
+            if suffix in _TEXT_HEADED:
+                data = _utf8_text(data, _TEXT_HEADED[suffix])
+            tm = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                              resolver=trimesh.resolvers.FilePathResolver(path), process=False)
             positions, faces = np.asarray(tm.vertices), np.asarray(tm.faces)
             if "vertex_normals" in tm._cache.cache:  # the file carried normals
                 file_normals = np.asarray(tm.vertex_normals)
@@ -248,8 +267,47 @@ def _parse(path: Path, smooth: bool) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
+    count = len(faces)
+    if count > max_faces:
+        raise MeshError(path, f"{count} faces, over the limit of {max_faces} "
+                              + override_hint("MAX_FACES"))
     return build(path, positions, faces, file_normals, smooth, face_material, materials,
                  warnings)
+
+
+def _read_bytes(path: Path, most: int) -> bytes:
+    """The file's bytes, refusing one that grew past `most` since it was measured."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read(most + 1)
+    except OSError as exc:
+        raise MeshError(path, f"cannot read: {exc.strerror or exc}") from None
+    if len(data) > most:
+        raise MeshError(path, f"the file is over the limit of {most} bytes "
+                              + override_hint("MAX_MESH_BYTES"))
+    return data
+
+
+# Formats whose text (all of an OFF; a PLY's header, up to end_header) trimesh decodes as UTF-8,
+# failing or guessing on anything else: given as UTF-8 always (see _decode).
+_TEXT_HEADED = {".off": None, ".ply": b"end_header"}
+
+
+def _utf8_text(data: bytes, end: bytes | None) -> bytes:
+    """`data` with its text part (up to `end`, or all of it) re-encoded from _decode's guess."""
+    cut = len(data) if end is None else data.find(end)
+    if cut < 0:
+        return data
+    return _decode(data[:cut]).encode("utf-8") + data[cut:]
+
+
+def _decode(data: bytes) -> str:
+    """UTF-8, else Latin-1: OBJ's syntax is ASCII, so only comments and names can differ, and
+    Latin-1 maps every byte (trimesh would ask charset_normalizer to guess instead)."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
 
 
 def _rgb(values, default) -> tuple[float, float, float]:
@@ -317,12 +375,13 @@ def _pbr_material(tm) -> FileMaterial | None:
                         float(base[3]) if len(base) > 3 else 1.0)
 
 
-def _load_gltf(path: Path):
+def _load_gltf(path: Path, data: bytes):
     """glTF/GLB: every mesh of the file's scene, placed by its node transform, each with its
     own metallic-roughness material (trimesh's force="mesh" would merge them into one)."""
     import trimesh
 
-    loaded = trimesh.load(path, process=False)
+    loaded = trimesh.load(io.BytesIO(data), file_type=path.suffix.lower()[1:], process=False,
+                          resolver=trimesh.resolvers.FilePathResolver(path))
     parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
     parts = [g for g in parts if isinstance(g, trimesh.Trimesh) and len(g.faces)]
     if not parts:
@@ -348,7 +407,7 @@ def _load_gltf(path: Path):
             np.concatenate(face_material) if materials else None, materials)
 
 
-def _load_obj(path: Path):
+def _load_obj(path: Path, data: bytes):
     """OBJ via trimesh's parser, keeping the file's vertex normals (trimesh.load drops them)
     and its MTL materials, one index per face; a missing MTL file is a warning."""
     import trimesh
@@ -356,16 +415,15 @@ def _load_obj(path: Path):
 
     warnings: list[str] = []
     textures: dict[str, str] = {}  # material -> map_Kd (trimesh's parser drops the name)
-    with open(path, "rb") as f:
-        data = f.read()
-    for line in data.decode("utf-8", "replace").splitlines():
+    text = _decode(data)
+    for line in text.splitlines():
         if line.startswith("mtllib"):
             for name in line.split()[1:]:
                 if not (path.parent / name).is_file():
                     warnings.append(f"material library {name} not found: drawn without it")
                 else:
                     textures.update(_mtl_textures(path.parent / name))
-    kwargs = load_obj(io.BytesIO(data), resolver=trimesh.resolvers.FilePathResolver(path))
+    kwargs = load_obj(io.StringIO(text), resolver=trimesh.resolvers.FilePathResolver(path))
     geometries = kwargs.get("geometry", {kwargs.get("metadata", {}).get("name", "obj"): kwargs})
     positions, faces, normals, face_material = [], [], [], []
     materials: dict[str, FileMaterial] = {}
@@ -413,6 +471,10 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
     if bad:
         raise MeshError(source, f"{bad} {'vertex has' if bad == 1 else 'vertices have'} NaN "
                                 "or infinite coordinates")
+    big = float(np.abs(positions).max(initial=0.0))
+    if big > MAX_MESH_COORD:  # beyond it areas and normals overflow (numpy would warn)
+        raise MeshError(source, f"coordinates up to {big:.3g}: at most {MAX_MESH_COORD:.0e} "
+                                "in magnitude".replace("e+", "e"))
     if faces.size == 0:
         raise MeshError(source, "the mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(positions):

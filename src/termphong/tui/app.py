@@ -40,6 +40,7 @@ from termphong.shading import ShadingModel, expect_model
 from termphong.signals import TERMINATING
 from termphong.terminal.colors import ColorMode
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
+from termphong.text import safe_text
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
@@ -317,7 +318,8 @@ class TermphongApp(App[int]):
         self.set_interval(STATUS_PERIOD, self._update_status)
         self._update_status()
         for error in discover()[1]:
-            self.notify(str(error), title="shading plugin", severity="warning", timeout=8)
+            self.notify(safe_text(error), title="shading plugin", severity="warning", timeout=8,
+                        markup=False)
         if self.exit_after is not None:  # counted from the first frame (see _frame_shown)
             self._exit_timer = self.set_timer(self.exit_after + FIRST_FRAME_GRACE, self._stop)
         self._warm_kernels()
@@ -353,7 +355,8 @@ class TermphongApp(App[int]):
             if worker.is_cancelled:
                 return
             for exc in failed:  # notify is thread-safe and never waits on a closing app
-                self.notify(str(exc), title="shading plugin", severity="warning", timeout=8)
+                self.notify(safe_text(exc), title="shading plugin", severity="warning",
+                            timeout=8, markup=False)
 
     def _pixel_aspect(self) -> float:
         if self.is_headless or self._tty_fd is None:
@@ -393,8 +396,8 @@ class TermphongApp(App[int]):
         """Hand the view a copy of the scene as it is now."""
         shown = self.drawing if self.compare else self.drawing[:1]
         self.view.show(self.scene, tuple(shown))
-        self.query_one("#left-label", Label).update(f"◀ {self.drawing[0].title}")
-        self.query_one("#right-label", Label).update(f"{self.drawing[1].title} ▶")
+        self.query_one("#left-label", Label).update(f"◀ {safe_text(self.drawing[0].title)}")
+        self.query_one("#right-label", Label).update(f"{safe_text(self.drawing[1].title)} ▶")
         self._update_status()
 
     def set_shader(self, model: ShadingModel, index: int = 0) -> None:
@@ -443,11 +446,12 @@ class TermphongApp(App[int]):
         if fallback.name in self._failing:  # never back to one that failed since: no ping-pong
             fallback = next((m for m in self.models if m.name not in self._failing), fallback)
         if fallback.name in self._failing:
-            self.notify(f"{message.shader}: {message.error}. No shader draws this scene.",
-                        title="shader failed", severity="error", timeout=8)
+            self.notify(safe_text(f"{message.shader}: {message.error}. No shader draws this "
+                                  "scene."), title="shader failed", severity="error", timeout=8,
+                        markup=False)
             return
-        self.notify(f"{message.shader}: {message.error}. Back to {fallback.name}.",
-                    title="shader failed", severity="error", timeout=8)
+        self.notify(safe_text(f"{message.shader}: {message.error}. Back to {fallback.name}."),
+                    title="shader failed", severity="error", timeout=8, markup=False)
         self.drawing[message.index] = fallback
         self._redraw()
         self.panel.show_shader(self.shaders[0])
@@ -560,9 +564,10 @@ class TermphongApp(App[int]):
             except Exception as exc:  # a full disk or a bad folder must not end the session
                 for path in written:
                     path.unlink(missing_ok=True)
-                self.notify(f"export failed, nothing written: {exc}", severity="error")
+                self.notify(f"export failed, nothing written: {safe_text(exc)}",
+                            severity="error", markup=False)
                 return
-        self.notify(f"{small}\n{large}", title="exported")
+        self.notify(f"{safe_text(small)}\n{safe_text(large)}", title="exported", markup=False)
 
     def action_turntable(self) -> None:
         frame = self.view.frame
@@ -589,7 +594,8 @@ class TermphongApp(App[int]):
         state, n, worker = frame.state, self.turntable_frames, get_current_worker()
         step = 1.0 / TURNTABLE_FPS if state.clock.playing else 0.0
         # notify is thread-safe, and unlike call_from_thread never waits on a closing app
-        self.notify(f"{n} frames at {size[0]}x{size[1]}: {path.name}", title="turntable")
+        self.notify(f"{n} frames at {size[0]}x{size[1]}: {safe_text(path.name)}",
+                    title="turntable", markup=False)
 
         def frames():
             for i in range(n):
@@ -607,9 +613,9 @@ class TermphongApp(App[int]):
         except WorkerCancelled:
             return
         except Exception as exc:  # a full disk or a bad folder must not end the session
-            self.notify(f"turntable failed: {exc}", severity="error")
+            self.notify(f"turntable failed: {safe_text(exc)}", severity="error", markup=False)
             return
-        self.notify(str(path), title="exported")
+        self.notify(safe_text(path), title="exported", markup=False)
 
     def action_save(self) -> None:
         target = save_target(self.scene, self.export_dir)
@@ -617,12 +623,13 @@ class TermphongApp(App[int]):
         try:
             save_scene(scene, target)
         except SceneError as exc:
-            self.notify(str(exc), title="not saved", severity="error", timeout=8)
+            self.notify(safe_text(exc), title="not saved", severity="error", timeout=8,
+                        markup=False)
             return
         self.scene.path = target.resolve()
         self.scene.shader = self.shaders[0]
         self.dirty = False
-        self.notify(str(target), title="saved")
+        self.notify(safe_text(target), title="saved", markup=False)
 
     # quitting ------------------------------------------------------------------------------
 
@@ -652,7 +659,8 @@ class TermphongApp(App[int]):
                 self.get_key_display(Binding(k, "")) for k in b.key.split(","))
             if b.action.startswith("shader("):
                 if b.key == "1":
-                    names = ", ".join(f"{i + 1} {m.name}" for i, m in enumerate(self.models[:9]))
+                    names = safe_text(", ".join(f"{i + 1} {m.name}"
+                                                for i, m in enumerate(self.models[:9])))
                     rows.append(("1 .. 9", f"Pick a shader ({names})"))
             else:
                 rows.append((keys, b.description))
@@ -762,7 +770,7 @@ class TermphongApp(App[int]):
         the rate is in whole KB/s), so an idle status line stops changing.
         """
         frame = self.view.frame
-        names = " | ".join(self.shaders if self.compare else self.shaders[:1])
+        names = safe_text(" | ".join(self.shaders if self.compare else self.shaders[:1]))
         if self.view.paused:
             fps = "PAUSED"
         elif frame is not None and not frame.state.moving:
