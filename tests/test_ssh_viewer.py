@@ -338,7 +338,10 @@ def test_truecolor_frame_matches_render_and_keys_work(ssh_server, seed):
         s.send("1")
         flat = wait_view(s, differs_from=shown, what="the flat frame")
         flat = wait_stable(s)
-        assert match(flat, expected_pixels(seed, COLS, rows, "flat", t)) > 0.995
+        # the paused instant is only known to the fit's precision, and flat's facets move
+        # more per microsecond than Blinn's highlight: fit it on the flat frame again
+        t_flat, flat_score = fit_time(flat, seed, "flat", t_max)
+        assert flat_score > 0.995, f"flat at {t_flat:.4f} s matches {flat_score:.1%}"
         assert "flat" in status_line(s)
         s.send("4")
         back = wait_view(s, differs_from=flat, what="the blinn frame again")

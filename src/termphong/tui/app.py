@@ -790,7 +790,10 @@ class TermphongApp(App[int]):
     def _triangles_text(self, frame: Frame) -> str:
         """Triangles drawn, out of those in the mesh files, and a detail chain's progress."""
         text = f"{frame.triangles:,} triangles"
-        in_files = pipeline.file_triangles(frame.state.scene)
+        try:
+            in_files = pipeline.file_triangles(frame.state.scene)
+        except MeshError:  # the file broke since that frame: its notice says so
+            in_files = 0
         if in_files:
             text = f"{frame.triangles:,}/{in_files:,} triangles"
         building = lod.progress()
