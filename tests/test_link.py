@@ -8,6 +8,8 @@ import pytest
 
 from termphong.terminal.link import (
     BLOCKED,
+    PIXEL_SSH_BUDGET,
+    STALL,
     LinkMeter,
     MeteredFile,
     StatusGate,
@@ -16,6 +18,7 @@ from termphong.terminal.link import (
     default_quality,
     format_rate,
     is_ssh,
+    parse_bandwidth,
     should_send,
 )
 
@@ -245,3 +248,39 @@ def test_metered_file_records_each_flushed_batch():
     out.flush()  # nothing written: nothing recorded
     assert meter.total == 9
     assert out.fileno() == 99 and out.isatty()
+
+
+def test_a_stalled_link_is_not_a_slow_one():
+    """A write that waited 8 s (the reader stopped) teaches no throughput, and once it is
+    through the next frame is at most STALL away: after the stall the view moves at once."""
+    clock = FakeClock()
+    meter = LinkMeter(30, clock=clock)
+    start = clock()
+    meter.queued(40_000)
+    meter.record(40_000, start, clock.advance(8.0))
+    assert meter.throughput is None
+    assert not meter.ready()
+    clock.advance(STALL + 0.001)
+    assert meter.ready()
+
+
+def test_pixels_over_ssh_get_4_mb_and_bandwidth_wins_everywhere():
+    assert default_budget(SSH_ENV, "truecolor", "kitty") == PIXEL_SSH_BUDGET == 4e6
+    assert default_budget(SSH_ENV, "256", "sixel") == 4e6
+    assert default_budget({}, "truecolor", "kitty") is None
+    assert default_budget({}, "truecolor", "halfblocks", 500_000) == 500_000
+    assert default_budget(SSH_ENV, "256", "kitty", 2e6) == 2e6
+
+
+@pytest.mark.parametrize("text, value", [
+    ("4M", 4e6), ("500K", 5e5), ("500k", 5e5), ("250000", 25e4), ("1.5MB/s", 1.5e6),
+    ("2MB", 2e6), ("1G", 1e9),
+])
+def test_parse_bandwidth(text, value):
+    assert parse_bandwidth(text) == value
+
+
+@pytest.mark.parametrize("text", ["", "fast", "4X", "-1M", "0", "999", "nan", "inf", "1e400"])
+def test_parse_bandwidth_refuses(text):
+    with pytest.raises(ValueError, match="^--bandwidth: "):
+        parse_bandwidth(text)

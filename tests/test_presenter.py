@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +106,7 @@ class PixelTerm(TermSession):
     def _ingest(self, data: bytes) -> None:
         with self._lock:
             self._raw += data
+            self._chunks.append((time.monotonic(), len(data)))  # for byte_rate, wait_quiet
             if self.answer and b"a=q" in data and b"\x1b[c" in data:
                 data = data.replace(b"\x1b[c", b"")  # answered here, not by pyte
                 kitty = b"\x1b_Gi=31;OK\x1b\\" if self.answer == "kitty" else b""

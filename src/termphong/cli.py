@@ -44,6 +44,15 @@ def _positive(kind):
     return parse
 
 
+def _bandwidth(text: str) -> float:
+    from termphong.terminal.link import parse_bandwidth
+
+    try:
+        return parse_bandwidth(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--bandwidth: ")) from None
+
+
 def _finite(text: str) -> float:
     try:
         value = float(text)
@@ -73,6 +82,10 @@ def _viewer_parser() -> argparse.ArgumentParser:
                    help="how the view is drawn: real pixels through the kitty graphics "
                    "protocol or sixel, or two half-block pixels per cell (default: ask the "
                    "terminal; half-blocks inside tmux or screen)")
+    p.add_argument("--bandwidth", type=_bandwidth, metavar="BYTES/S",
+                   help="the link's byte budget for every presenter, e.g. 4M or 500K: frames "
+                   "are skipped (never queued) to stay under it (default: none locally; over "
+                   "SSH 4M for pixels, 1M for half-blocks, 300K in 256 or 16 colours)")
     p.add_argument("--quality", type=int, choices=range(4, 9), metavar="BITS",
                    help="truecolor bits per channel, 4..8 (default 8): fewer bits send fewer "
                    "bytes, undithered (dithering would cost more bytes than it saves), so "

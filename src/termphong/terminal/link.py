@@ -56,6 +56,10 @@ DEFAULT_QUALITY = 8
 SSH_BUDGET = {m.value: m.ssh_budget for m in ColorMode}
 #: A write that took longer than this (seconds) waited for the link, not for memory.
 BLOCKED = 0.004
+#: A write that blocked longer than this (seconds) met a stalled link (a reader that stopped,
+#: a suspended ssh client), not a slow one: it teaches nothing about the throughput, and once
+#: it ends the buffers have room again, so the hold-off after it is at most this long.
+STALL = 1.0
 
 Clock = Callable[[], float]
 
@@ -93,10 +97,37 @@ def default_quality(env: Mapping[str, str], mode: str, requested: int | None) ->
     return DEFAULT_QUALITY
 
 
-def default_budget(env: Mapping[str, str], mode: str) -> float | None:
-    """Average output cap in bytes/s: None locally; over SSH 1 MB/s in truecolor, 300 KB/s
-    in the indexed modes (the issue's goals; the seed scene needs a quarter of that)."""
-    return ColorMode(mode).ssh_budget if is_ssh(env) else None
+#: The byte budget for real pixels (kitty, sixel) over SSH: the issue's goal, 4 MB/s.
+PIXEL_SSH_BUDGET = 4e6
+_UNITS = {"": 1.0, "K": 1e3, "M": 1e6, "G": 1e9}
+
+
+def parse_bandwidth(text: str) -> float:
+    """``--bandwidth``: bytes/s as ``4M``, ``500K``, ``250000`` or ``1.5MB/s`` (decimal units,
+    as the status bar's KB/s and MB/s); ValueError with a one-line message otherwise."""
+    raw = text.strip().upper().removesuffix("/S").removesuffix("B")
+    unit = raw[-1:] if raw[-1:] in _UNITS else ""
+    try:
+        value = float(raw[:len(raw) - len(unit)]) * _UNITS[unit]
+    except ValueError:
+        raise ValueError(
+            f"--bandwidth: expected bytes/s such as 4M or 500K, not {text!r}") from None
+    if not 1000 <= value < float("inf"):
+        raise ValueError(f"--bandwidth: {text} is below 1K (1000 bytes/s) or not a number")
+    return value
+
+
+def default_budget(env: Mapping[str, str], mode: str, graphics: str = "halfblocks",
+                   requested: float | None = None) -> float | None:
+    """Average output cap in bytes/s: ``requested`` (``--bandwidth``) for every presenter, here
+    or over SSH; else None locally; over SSH 4 MB/s for real pixels (kitty, sixel), and for
+    half-blocks 1 MB/s in truecolor, 300 KB/s in the indexed modes (the issue's goals; the seed
+    scene needs a quarter of that)."""
+    if requested is not None:
+        return float(requested)
+    if not is_ssh(env):
+        return None
+    return ColorMode(mode).ssh_budget if graphics == "halfblocks" else PIXEL_SSH_BUDGET
 
 
 def should_send(changed_rows: Sequence[int], forced: bool = False) -> bool:
@@ -146,8 +177,9 @@ class LinkMeter:
 
     1. bytes queued earlier are still waiting for the writer thread (the link is behind: the
        previous frame has not drained), or
-    2. the last write blocked for longer than a frame interval, and as long again has not
-       passed since it ended (the link stalled; give it the time back), or
+    2. the last write blocked for longer than a frame interval, and as long again (at most
+       :data:`STALL`) has not passed since it ended (the link stalled; give it the time back),
+       or
     3. a budget is set and the bytes written so far, paced at ``budget`` bytes/s (a token
        bucket without burst), are not paid off yet; or, after a blocked write, when they are
        not paid off at the throughput measured while blocked (``throughput``).
@@ -193,7 +225,7 @@ class LinkMeter:
             self._trim(end)
             if self.budget is not None:
                 self._paid_until = max(self._paid_until, start) + nbytes / self.budget
-            if busy > BLOCKED and nbytes:
+            if BLOCKED < busy <= STALL and nbytes:
                 sample = nbytes / busy
                 old = self._throughput
                 self._throughput = sample if old is None else 0.5 * old + 0.5 * sample
@@ -202,7 +234,7 @@ class LinkMeter:
                 self._link_paid_until = (max(self._link_paid_until, start)
                                          + nbytes / self._throughput)
             if busy > self.interval:
-                self._stall_end, self._stall = end, busy
+                self._stall_end, self._stall = end, min(busy, STALL)
 
     def _trim(self, now: float) -> None:
         while self._events and self._events[0][0] <= now - self.window:

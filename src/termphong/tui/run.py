@@ -129,7 +129,8 @@ def run_viewer(args: Any) -> int:
     if problem is not None:
         return _error(problem)
 
-    meter = LinkMeter(fps, budget=default_budget(os.environ, mode))
+    meter = LinkMeter(fps, budget=default_budget(os.environ, mode, graphics.name,
+                                                  opt.get("bandwidth")))
     driver = _metered_driver(meter)
     options = ViewerOptions(
         shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
