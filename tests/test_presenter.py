@@ -9,6 +9,7 @@ is `render()` of the same state and a frame is drawn once per change.
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import sys
 import time
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from textual.widgets import RadioButton
 
 import termphong
 from graphics_decode import GraphicsStripper, kitty_events, sixel_images
@@ -29,6 +31,8 @@ from termphong.terminal.presenters import (
     choose_graphics,
 )
 from termphong.terminal.probe import TerminalReport, parse_replies
+from termphong.tui.panel import Choice
+from test_app import make_app, settle
 from test_ssh_viewer import START_TIMEOUT, quit_viewer, require_viewer, stats_line, warm_kernels
 
 CELL = (8, 16)  # pixels of one cell in the pty
@@ -315,3 +319,45 @@ def test_g_switches_to_halfblocks_and_back(still):
                                       if e.image is not None], 20, what="pixels again")[-1]
         assert np.array_equal(event.image, _expected(scene))
         assert quit_viewer(s) == 0
+
+
+# -- the presenter in the panel (headless, Pilot) -------------------------------------------
+
+
+async def _panel_switch() -> None:
+    app = make_app(paused=True, show_panel=True,
+                   graphics=GraphicsChoice(KITTY, "test", cell_pixels=CELL))
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        choice = app.query_one("#presenter", Choice)
+        assert [b.label.plain for b in choice.query(RadioButton)] == ["kitty pixels",
+                                                                      "half-blocks"]
+        assert choice.choice == "pixels" and app.view.frame.state.presenter == KITTY
+        choice.focus()
+        await pilot.press("right", "enter")  # half-blocks: the app switches, as g does
+        await settle(pilot, app)
+        assert app.view.graphics.name == HALFBLOCKS
+        assert app.view.frame.state.presenter == HALFBLOCKS
+        assert "half-blocks" in str(app.query_one("#status").render())
+        await pilot.press("escape")  # leave the panel, then g: back to pixels, panel follows
+        app.action_graphics()
+        await settle(pilot, app)
+        assert app.view.graphics.name == KITTY and choice.choice == "pixels"
+        assert app.view.frame.state.presenter == KITTY and not app.dirty  # no scene edit
+
+
+def test_panel_switches_presenter():
+    asyncio.run(_panel_switch())
+
+
+async def _no_choice_without_pixels() -> None:
+    app = make_app(paused=True, show_panel=True,
+                   graphics=GraphicsChoice(HALFBLOCKS, "no answer to the graphics query"))
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        assert not app.query("#presenter")  # half-blocks only: nothing to choose
+        assert app.query("#gamma")
+
+
+def test_panel_offers_no_presenter_without_pixels():
+    asyncio.run(_no_choice_without_pixels())

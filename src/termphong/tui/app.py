@@ -40,9 +40,10 @@ from termphong.shading import ShadingModel, expect_model
 from termphong.signals import TERMINATING
 from termphong.terminal.colors import ColorMode
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
+from termphong.terminal.presenters import HALFBLOCKS as HALF_BLOCKS
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
-from termphong.tui.panel import Panel, SceneEdited, ShaderPicked
+from termphong.tui.panel import Panel, PresenterPicked, SceneEdited, ShaderPicked
 from termphong.tui.recovery import RecoverScreen, Recovery
 from termphong.tui.view import (
     LINK_POLL,
@@ -292,7 +293,9 @@ class TermphongApp(App[int]):
                                            not options.paused),
                                aspect=self._pixel_aspect, link_ready=self.meter.ready,
                                graphics=options.graphics, cell_pixels=self._cell_pixels)
-        self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel")
+        self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel",
+                           pixels=None if options.graphics.name == HALF_BLOCKS
+                           else options.graphics.label)
 
     # layout --------------------------------------------------------------------------------
 
@@ -507,6 +510,7 @@ class TermphongApp(App[int]):
             return
         pixels = self.view.graphics.name != HALFBLOCKS
         self.view.set_graphics(GraphicsChoice(HALFBLOCKS, "g") if pixels else start)
+        self.panel.show_presenter(not pixels)
         self._update_status()
 
     def action_focus_view(self) -> None:
@@ -529,6 +533,11 @@ class TermphongApp(App[int]):
     @on(ShaderPicked)
     def _panel_picked(self, message: ShaderPicked) -> None:
         self.set_shader(self._model(message.name))
+
+    @on(PresenterPicked)
+    def _panel_presenter(self, message: PresenterPicked) -> None:
+        if message.pixels != (self.view.graphics.name != HALF_BLOCKS):
+            self.action_graphics()  # what g does
 
     def scene_edited(self) -> None:
         """Call after editing `self.scene` in place (what the panel's SceneEdited says)."""

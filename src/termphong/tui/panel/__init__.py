@@ -3,8 +3,9 @@
 The panel's editors change the `Scene` it was given IN PLACE (data flows one way: panel ->
 scene -> next frame) and post `SceneEdited` after every edit, so the app can render again.
 Picking a shader posts `ShaderPicked`; the app owns the current shader and reports changes
-made elsewhere back with `show_shader`. Outside the panel only these two messages appear:
-the child widgets' own messages stop in the editor that holds them.
+made elsewhere back with `show_shader`. Where the terminal draws pixels, picking the presenter
+posts `PresenterPicked` (`show_presenter` reports a switch made with g). Outside the panel only
+these messages appear: the child widgets' own messages stop in the editor that holds them.
 """
 
 from __future__ import annotations
@@ -18,7 +19,13 @@ from textual.widgets import Collapsible
 
 from termphong.scene import Light, Scene, SceneObject
 from termphong.shading import ShadingModel
-from termphong.tui.panel.editor import Choice, SceneEdited, ShaderPicked, merge_colour
+from termphong.tui.panel.editor import (
+    Choice,
+    PresenterPicked,
+    SceneEdited,
+    ShaderPicked,
+    merge_colour,
+)
 from termphong.tui.panel.light_editor import LightEditor
 from termphong.tui.panel.material_editor import MaterialEditor, nearest_preset
 from termphong.tui.panel.scalars import SCALARS, position_limit
@@ -31,6 +38,7 @@ __all__ = [
     "LightEditor",
     "MaterialEditor",
     "Panel",
+    "PresenterPicked",
     "SceneEdited",
     "ShaderList",
     "ShaderPicked",
@@ -79,6 +87,7 @@ class Panel(VerticalScroll, can_focus=False):
 
     SceneEdited = SceneEdited
     ShaderPicked = ShaderPicked
+    PresenterPicked = PresenterPicked
 
     def __init__(
         self,
@@ -86,6 +95,7 @@ class Panel(VerticalScroll, can_focus=False):
         models: Sequence[ShadingModel],
         *,
         shader: str,
+        pixels: str | None = None,
         id: str | None = "panel",
         classes: str | None = None,
     ) -> None:
@@ -95,6 +105,8 @@ class Panel(VerticalScroll, can_focus=False):
             scene: The scene to edit in place.
             models: The shading models to offer, in `termphong shaders` order.
             shader: The name of the shader in use.
+            pixels: The terminal's pixel presenter ("kitty", "sixel"), in use at first;
+                None: half-blocks only, and no presenter choice.
             id: The ID of the widget in the DOM.
             classes: The CSS classes of the widget.
         """
@@ -103,7 +115,7 @@ class Panel(VerticalScroll, can_focus=False):
         self.shader_list = ShaderList(models, shader)
         self.material_editor = MaterialEditor(scene)
         self.light_editor = LightEditor(scene)
-        self.view_settings = ViewSettings(scene)
+        self.view_settings = ViewSettings(scene, pixels=pixels)
 
     @property
     def shader(self) -> str:
@@ -133,6 +145,10 @@ class Panel(VerticalScroll, can_focus=False):
     def show_shader(self, name: str) -> None:
         """Mark `name` as the shader in use (picked elsewhere) without posting ShaderPicked."""
         self.shader_list.current = name
+
+    def show_presenter(self, pixels: bool) -> None:
+        """Mark pixels or half-blocks as in use (g) without posting PresenterPicked."""
+        self.view_settings.show_presenter(pixels)
 
     def compose(self) -> ComposeResult:
         with Collapsible(title="Shader", collapsed=False, id="shader-section"):

@@ -44,6 +44,15 @@ class ShaderPicked(Message, namespace="panel"):
         """The picked shader's `ShadingModel.name`."""
 
 
+class PresenterPicked(Message, namespace="panel"):
+    """Posted when the user picks how the view is drawn: real pixels or half-blocks."""
+
+    def __init__(self, pixels: bool) -> None:
+        super().__init__()
+        self.pixels: bool = pixels
+        """True: the terminal's pixel presenter (kitty, sixel); False: half-blocks."""
+
+
 def merge_colour(edited: RGB, model: RGB) -> RGB:
     """The edited colour, keeping the model's exact value in channels the edit left alone.
 

@@ -1,4 +1,5 @@
-"""The view settings: background colour, gamma and the camera's field of view."""
+"""The view settings: background colour, gamma, the camera's field of view and, where the
+terminal draws pixels, the presenter (pixels or half-blocks)."""
 
 from __future__ import annotations
 
@@ -6,9 +7,9 @@ from textual import on
 from textual.app import ComposeResult
 from textual.widgets import RadioButton, RadioSet, Static
 
-from termphong.scene import GAMMAS
+from termphong.scene import GAMMAS, Scene
 from termphong.tui.color_editor import ColorEditor
-from termphong.tui.panel.editor import Choice, Editor, merge_colour
+from termphong.tui.panel.editor import Choice, Editor, PresenterPicked, merge_colour
 from termphong.tui.panel.scalars import VIEW_SCALARS
 
 GAMMA_LABELS: dict[str, str] = {"srgb": "sRGB"}
@@ -19,10 +20,30 @@ def gamma_label(gamma: str) -> str:
     return GAMMA_LABELS.get(gamma, gamma)
 
 
+PIXELS, HALFBLOCKS = "pixels", "halfblocks"
+
+
 class ViewSettings(Editor):
-    """The Scene section of the side panel; its subject is the scene itself."""
+    """The Scene section of the side panel; its subject is the scene itself.
+
+    `pixels` names the terminal's pixel presenter ("kitty", "sixel"); only then is there a
+    presenter choice (a terminal without one has nothing to choose). Picking posts
+    PresenterPicked; the app switches and reports switches made elsewhere (g) back with
+    `show_presenter`. It is no scene edit: it posts no SceneEdited.
+    """
+
+    def __init__(self, scene: Scene, *, pixels: str | None = None, id: str | None = None) -> None:
+        super().__init__(scene, id=id)
+        self.pixels = pixels
+        self.presenter = PIXELS if pixels else HALFBLOCKS
+        """The presenter shown as in use: PIXELS or HALFBLOCKS."""
 
     def compose(self) -> ComposeResult:
+        if self.pixels:
+            yield Static("drawn with", classes="field")
+            with Choice(compact=True, classes="inline", id="presenter"):
+                yield RadioButton(f"{self.pixels} pixels", name=PIXELS)
+                yield RadioButton("half-blocks", name=HALFBLOCKS)
         yield ColorEditor(label="background", id="background")
         yield Static("gamma", classes="field")
         with Choice(compact=True, classes="inline", id="gamma"):
@@ -36,6 +57,23 @@ class ViewSettings(Editor):
         self.query_one("#background", ColorEditor).rgb = self.scene.background
         self.query_one("#gamma", Choice).show(self.scene.gamma)
         self.show_scalars()
+        if self.pixels:
+            self.query_one("#presenter", Choice).show(self.presenter)
+
+    def show_presenter(self, pixels: bool) -> None:
+        """Mark the presenter in use (switched elsewhere) without posting PresenterPicked."""
+        self.presenter = PIXELS if pixels else HALFBLOCKS
+        if self.pixels and self.is_mounted:
+            with self.syncing():
+                self.query_one("#presenter", Choice).show(self.presenter)
+
+    @on(RadioSet.Changed, "#presenter")
+    def _presenter_picked(self, event: RadioSet.Changed) -> None:
+        event.stop()
+        picked = event.pressed.name
+        if picked in (PIXELS, HALFBLOCKS) and picked != self.presenter:
+            self.presenter = picked
+            self.post_message(PresenterPicked(picked == PIXELS))
 
     @on(ColorEditor.Changed, "#background")
     def _background_changed(self, event: ColorEditor.Changed) -> None:
