@@ -29,6 +29,7 @@ from termphong.terminal.presenters import (
     SIXEL,
     GraphicsChoice,
     choose_graphics,
+    make_presenter,
 )
 from termphong.terminal.probe import TerminalReport, parse_replies
 from termphong.tui.panel import Choice
@@ -93,6 +94,20 @@ def test_kitty_pixels_go_by_file_only_on_kittys_own_machine():
     assert choose_graphics("auto", {**local, "SSH_CONNECTION": "1 2 3 4"}, KITTY_REPORT,
                            CELL).medium == "direct"
     assert choose_graphics("auto", {}, KITTY_REPORT, CELL).medium == "direct"  # not kitty
+
+
+@pytest.mark.parametrize("name", [KITTY, SIXEL])
+def test_link_seconds_is_the_last_frames_share_of_the_budget(name):
+    rng = np.random.default_rng(9)
+    frame = rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)
+    presenter = make_presenter(GraphicsChoice(name, "test", cell_pixels=CELL, budget=100_000))
+    sent = presenter.encode(frame, (6, 2)).graphics
+    assert sent and presenter.link_seconds == pytest.approx(len(sent.encode()) / 100_000)
+    assert presenter.encode(frame, (6, 2)).graphics is None  # unchanged: nothing, no cost
+    assert presenter.link_seconds == 0.0
+    free = make_presenter(GraphicsChoice(name, "test", cell_pixels=CELL))
+    free.encode(frame, (6, 2))
+    assert free.link_seconds == 0.0  # no budget: the link costs no frame time
 
 
 # -- the viewer in a pty --------------------------------------------------------------------

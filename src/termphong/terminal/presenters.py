@@ -73,6 +73,7 @@ class GraphicsChoice:
     reason: str = ""
     medium: str = "direct"  # kitty: "direct" (inline, zlib) or "file" (t=t, same machine)
     cell_pixels: tuple[int, int] | None = None  # the probe's, where the tty reports none
+    budget: float | None = None  # the link's bytes/s (run.py: the meter's), for link_seconds
 
     @property
     def label(self) -> str:
@@ -174,12 +175,20 @@ class HalfBlocks(Presenter):
 
 
 class _PixelPresenter(Presenter):
+    """`budget` (bytes/s): the link's; `link_seconds` says what the last frame cost of it."""
+
     pixels = True
 
-    def __init__(self) -> None:
+    def __init__(self, budget: float | None = None) -> None:
         self._last: np.ndarray | None = None
         self._last_cells: tuple[int, int] | None = None
         self.sent: str | None = None  # the last escape string: what restore resends
+        self.budget = budget
+        self.link_seconds = 0.0
+        """Seconds of the link's budget the last encoded frame takes (0: no budget, or the
+        frame was unchanged). A frame's cost for adaptive resolution is its render and encode
+        time plus this: over a slow link a moving view then renders smaller (the terminal
+        scales it up), a still one stays at full resolution."""
 
     def resolution(self, cells: tuple[int, int], cell_pixels: tuple[int, int] | None
                    ) -> tuple[int, int]:
@@ -190,9 +199,11 @@ class _PixelPresenter(Presenter):
                shown: tuple[int, int] | None = None) -> Encoded:
         if (self._last is not None and cells == self._last_cells
                 and self._last.shape == rgb8.shape and np.array_equal(self._last, rgb8)):
+            self.link_seconds = 0.0
             return Encoded()  # unchanged: nothing is sent
         self._last, self._last_cells = rgb8.copy(), cells
         self.sent = self._escape(rgb8, cells, shown or rgb8.shape[1::-1])
+        self.link_seconds = len(self.sent) / self.budget if self.budget else 0.0
         return Encoded(graphics=self.sent)
 
     def _escape(self, rgb8: np.ndarray, cells: tuple[int, int], shown: tuple[int, int]) -> str:
@@ -208,8 +219,9 @@ class Kitty(_PixelPresenter):
 
     name = KITTY
 
-    def __init__(self, medium: str = "direct", image_id: int = IMAGE_ID) -> None:
-        super().__init__()
+    def __init__(self, medium: str = "direct", image_id: int = IMAGE_ID,
+                 budget: float | None = None) -> None:
+        super().__init__(budget)
         self.medium, self.image_id = medium, image_id
         self._file: str | None = None  # the last temporary file
 
@@ -263,7 +275,7 @@ def make_presenter(choice: GraphicsChoice | None, mode: str = "truecolor", bits:
                    dither: bool = True) -> Presenter:
     name = choice.name if choice is not None else HALFBLOCKS
     if name == KITTY:
-        return Kitty(choice.medium)
+        return Kitty(choice.medium, budget=choice.budget)
     if name == SIXEL:
-        return Sixel()
+        return Sixel(choice.budget)
     return HalfBlocks(mode, bits, dither)

@@ -7,6 +7,7 @@ DESIGN.md JSON stats line to stderr once the terminal is restored.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import sys
@@ -132,6 +133,7 @@ def run_viewer(args: Any) -> int:
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode, graphics.name,
                                                   opt.get("bandwidth")))
     driver = _metered_driver(meter)
+    graphics = dataclasses.replace(graphics, budget=meter.budget)
     options = ViewerOptions(
         shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
         fps_reason=fps_reason, meter=meter, exit_after=opt.get("exit_after"),
