@@ -9,12 +9,15 @@ is `render()` of the same state and a frame is drawn once per change.
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from textual.widgets import RadioButton
 
 import termphong
 from graphics_decode import GraphicsStripper, kitty_events, sixel_images
@@ -26,8 +29,11 @@ from termphong.terminal.presenters import (
     SIXEL,
     GraphicsChoice,
     choose_graphics,
+    make_presenter,
 )
 from termphong.terminal.probe import TerminalReport, parse_replies
+from termphong.tui.panel import Choice
+from test_app import make_app, settle
 from test_ssh_viewer import START_TIMEOUT, quit_viewer, require_viewer, stats_line, warm_kernels
 
 CELL = (8, 16)  # pixels of one cell in the pty
@@ -90,6 +96,20 @@ def test_kitty_pixels_go_by_file_only_on_kittys_own_machine():
     assert choose_graphics("auto", {}, KITTY_REPORT, CELL).medium == "direct"  # not kitty
 
 
+@pytest.mark.parametrize("name", [KITTY, SIXEL])
+def test_link_seconds_is_the_last_frames_share_of_the_budget(name):
+    rng = np.random.default_rng(9)
+    frame = rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)
+    presenter = make_presenter(GraphicsChoice(name, "test", cell_pixels=CELL, budget=100_000))
+    sent = presenter.encode(frame, (6, 2)).graphics
+    assert sent and presenter.link_seconds == pytest.approx(len(sent.encode()) / 100_000)
+    assert presenter.encode(frame, (6, 2)).graphics is None  # unchanged: nothing, no cost
+    assert presenter.link_seconds == 0.0
+    free = make_presenter(GraphicsChoice(name, "test", cell_pixels=CELL))
+    free.encode(frame, (6, 2))
+    assert free.link_seconds == 0.0  # no budget: the link costs no frame time
+
+
 # -- the viewer in a pty --------------------------------------------------------------------
 
 
@@ -105,6 +125,7 @@ class PixelTerm(TermSession):
     def _ingest(self, data: bytes) -> None:
         with self._lock:
             self._raw += data
+            self._chunks.append((time.monotonic(), len(data)))  # for byte_rate, wait_quiet
             if self.answer and b"a=q" in data and b"\x1b[c" in data:
                 data = data.replace(b"\x1b[c", b"")  # answered here, not by pyte
                 kitty = b"\x1b_Gi=31;OK\x1b\\" if self.answer == "kitty" else b""
@@ -313,3 +334,45 @@ def test_g_switches_to_halfblocks_and_back(still):
                                       if e.image is not None], 20, what="pixels again")[-1]
         assert np.array_equal(event.image, _expected(scene))
         assert quit_viewer(s) == 0
+
+
+# -- the presenter in the panel (headless, Pilot) -------------------------------------------
+
+
+async def _panel_switch() -> None:
+    app = make_app(paused=True, show_panel=True,
+                   graphics=GraphicsChoice(KITTY, "test", cell_pixels=CELL))
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        choice = app.query_one("#presenter", Choice)
+        assert [b.label.plain for b in choice.query(RadioButton)] == ["kitty pixels",
+                                                                      "half-blocks"]
+        assert choice.choice == "pixels" and app.view.frame.state.presenter == KITTY
+        choice.focus()
+        await pilot.press("right", "enter")  # half-blocks: the app switches, as g does
+        await settle(pilot, app)
+        assert app.view.graphics.name == HALFBLOCKS
+        assert app.view.frame.state.presenter == HALFBLOCKS
+        assert "half-blocks" in str(app.query_one("#status").render())
+        await pilot.press("escape")  # leave the panel, then g: back to pixels, panel follows
+        app.action_graphics()
+        await settle(pilot, app)
+        assert app.view.graphics.name == KITTY and choice.choice == "pixels"
+        assert app.view.frame.state.presenter == KITTY and not app.dirty  # no scene edit
+
+
+def test_panel_switches_presenter():
+    asyncio.run(_panel_switch())
+
+
+async def _no_choice_without_pixels() -> None:
+    app = make_app(paused=True, show_panel=True,
+                   graphics=GraphicsChoice(HALFBLOCKS, "no answer to the graphics query"))
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        assert not app.query("#presenter")  # half-blocks only: nothing to choose
+        assert app.query("#gamma")
+
+
+def test_panel_offers_no_presenter_without_pixels():
+    asyncio.run(_no_choice_without_pixels())
