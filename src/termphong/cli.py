@@ -173,7 +173,10 @@ def main(argv: list[str] | None = None) -> int:
                     "scenes": cmd_scenes, "bench": cmd_bench}[argv[0]](argv[1:])
         return cmd_view(argv)
     except (UsageError, LimitError) as exc:  # the message may quote a file: escape it
-        print(f"termphong: {safe_text(exc)}", file=sys.stderr)
+        # one line; with TERMPHONG_DEBUG a plugin's whole numba report follows, line by line
+        lines = str(exc).splitlines() if os.environ.get("TERMPHONG_DEBUG") else [str(exc)]
+        print("\n".join(f"termphong: {safe_text(lines[0])}" if i == 0 else safe_text(line)
+                        for i, line in enumerate(lines or [""])), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("termphong: interrupted", file=sys.stderr)
@@ -368,8 +371,9 @@ def cmd_shaders(argv: list[str]) -> int:
                         f"{m.description}"))
     debug = bool(os.environ.get("TERMPHONG_DEBUG"))
     for e in errors:  # one line each; numba's whole report on request
-        print(f"termphong: {safe_text(e)}"
-              + (f"\n{safe_text(e.detail)}" if debug and e.detail else ""), file=sys.stderr)
+        detail = e.detail.splitlines() if debug and e.detail else []
+        print("\n".join([f"termphong: {safe_text(e)}", *map(safe_text, detail)]),
+              file=sys.stderr)
     return 0
 
 
