@@ -379,6 +379,28 @@ def test_preset_ansi_codes_are_what_textual_would_write(mode):
         assert Strip(list(strip)).render(console) == Strip(fresh).render(console)
 
 
+@pytest.mark.parametrize("mode", list(SYSTEMS))
+def test_joined_escapes_are_what_textual_would_render(mode):
+    # The encoder fills each strip's render cache (Strip._render_cache) in the render thread;
+    # it must be what Textual's Strip.render makes of the same segments, in every frame (the
+    # long segments' ids are reused from frame to frame, their escapes must not be).
+    from io import StringIO
+
+    from rich.console import Console
+
+    console = Console(file=StringIO(), force_terminal=True, color_system=SYSTEMS[mode])
+    enc = HalfBlockEncoder(mode)
+    frames = [np.concatenate([gradient(), noise(40, 64), edge(40, 64)]),
+              np.concatenate([edge(40, 64), gradient(), noise(40, 64)])]
+    frames[1][:, 20:] = frames[1][:, 20:21]  # long runs, other colours than frame one's
+    for frame in frames:
+        strips = enc.encode(frame)
+        for r in enc.changed_rows:
+            strip = strips[r]
+            assert strip._render_cache is not None
+            assert strip.render(console) == Strip(list(strip), strip.cell_length).render(console)
+
+
 def test_short_segments_are_reused_across_frames_and_long_ones_are_exact():
     enc = HalfBlockEncoder()
     frame = noise(20, 30)

@@ -176,3 +176,27 @@ async def test_the_view_shows_render_at_its_size_and_never_a_stale_frame():
             await settle(pilot, app)
             assert (app.view.size.width < 80) == panel
             np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+@run_async
+async def test_the_compositor_gets_the_encoders_own_strips():
+    """The view hands its frame's strips to the compositor as they are (their escapes joined in
+    the render thread), and the screen still shows render(); a view with padding goes through
+    Textual's styles cache instead and shows the same picture inside it."""
+    from textual.geometry import Region
+
+    app = make_app()
+    async with app.run_test(size=(64, 20)) as pilot:
+        await settle(pilot, app)
+        view = app.view
+        lines = view.render_lines(Region(0, 0, *view.size))
+        assert all(a is b for a, b in zip(lines, view.frame.strips, strict=True))
+        assert all(s._render_cache is not None for s in lines)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        view.styles.padding = (0, 1)
+        view._submit()
+        await settle(pilot, app)
+        lines = view.render_lines(Region(0, 0, *view.size))
+        assert not any(a is b for a, b in zip(lines, view.frame.strips, strict=True))
+        np.testing.assert_array_equal(screen_pixels(app, 1, view.content_size.width),
+                                      expected(app, "blinn"))

@@ -246,6 +246,7 @@ class HalfBlockEncoder:
         self._system: ColorSystem = ColorMode(mode).system
         self._styles: dict[int, Style] = _Cache(self._make_style)
         self._segments: dict[int, Segment] = _Cache(self._make_segment)
+        self._escapes: dict[int, str] = _Cache(self._make_escapes)
         self._colors: dict[int, tuple[Color | None, str, str]] = _Cache(self._make_color)
         self._codes: np.ndarray | None = None
         self._strips: list[Strip] = []
@@ -311,6 +312,7 @@ class HalfBlockEncoder:
         if len(self._styles) > CACHE_LIMIT or len(self._segments) > CACHE_LIMIT:
             self._styles.clear()
             self._segments.clear()
+            self._escapes.clear()
             self._colors.clear()
         # From here on every loop runs in C (map/zip/split), not in Python bytecode: this is
         # the part of the frame that scales with the number of segments. Only cache misses
@@ -322,9 +324,25 @@ class HalfBlockEncoder:
             pairs = zip(texts, styles, repeat(None))
             made = map(tuple.__new__, repeat(Segment), pairs)  # Segment(text, style, None)
             segments.update(zip(range(LONG_ID, LONG_ID + m), made, strict=True))
-        row = list(map(segments.__getitem__, ids.tolist()))
+            for sid in range(LONG_ID, LONG_ID + m):  # this frame's: not last frame's escapes
+                self._escapes.pop(sid, None)
+        id_list = ids.tolist()
+        row = list(map(segments.__getitem__, id_list))
+        escapes = list(map(self._escapes.__getitem__, id_list))
         starts = row_start.tolist()
-        return [Strip(row[starts[r] : starts[r + 1]], width) for r in range(rows)]
+        strips = []
+        for r in range(rows):
+            strip = Strip(row[starts[r] : starts[r + 1]], width)
+            # What Strip.render would join on the UI thread, joined here from cached pieces.
+            strip._render_cache = "".join(escapes[starts[r] : starts[r + 1]])  # noqa: SLF001
+            strips.append(strip)
+        return strips
+
+    def _make_escapes(self, sid: int) -> str:
+        """A segment as Textual's ``Strip.render_style`` writes it (its Style's preset codes)."""
+        text, style, _ = self._segments[sid]
+        ansi = style._ansi if style is not None else ""  # noqa: SLF001
+        return f"\x1b[{ansi}m{text}\x1b[0m" if ansi else text
 
     def _make_segment(self, sid: int) -> Segment:
         """The Segment for a short segment's id (see _ids_kernel)."""

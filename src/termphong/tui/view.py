@@ -591,6 +591,25 @@ class ShadedView(Widget, can_focus=True):
         """None: the strips are final colours (the app's ANSI filter would rebuild them)."""
         return ()
 
+    def render_lines(self, crop: Region) -> list[Strip]:
+        """The frame's own strips, handed to the compositor as they are.
+
+        Textual's StylesCache would rebuild every row as a new Strip (padding, borders, tint,
+        opacity: none of which the view has), so the escapes the encoder joined in the render
+        thread (``Strip._render_cache``) would be thrown away and every segment rendered again
+        on the UI thread. Anything else (a message, pixels, no frame yet, a styled view) goes
+        Textual's usual way."""
+        frame, styles, size = self.frame, self.styles, tuple(self.size)
+        if (self.message or self._presenter.pixels or frame is None
+                or frame.state.cells != size or tuple(self.outer_size) != size
+                or len(self._strips) < crop.bottom or styles.tint.a or styles.opacity != 1.0
+                or styles.text_opacity != 1.0):
+            return super().render_lines(crop)
+        strips = self._strips[crop.y:crop.bottom]
+        if crop.column_span != (0, self.size.width):
+            strips = [strip.crop(crop.x, crop.right) for strip in strips]
+        return strips
+
     def render_line(self, y: int) -> Strip:
         """Row y of the frame, only if it was rendered for the view's current size: between a
         resize and the first frame for the new size the view is blank, never a cropped or
