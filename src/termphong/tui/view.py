@@ -10,8 +10,9 @@ strips and refreshes the rows that changed.
 
 The link to the terminal gets a say as well (`link_ready`, the LinkMeter's `ready` in the real
 app): while the bytes of earlier frames are still on their way, or a byte budget is not paid
-off, the thread skips frames instead of rendering them, and the next frame it does render shows
-the newest state. Key presses therefore never wait behind a queue of stale frames.
+off, the thread holds its one finished frame (rendered meanwhile, so rendering overlaps the
+previous frame's way to the terminal) and renders nothing more; an edit arriving meanwhile
+replaces the held frame. Key presses therefore never wait behind a queue of stale frames.
 
 Pixels (kitty graphics, sixel; terminal/presenters.py): the thread renders at the view's own
 pixel size and the presenter turns the frame into one escape string, which the view writes to
@@ -54,7 +55,7 @@ from termphong.terminal.presenters import (
 )
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
-LINK_POLL = 0.005  # seconds between looks at a link that is behind
+LINK_POLL = 0.002  # seconds between looks at a link that is behind
 COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
 # A spinning pixel view renders smaller (the terminal scales it up) when a full-size frame
 # takes longer than the cap allows, but never for more than ADAPT_FPS: above that, resolution
@@ -253,9 +254,6 @@ class RenderThread(threading.Thread):
             if not fresh and now < due:
                 self._wake.wait(due - now)
                 continue
-            if self._link_ready is not None and not self._link_ready():
-                self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
-                continue
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
@@ -266,6 +264,10 @@ class RenderThread(threading.Thread):
                 self._busy = None
             if self._stopping:  # given up on (hung) while rendering: the frame goes nowhere
                 break
+            if frame.failure is None and not self._link_caught_up(state):
+                continue  # an edit arrived while the link was behind: render that instead
+            if self._stopping:
+                break
             done, failed = state.version, frame.failure is not None
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
@@ -274,6 +276,23 @@ class RenderThread(threading.Thread):
                         frame.graphics = self._slot.graphics
                 self._slot, self._taken = frame, False
             self._deliver()
+
+    def _link_caught_up(self, state: ViewState) -> bool:
+        """Hold a finished frame until the link has taken the earlier ones' bytes.
+
+        The frame was rendered while those bytes were still on their way (the render overlaps
+        the previous frame's compositing and writing, instead of following it); it is handed
+        over once the link is ready, or given up (False) when a newer state arrives meanwhile,
+        so a key press never waits behind a stale frame."""
+        while self._link_ready is not None and not self._link_ready():
+            if self._stopping:
+                return True
+            self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
+            self._wake.clear()
+            with self._lock:
+                if self._state is not None and self._state.version != state.version:
+                    return False
+        return True
 
     def _render(self, state: ViewState) -> Frame:
         shown = state.resolution
