@@ -379,11 +379,22 @@ def test_preset_ansi_codes_are_what_textual_would_write(mode):
         assert Strip(list(strip)).render(console) == Strip(fresh).render(console)
 
 
+def _terminal_cells(text: str, width: int) -> list[tuple[str, str, str]]:
+    """(character, fg, bg) of each cell after a terminal (pyte) takes `text`; a space's
+    foreground is invisible and left out."""
+    import pyte
+
+    screen = pyte.Screen(width, 1)
+    pyte.Stream(screen).feed(text)
+    cells = [screen.buffer[0][x] for x in range(width)]
+    return [(c.data, "" if c.data == " " else c.fg, c.bg) for c in cells]
+
+
 @pytest.mark.parametrize("mode", list(SYSTEMS))
-def test_joined_escapes_are_what_textual_would_render(mode):
-    # The encoder fills each strip's render cache (Strip._render_cache) in the render thread;
-    # it must be what Textual's Strip.render makes of the same segments, in every frame (the
-    # long segments' ids are reused from frame to frame, their escapes must not be).
+def test_the_rows_escapes_show_what_textual_would_write(mode):
+    # The encoder fills each strip's render cache (Strip._render_cache, which Textual's
+    # Strip.render returns as is): a terminal must show the same cells as with Textual's own
+    # rendering of the segments, in fewer bytes, in every frame, ending in the reset state.
     from io import StringIO
 
     from rich.console import Console
@@ -393,12 +404,17 @@ def test_joined_escapes_are_what_textual_would_render(mode):
     frames = [np.concatenate([gradient(), noise(40, 64), edge(40, 64)]),
               np.concatenate([edge(40, 64), gradient(), noise(40, 64)])]
     frames[1][:, 20:] = frames[1][:, 20:21]  # long runs, other colours than frame one's
+    ours = textual = 0
     for frame in frames:
         strips = enc.encode(frame)
         for r in enc.changed_rows:
             strip = strips[r]
-            assert strip._render_cache is not None
-            assert strip.render(console) == Strip(list(strip), strip.cell_length).render(console)
+            text = strip.render(console)
+            fresh = Strip(list(strip), strip.cell_length).render(console)
+            assert text.endswith("\x1b[0m") and strip._render_cache is text
+            assert _terminal_cells(text, 64) == _terminal_cells(fresh, 64), r
+            ours, textual = ours + len(text), textual + len(fresh)
+    assert ours < 0.95 * textual  # noise; a close-up saves ~20%
 
 
 def test_short_segments_are_reused_across_frames_and_long_ones_are_exact():

@@ -78,6 +78,52 @@ def test_the_slot_holds_one_frame_and_merges_changed_rows(scene):
     assert not thread.is_alive()
 
 
+def test_a_frame_held_for_the_link_and_replaced_still_sends_its_rows(scene):
+    """While the link is behind the thread holds its finished frame; an edit replaces it, and
+    the frame finally shown carries the rows the replaced one changed (the encoder compares
+    with the last frame it encoded, which the screen never got)."""
+    ready, asked, gate = threading.Event(), threading.Event(), threading.Event()
+    gate.set()
+
+    def link_ready() -> bool:
+        if not gate.is_set():
+            asked.set()
+        return gate.is_set()
+
+    rendered: list[int] = []
+
+    class Recording(RenderThread):
+        def _render(self, st: ViewState):
+            frame = super()._render(st)
+            rendered.append(st.version)
+            return frame
+
+    thread = Recording(ready.set, "truecolor", 8, fps=1000.0, link_ready=link_ready)
+    thread.start()
+    try:
+        thread.submit(state(scene, version=1))
+        assert ready.wait(30)
+        ready.clear()
+        assert thread.take().changed == set(range(12))
+        red = scene.__class__(**{**scene.__dict__})
+        red.background = (0.9, 0.1, 0.1)
+        gate.clear()
+        thread.submit(state(red, version=2))
+        assert asked.wait(30)  # rendered, held: the link is behind
+        assert not ready.is_set()
+        thread.submit(state(red, version=3))  # the same picture: no row differs from v2's
+        end = time.monotonic() + 30
+        while 3 not in rendered and time.monotonic() < end:
+            time.sleep(0.001)
+        assert rendered == [1, 2, 3] and not ready.is_set()
+        gate.set()
+        assert ready.wait(30)
+        shown = thread.take()
+        assert shown.state.version == 3 and shown.changed == set(range(12))
+    finally:
+        thread.stop()
+
+
 def test_a_paused_unchanged_state_renders_once(scene):
     count = []
     ready = threading.Event()

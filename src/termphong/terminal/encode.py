@@ -194,6 +194,107 @@ def _ids_kernel(chars, bounds, seg_fg, seg_bg, n, short, ids, long_keys, long_te
 
 
 @njit(cache=True, nogil=True)
+def _sgr(out, pos, code, truecolor, fg):
+    """One colour's SGR parameters ("38;2;r;g;b", "38;5;n", "3n", "9n"; 4x/10x for bg) at pos."""
+    if truecolor or code >= 16:
+        out[pos] = 0x33 if fg else 0x34  # 3 / 4
+        out[pos + 1] = 0x38  # 8
+        out[pos + 2] = 0x3B
+        out[pos + 3] = 0x32 if truecolor else 0x35  # 2 / 5
+        pos += 4
+        parts = 3 if truecolor else 1
+        for j in range(parts):
+            v = (code >> (8 * (parts - 1 - j))) & 0xFF
+            out[pos] = 0x3B
+            pos += 1
+            if v >= 100:
+                out[pos] = 0x30 + v // 100
+                pos += 1
+            if v >= 10:
+                out[pos] = 0x30 + (v // 10) % 10
+                pos += 1
+            out[pos] = 0x30 + v % 10
+            pos += 1
+        return pos
+    v = (30 if fg else 40) + code if code < 8 else (82 if fg else 92) + code
+    if v >= 100:
+        out[pos] = 0x31
+        pos += 1
+    out[pos] = 0x30 + (v // 10) % 10
+    out[pos + 1] = 0x30 + v % 10
+    return pos + 2
+
+
+@njit(cache=True, nogil=True)
+def _escapes_kernel(chars, bounds, seg_fg, seg_bg, row_start, truecolor, out, row_end):
+    """Each row's bytes as a terminal should get them: a colour is sent only when it differs
+    from the one the terminal already has (a run of spaces needs no foreground), and only the
+    row's end resets. Textual's own rendering resets after every segment and repeats both
+    colours: ~20% more bytes in a close-up. UTF-8 into out; row r ends at row_end[r]."""
+    none = np.uint32(0xFFFFFFFF)
+    flat = chars.reshape(-1)
+    pos = 0
+    for r in range(row_start.shape[0] - 1):
+        cf = none  # the terminal's colours (after the previous row's reset: none)
+        cb = none
+        for s in range(row_start[r], row_start[r + 1]):
+            fg = seg_fg[s]
+            bg = seg_bg[s]
+            start = bounds[0, s]
+            end = bounds[1, s]
+            spaces = True
+            for k in range(start, end):
+                if flat[k] != 0x20:
+                    spaces = False
+                    break
+            need_fg = not spaces and fg != cf
+            need_bg = bg != cb
+            if need_fg or need_bg:
+                out[pos] = 0x1B
+                out[pos + 1] = 0x5B  # [
+                pos += 2
+                if need_fg:
+                    if fg == none:
+                        out[pos] = 0x33
+                        out[pos + 1] = 0x39  # 39: default foreground
+                        pos += 2
+                    else:
+                        pos = _sgr(out, pos, fg, truecolor, True)
+                    cf = fg
+                if need_bg:
+                    if need_fg:
+                        out[pos] = 0x3B
+                        pos += 1
+                    if bg == none:
+                        out[pos] = 0x34
+                        out[pos + 1] = 0x39  # 49: default background
+                        pos += 2
+                    else:
+                        pos = _sgr(out, pos, bg, truecolor, False)
+                    cb = bg
+                out[pos] = 0x6D  # m
+                pos += 1
+            for k in range(start, end):
+                c = flat[k]
+                if c < 0x80:
+                    out[pos] = c
+                    pos += 1
+                else:  # the block characters U+2580..U+2588: three bytes
+                    out[pos] = 0xE0 | (c >> 12)
+                    out[pos + 1] = 0x80 | ((c >> 6) & 0x3F)
+                    out[pos + 2] = 0x80 | (c & 0x3F)
+                    pos += 3
+        if cf != none or cb != none:
+            out[pos] = 0x1B
+            out[pos + 1] = 0x5B
+            out[pos + 2] = 0x30
+            out[pos + 3] = 0x6D  # ESC[0m
+            pos += 4
+        row_end[r] = pos
+    return pos
+
+
+@njit(cache=True, nogil=True)
 def _mono_kernel(top, bot, chars):
     """Shade characters for luminance level pairs; a strong vertical edge gets a half block."""
     rows, width = top.shape
@@ -246,7 +347,6 @@ class HalfBlockEncoder:
         self._system: ColorSystem = ColorMode(mode).system
         self._styles: dict[int, Style] = _Cache(self._make_style)
         self._segments: dict[int, Segment] = _Cache(self._make_segment)
-        self._escapes: dict[int, str] = _Cache(self._make_escapes)
         self._colors: dict[int, tuple[Color | None, str, str]] = _Cache(self._make_color)
         self._codes: np.ndarray | None = None
         self._strips: list[Strip] = []
@@ -312,7 +412,6 @@ class HalfBlockEncoder:
         if len(self._styles) > CACHE_LIMIT or len(self._segments) > CACHE_LIMIT:
             self._styles.clear()
             self._segments.clear()
-            self._escapes.clear()
             self._colors.clear()
         # From here on every loop runs in C (map/zip/split), not in Python bytecode: this is
         # the part of the frame that scales with the number of segments. Only cache misses
@@ -324,25 +423,21 @@ class HalfBlockEncoder:
             pairs = zip(texts, styles, repeat(None))
             made = map(tuple.__new__, repeat(Segment), pairs)  # Segment(text, style, None)
             segments.update(zip(range(LONG_ID, LONG_ID + m), made, strict=True))
-            for sid in range(LONG_ID, LONG_ID + m):  # this frame's: not last frame's escapes
-                self._escapes.pop(sid, None)
-        id_list = ids.tolist()
-        row = list(map(segments.__getitem__, id_list))
-        escapes = list(map(self._escapes.__getitem__, id_list))
+        row = list(map(segments.__getitem__, ids.tolist()))
         starts = row_start.tolist()
+        out = np.empty(36 * n + 3 * cells + 4 * rows, dtype=np.uint8)
+        row_end = np.empty(rows, dtype=np.int64)
+        nbytes = _escapes_kernel(chars, bounds, seg_fg, seg_bg, row_start, self.mode == "truecolor",
+                               out, row_end)
+        raw = out[:nbytes].tobytes()
+        ends = row_end.tolist()
         strips = []
         for r in range(rows):
             strip = Strip(row[starts[r] : starts[r + 1]], width)
-            # What Strip.render would join on the UI thread, joined here from cached pieces.
-            strip._render_cache = "".join(escapes[starts[r] : starts[r + 1]])  # noqa: SLF001
+            # Textual's Strip.render returns this as is: the UI thread joins no segment.
+            strip._render_cache = raw[ends[r - 1] if r else 0 : ends[r]].decode()  # noqa: SLF001
             strips.append(strip)
         return strips
-
-    def _make_escapes(self, sid: int) -> str:
-        """A segment as Textual's ``Strip.render_style`` writes it (its Style's preset codes)."""
-        text, style, _ = self._segments[sid]
-        ansi = style._ansi if style is not None else ""  # noqa: SLF001
-        return f"\x1b[{ansi}m{text}\x1b[0m" if ansi else text
 
     def _make_segment(self, sid: int) -> Segment:
         """The Segment for a short segment's id (see _ids_kernel)."""

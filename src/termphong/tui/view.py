@@ -179,6 +179,14 @@ def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles
 
 
+def _carry(older: Frame, frame: Frame) -> None:
+    """`frame` replaces `older`, which was never shown: its changed rows, and its picture
+    when `frame` has none of its own, go with `frame`."""
+    frame.changed |= older.changed
+    if frame.graphics is None:
+        frame.graphics = older.graphics
+
+
 # ------------------------------------------------------------------------------------------
 # The render thread.
 
@@ -237,6 +245,7 @@ class RenderThread(threading.Thread):
 
     def run(self) -> None:
         done: int | None = None  # version last rendered
+        dropped: Frame | None = None  # a frame given up on while holding it for the link
         failed = False
         due = 0.0
         while not self._stopping:
@@ -264,16 +273,18 @@ class RenderThread(threading.Thread):
                 self._busy = None
             if self._stopping:  # given up on (hung) while rendering: the frame goes nowhere
                 break
+            if dropped is not None and frame.failure is None:  # the encoder's last frame
+                _carry(dropped, frame)  # was never shown: its rows (and picture) still need sending
+                dropped = None
             if frame.failure is None and not self._link_caught_up(state):
-                continue  # an edit arrived while the link was behind: render that instead
+                dropped = frame  # an edit arrived while the link was behind: render that
+                continue
             if self._stopping:
                 break
             done, failed = state.version, frame.failure is not None
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
-                    frame.changed |= self._slot.changed
-                    if frame.graphics is None:  # nor was its picture
-                        frame.graphics = self._slot.graphics
+                    _carry(self._slot, frame)
                 self._slot, self._taken = frame, False
             self._deliver()
 
