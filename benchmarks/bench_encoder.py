@@ -7,7 +7,9 @@ compared with a naive repaint (one ``▀`` segment with its own colour pair per 
 Then the real renderer's frames, as the viewer makes them: the seed scene and a spinning close-up
 sphere that fills the view (~8,000 segments a frame, the encoder's worst realistic case), one
 encoder over consecutive frames: ms per encode, and per encode + ``Strip.render`` of the changed
-rows as Textual's compositor does it (a fresh Strip per line, then its escape codes).
+rows as Textual's compositor does it (the view hands it the encoder's own strips, whose escapes
+the encoder has already written: the render is a cache hit), beside what Textual's own
+rendering of the same segments would cost and write (``textual``).
 
 Run: python benchmarks/bench_encoder.py [--profile]
 """
@@ -94,18 +96,22 @@ def scene_frames(scene: termphong.Scene, count: int) -> list[np.ndarray]:
 def encode_and_render(encoder: HalfBlockEncoder, frames: list[np.ndarray], mode: str):
     """Median ms per encode, per encode + Strip.render of the changed rows; median segments."""
     console = Console(file=StringIO(), force_terminal=True, color_system=SYSTEMS[mode])
-    encode_ms, total_ms, segments = [], [], []
+    encode_ms, total_ms, textual_ms, segments, ours, theirs = [], [], [], [], 0, 0
     for frame in frames:
         start = time.perf_counter()
         strips = encoder.encode(frame)
         mid = time.perf_counter()
-        for r in encoder.changed_rows:  # the compositor's copy loses the strip's render cache
-            Strip(strips[r], strips[r].cell_length).render(console)
+        for r in encoder.changed_rows:  # what the compositor does with the view's strips
+            ours += len(strips[r].render(console).encode())
         end = time.perf_counter()
+        for r in encoder.changed_rows:  # Textual rendering the segments itself
+            theirs += len(Strip(strips[r], strips[r].cell_length).render(console).encode())
+        textual_ms.append((time.perf_counter() - end) * 1e3)
         encode_ms.append((mid - start) * 1e3)
         total_ms.append((end - start) * 1e3)
         segments.append(sum(len(strips[r]) for r in encoder.changed_rows))
-    return statistics.median(encode_ms), statistics.median(total_ms), statistics.median(segments)
+    return (statistics.median(encode_ms), statistics.median(total_ms),
+            statistics.median(textual_ms), statistics.median(segments), ours / max(theirs, 1))
 
 
 def real_frames(profile: bool) -> None:
@@ -113,7 +119,8 @@ def real_frames(profile: bool) -> None:
     close_up = termphong.load_scene(CLOSE_UP)
     scenes = {"seed": scene_frames(seed, 60), "close-up": scene_frames(close_up, 240)}
     print(f"\nRenderer frames, {WIDTH}x{HEIGHT // 2} cells, one encoder over consecutive frames")
-    print(f"{'scene':<10}{'mode':<22}{'encode':>10}{'+ render':>11}{'segments':>10}")
+    print(f"{'scene':<10}{'mode':<22}{'encode':>10}{'+ render':>11}{'textual':>10}"
+          f"{'segments':>10}{'bytes vs textual':>18}")
     configs = [
         ("truecolor", 8, True),
         ("truecolor", 6, False),
@@ -127,8 +134,9 @@ def real_frames(profile: bool) -> None:
             if mode != "truecolor":
                 label = mode
             encoder = HalfBlockEncoder(mode, bits, dither=dither)
-            enc, total, segments = encode_and_render(encoder, frames, mode)
-            print(f"{name:<10}{label:<22}{enc:>8.2f}ms{total:>9.2f}ms{segments:>10.0f}")
+            enc, total, textual, segments, ratio = encode_and_render(encoder, frames, mode)
+            print(f"{name:<10}{label:<22}{enc:>8.2f}ms{total:>9.2f}ms{textual:>8.2f}ms"
+                  f"{segments:>10.0f}{ratio:>18.1%}")
     if profile:
         profiler = cProfile.Profile()
         profiler.enable()

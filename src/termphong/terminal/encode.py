@@ -23,6 +23,13 @@ characters); longer ones are cut from one string with ``str.split``. Every Style
 codes preset (``Style._ansi``, which Textual's ``Strip.render`` and Rich use as is), so Textual
 never computes or looks them up per segment. The codes are those of the mode's own colour
 system, which is what the view's console is set to.
+
+The bytes: each strip also gets its row's escapes written by a kernel (``_escapes_kernel``) into
+``Strip._render_cache``, which Textual's ``Strip.render`` returns as is. The view hands its
+strips to the compositor unchanged, so the UI thread renders no segment at all; and the kernel
+sends a colour only when it changes and resets once per row (~20% fewer bytes than Textual's
+reset after every segment, same cells). A strip the compositor must cut (something drawn over
+the view) is rendered Textual's way from its segments.
 """
 
 from __future__ import annotations
