@@ -78,6 +78,52 @@ def test_the_slot_holds_one_frame_and_merges_changed_rows(scene):
     assert not thread.is_alive()
 
 
+def test_a_frame_held_for_the_link_and_replaced_still_sends_its_rows(scene):
+    """While the link is behind the thread holds its finished frame; an edit replaces it, and
+    the frame finally shown carries the rows the replaced one changed (the encoder compares
+    with the last frame it encoded, which the screen never got)."""
+    ready, asked, gate = threading.Event(), threading.Event(), threading.Event()
+    gate.set()
+
+    def link_ready() -> bool:
+        if not gate.is_set():
+            asked.set()
+        return gate.is_set()
+
+    rendered: list[int] = []
+
+    class Recording(RenderThread):
+        def _render(self, st: ViewState):
+            frame = super()._render(st)
+            rendered.append(st.version)
+            return frame
+
+    thread = Recording(ready.set, "truecolor", 8, fps=1000.0, link_ready=link_ready)
+    thread.start()
+    try:
+        thread.submit(state(scene, version=1))
+        assert ready.wait(30)
+        ready.clear()
+        assert thread.take().changed == set(range(12))
+        red = scene.__class__(**{**scene.__dict__})
+        red.background = (0.9, 0.1, 0.1)
+        gate.clear()
+        thread.submit(state(red, version=2))
+        assert asked.wait(30)  # rendered, held: the link is behind
+        assert not ready.is_set()
+        thread.submit(state(red, version=3))  # the same picture: no row differs from v2's
+        end = time.monotonic() + 30
+        while 3 not in rendered and time.monotonic() < end:
+            time.sleep(0.001)
+        assert rendered == [1, 2, 3] and not ready.is_set()
+        gate.set()
+        assert ready.wait(30)
+        shown = thread.take()
+        assert shown.state.version == 3 and shown.changed == set(range(12))
+    finally:
+        thread.stop()
+
+
 def test_a_paused_unchanged_state_renders_once(scene):
     count = []
     ready = threading.Event()
@@ -176,3 +222,27 @@ async def test_the_view_shows_render_at_its_size_and_never_a_stale_frame():
             await settle(pilot, app)
             assert (app.view.size.width < 80) == panel
             np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+
+
+@run_async
+async def test_the_compositor_gets_the_encoders_own_strips():
+    """The view hands its frame's strips to the compositor as they are (their escapes joined in
+    the render thread), and the screen still shows render(); a view with padding goes through
+    Textual's styles cache instead and shows the same picture inside it."""
+    from textual.geometry import Region
+
+    app = make_app()
+    async with app.run_test(size=(64, 20)) as pilot:
+        await settle(pilot, app)
+        view = app.view
+        lines = view.render_lines(Region(0, 0, *view.size))
+        assert all(a is b for a, b in zip(lines, view.frame.strips, strict=True))
+        assert all(s._render_cache is not None for s in lines)
+        np.testing.assert_array_equal(screen_pixels(app), expected(app, "blinn"))
+        view.styles.padding = (0, 1)
+        view._submit()
+        await settle(pilot, app)
+        lines = view.render_lines(Region(0, 0, *view.size))
+        assert not any(a is b for a, b in zip(lines, view.frame.strips, strict=True))
+        np.testing.assert_array_equal(screen_pixels(app, 1, view.content_size.width),
+                                      expected(app, "blinn"))

@@ -10,8 +10,9 @@ strips and refreshes the rows that changed.
 
 The link to the terminal gets a say as well (`link_ready`, the LinkMeter's `ready` in the real
 app): while the bytes of earlier frames are still on their way, or a byte budget is not paid
-off, the thread skips frames instead of rendering them, and the next frame it does render shows
-the newest state. Key presses therefore never wait behind a queue of stale frames.
+off, the thread holds its one finished frame (rendered meanwhile, so rendering overlaps the
+previous frame's way to the terminal) and renders nothing more; an edit arriving meanwhile
+replaces the held frame. Key presses therefore never wait behind a queue of stale frames.
 
 Pixels (kitty graphics, sixel; terminal/presenters.py): the thread renders at the view's own
 pixel size and the presenter turns the frame into one escape string, which the view writes to
@@ -54,7 +55,7 @@ from termphong.terminal.presenters import (
 )
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
-LINK_POLL = 0.005  # seconds between looks at a link that is behind
+LINK_POLL = 0.002  # seconds between looks at a link that is behind
 COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
 # A spinning pixel view renders smaller (the terminal scales it up) when a full-size frame
 # takes longer than the cap allows, but never for more than ADAPT_FPS: above that, resolution
@@ -178,6 +179,14 @@ def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles
 
 
+def _carry(older: Frame, frame: Frame) -> None:
+    """`frame` replaces `older`, which was never shown: its changed rows, and its picture
+    when `frame` has none of its own, go with `frame`."""
+    frame.changed |= older.changed
+    if frame.graphics is None:
+        frame.graphics = older.graphics
+
+
 # ------------------------------------------------------------------------------------------
 # The render thread.
 
@@ -236,6 +245,7 @@ class RenderThread(threading.Thread):
 
     def run(self) -> None:
         done: int | None = None  # version last rendered
+        dropped: Frame | None = None  # a frame given up on while holding it for the link
         failed = False
         due = 0.0
         while not self._stopping:
@@ -253,9 +263,6 @@ class RenderThread(threading.Thread):
             if not fresh and now < due:
                 self._wake.wait(due - now)
                 continue
-            if self._link_ready is not None and not self._link_ready():
-                self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
-                continue
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
@@ -266,14 +273,37 @@ class RenderThread(threading.Thread):
                 self._busy = None
             if self._stopping:  # given up on (hung) while rendering: the frame goes nowhere
                 break
+            if dropped is not None and frame.failure is None:  # the encoder's last frame
+                _carry(dropped, frame)  # was never shown: its rows (and picture) still need sending
+                dropped = None
+            if frame.failure is None and not self._link_caught_up(state):
+                dropped = frame  # an edit arrived while the link was behind: render that
+                continue
+            if self._stopping:
+                break
             done, failed = state.version, frame.failure is not None
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
-                    frame.changed |= self._slot.changed
-                    if frame.graphics is None:  # nor was its picture
-                        frame.graphics = self._slot.graphics
+                    _carry(self._slot, frame)
                 self._slot, self._taken = frame, False
             self._deliver()
+
+    def _link_caught_up(self, state: ViewState) -> bool:
+        """Hold a finished frame until the link has taken the earlier ones' bytes.
+
+        The frame was rendered while those bytes were still on their way (the render overlaps
+        the previous frame's compositing and writing, instead of following it); it is handed
+        over once the link is ready, or given up (False) when a newer state arrives meanwhile,
+        so a key press never waits behind a stale frame."""
+        while self._link_ready is not None and not self._link_ready():
+            if self._stopping:
+                return True
+            self._wake.wait(min(self._period, LINK_POLL))  # skipped, never queued
+            self._wake.clear()
+            with self._lock:
+                if self._state is not None and self._state.version != state.version:
+                    return False
+        return True
 
     def _render(self, state: ViewState) -> Frame:
         shown = state.resolution
@@ -590,6 +620,25 @@ class ShadedView(Widget, can_focus=True):
     def get_line_filters(self):
         """None: the strips are final colours (the app's ANSI filter would rebuild them)."""
         return ()
+
+    def render_lines(self, crop: Region) -> list[Strip]:
+        """The frame's own strips, handed to the compositor as they are.
+
+        Textual's StylesCache would rebuild every row as a new Strip (padding, borders, tint,
+        opacity: none of which the view has), so the escapes the encoder joined in the render
+        thread (``Strip._render_cache``) would be thrown away and every segment rendered again
+        on the UI thread. Anything else (a message, pixels, no frame yet, a styled view) goes
+        Textual's usual way."""
+        frame, styles, size = self.frame, self.styles, tuple(self.size)
+        if (self.message or self._presenter.pixels or frame is None
+                or frame.state.cells != size or tuple(self.outer_size) != size
+                or len(self._strips) < crop.bottom or styles.tint.a or styles.opacity != 1.0
+                or styles.text_opacity != 1.0):
+            return super().render_lines(crop)
+        strips = self._strips[crop.y:crop.bottom]
+        if crop.column_span != (0, self.size.width):
+            strips = [strip.crop(crop.x, crop.right) for strip in strips]
+        return strips
 
     def render_line(self, y: int) -> Strip:
         """Row y of the frame, only if it was rendered for the view's current size: between a
