@@ -313,7 +313,11 @@ class RenderThread(threading.Thread):
                                                max(1, round(shown[1] * self.scale))))
         frame = self._render_at(state, shown)
         if adapting and frame.failure is None:
-            self._adapt((frame.render_ms + frame.encode_ms) / 1e3)
+            # the frame's cost: the CPU's, or the link's share of its byte budget if that is
+            # more (the two overlap: the next frame renders while this one is on its way)
+            with self._lock:
+                link = getattr(self._presenter, "link_seconds", 0.0)
+            self._adapt(max((frame.render_ms + frame.encode_ms) / 1e3, link))
         return frame
 
     def _adapt(self, cost: float) -> None:
