@@ -2,9 +2,14 @@
 
 Prints, per scene, size and shading model, the warm median of N runs of ours on one thread
 and on --threads threads (default: every core), the scaling between them, llvmpipe's median
-(its default threads) and the ratio ours (all threads) / llvmpipe. The three are timed in turn
-within each run, so a load that comes and goes hits them alike. llvmpipe's time includes
-reading the frame back, as ours includes producing it in memory.
+(its default threads) and the ratio ours (all threads) / llvmpipe. Ours on one and on N threads
+are timed in turn within each run, so a load that comes and goes hits them alike; llvmpipe is
+timed right after, on its own: interleaved frame by frame with llvmpipe's worker threads, our
+second thread measured no faster than the first (llvmpipe slowed down too), which is the two
+renderers fighting over the same two cores, not either one's speed. So llvmpipe runs in a child
+process of this run (`--gl-child`), one case at a time, right after ours: no GL context ever
+lives in the process that times us. llvmpipe's time includes reading the frame back, as ours
+includes producing it in memory.
 
 Goals (issue 11, 2 cores): torus with 3 lights, Phong, <= 0.5x llvmpipe at 200x120 and <= 1.0x
 at 640x480 and 1920x1080; bunny <= 0.7x at 640x480; 2 threads >= 1.7x one thread at 640x480
@@ -97,7 +102,45 @@ def on_threads(n: int, fn):
     return run
 
 
+class GLChild:
+    """llvmpipe in a child process: `time(path, w, h, model, runs)` -> its warm median, ms."""
+
+    def __init__(self) -> None:
+        import subprocess
+
+        self.proc = subprocess.Popen([sys.executable, __file__, "--gl-child"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        ok, self.info = self.proc.stdout.readline().rstrip("\n").split("\t", 1)
+        self.ok = ok == "ok"
+
+    def time(self, path: Path, w: int, h: int, model: str, runs: int) -> float:
+        self.proc.stdin.write(f"{path}\t{w}\t{h}\t{model}\t{runs}\n")
+        self.proc.stdin.flush()
+        return float(self.proc.stdout.readline())
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def gl_child() -> int:
+    """The child's side: whether GL works (and which), then one line per case in, its median
+    out."""
+    ok, why = gl_oracle.available()
+    print(f"{'ok' if ok else 'no'}\t{why}", flush=True)
+    for line in sys.stdin:
+        path, w, h, model, runs = line.rstrip("\n").split("\t")
+        w, h, runs = int(w), int(h), int(runs)
+        s = pipeline.prepare(termphong.load_scene(path), w, h, get_shader(model), 1.0)
+        (gl,) = medians_ms([partial(gl_oracle.render_gl, s.items, s.view, s.proj, s.eye,
+                                    s.lights, s.background, w, h, model)], runs)
+        print(gl, flush=True)
+    return 0
+
+
 def main() -> int:
+    if sys.argv[1:] == ["--gl-child"]:
+        return gl_child()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--quick", action="store_true", help="seed and torus at 200x120 and 640x480")
@@ -107,9 +150,9 @@ def main() -> int:
                     help="comma-separated models (default: all four for the seed scene, "
                     "Phong for the torus and the bunny)")
     args = ap.parse_args()
-    ok, why = gl_oracle.available()
-    if not ok:
-        print(f"no llvmpipe here: {why}")
+    child = GLChild()
+    if not child.ok:
+        print(f"no llvmpipe here: {child.info}")
         return 1
     chosen = tuple(args.models.split(",")) if args.models else None
     with tempfile.TemporaryDirectory() as tmp:
@@ -128,7 +171,7 @@ def main() -> int:
             load = " ".join(f"{v:.2f}" for v in os.getloadavg())
         except OSError:
             load = "?"
-        print(f"GL: {gl_oracle.gl_info()}; median of {args.runs} warm runs, ms; "
+        print(f"GL (a child process): {child.info}; median of {args.runs} warm runs, ms; "
               f"{threads.cores()} cores, load average {load}")
         print(f"{'scene':<6} {'size':>9} {'model':<8} {'1 thread':>8} {f'{n} threads':>10} "
               f"{'scaling':>7} {'llvmpipe':>9} {'ratio':>6}")
@@ -139,13 +182,11 @@ def main() -> int:
             scene = termphong.load_scene(path)
             for model in chosen or models:
                 ours = partial(termphong.render, scene, w, h, shader=model, time=1.0)
-                s = pipeline.prepare(scene, w, h, get_shader(model), 1.0)
-                theirs = partial(gl_oracle.render_gl, s.items, s.view, s.proj, s.eye,
-                                 s.lights, s.background, w, h, model)
-                one, many, gl = medians_ms([on_threads(1, ours), on_threads(n, ours), theirs],
-                                           args.runs)
+                one, many = medians_ms([on_threads(1, ours), on_threads(n, ours)], args.runs)
+                gl = child.time(path, w, h, model, args.runs)
                 print(f"{label:<6} {w:>4}x{h:<4} {model:<8} {one:8.2f} {many:10.2f} "
                       f"{one / many:6.2f}x {gl:9.2f} {many / gl:6.2f}", flush=True)
+        child.close()
     return 0
 
 
