@@ -1,9 +1,9 @@
 """An independent OpenGL reference renderer (Mesa llvmpipe via moderngl/EGL) for pixel tests.
 
 Why this exists: our numba rasterizer claims to follow OpenGL (pixel centres, top-left rule,
-perspective-correct varyings, depth LESS, near-plane clipping) and the DESIGN.md lighting
+perspective-correct varyings, depth LESS, near-plane clipping) and the lighting of docs/lighting.md
 contract. This module renders the same world-space triangles with a real OpenGL and GLSL
-shaders written straight from DESIGN.md, so tests can diff the two images. It deliberately
+shaders written straight from docs/lighting.md, so tests can diff the two images. It deliberately
 shares no code with ``termphong.raster`` or ``termphong.pipeline``.
 
 Conventions: ``view`` and ``proj`` are math-convention 4x4 matrices (column vectors,
@@ -18,8 +18,8 @@ GL's bottom row; read back and flipped, that is a BOTTOM-left rule in image term
 edge through pixel-centre row r of the top of a quad is left out, the bottom one kept). By default
 (``image_top_left=True``) we therefore draw with clip y negated and read back without the flip:
 llvmpipe's memory rows are then image rows, and ties follow the top-left rule in image
-coordinates (row 0 = top), as DESIGN.md asks of our rasterizer. ``image_top_left=False`` renders
-the plain GL way (bottom-left in image terms). Only exact ties differ between the two.
+coordinates (row 0 = top), as docs/lighting.md asks of our rasterizer.
+``image_top_left=False`` renders the plain GL way (bottom-left in image terms). Only exact ties differ between the two.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ void main() {
 }
 """
 
-# The lighting equations of DESIGN.md, shared by every model (BLINN selects the specular).
+# The lighting equations of docs/lighting.md, shared by every model (BLINN selects the specular).
 _LIGHTING = """
 #define MAX_LIGHTS @MAX_LIGHTS@
 uniform int n_lights;

@@ -1,7 +1,7 @@
 """Self-tests of the OpenGL oracle (tests/gl_oracle.py) against float64 numpy ground truth.
 
 Why: the oracle is what our rasterizer is judged by, so it must itself be shown to follow the
-DESIGN.md lighting contract and OpenGL's rasterization rules. None of this uses termphong.
+The docs/lighting.md contract and OpenGL's rasterization rules. None of this uses termphong.
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ MATERIAL = np.array([0.1, 0.18725, 0.1745, 0.396, 0.74151, 0.69102, 0.297254, 0.
 
 
 def shade_ref(P, N, eye, material, lights, blinn: bool) -> np.ndarray:
-    """DESIGN.md lighting in float64."""
+    """docs/lighting.md lighting in float64."""
     ka, kd, ks, e = material[0:3], material[3:6], material[6:9], material[9]
     V = unit(np.asarray(eye, float) - P)
     c = np.zeros(3)

@@ -232,7 +232,7 @@ def test_get_shader_of_a_broken_plugin_raises_its_error(fake_plugins: Path) -> N
 
 
 def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passes) -> None:
-    """The wanted behaviour (DESIGN.md): "a plugin that fails to compile is reported by name
+    """The wanted behaviour (plugins/README.md): "a plugin that fails to compile is reported by name
     with its error; the others still load": its pass's `compile_check()` raises a
     ShaderCompileError naming the plugin and moves it from `discover()[0]` to `discover()[1]`."""
     model = get_shader("uncompilable")

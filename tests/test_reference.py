@@ -350,7 +350,7 @@ def test_ellipsoid_normals_are_the_implicit_gradient(seed: int):
 
 
 def phong_by_hand(p, n, eye, material, lights, blinn=False) -> np.ndarray:
-    """DESIGN.md lighting, written out once more in plain numpy."""
+    """docs/lighting.md lighting, written out once more in plain numpy."""
     v = (eye - p) / np.linalg.norm(eye - p)
     ka, kd, ks, e = material[0:3], material[3:6], material[6:9], material[9]
     colour = np.zeros(3)

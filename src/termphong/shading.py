@@ -1,8 +1,8 @@
 """The shading plugin interface and the lighting equations every built-in model shares.
 
 A shading model is an `illuminate` function plus the `Stage` at which the pipeline calls it.
-The equations below are the single source of truth for DESIGN.md's lighting: the built-in
-plugins are thin wrappers around `phong_lighting` and `blinn_lighting`.
+The equations below are the single source of truth for docs/lighting.md: the built-in plugins
+are thin wrappers around `phong_lighting` and `blinn_lighting`.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def to_light(position, light):
     return normalize((light[0] - position[0], light[1] - position[1], light[2] - position[2]))
 
 
-# --- the light terms (DESIGN.md "Lighting") ---
+# --- the light terms (docs/lighting.md) ---
 
 
 @njit(cache=True)
@@ -117,7 +117,7 @@ def light_sum(material, light, n_dot_l, spec):
 
 @njit(cache=True)
 def reflection_lighting(position, normal, view, material, lights, half_vector):
-    """DESIGN.md's sum over lights, with Blinn's half vector or Phong's reflected ray."""
+    """docs/lighting.md's sum over lights, with Blinn's half vector or Phong's reflected ray."""
     r = 0.0
     g = 0.0
     b = 0.0

@@ -2,7 +2,7 @@
 
 Returns the exit status: 0 done, 2 bad input or no usable terminal, 128 + N ended by signal N
 (unsaved edits then go to a recovery file, tui/recovery.py). With --exit-after, prints the
-DESIGN.md JSON stats line to stderr once the terminal is restored.
+JSON stats line (docs/cli.md) to stderr once the terminal is restored.
 """
 
 from __future__ import annotations
