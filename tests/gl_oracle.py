@@ -19,7 +19,8 @@ edge through pixel-centre row r of the top of a quad is left out, the bottom one
 (``image_top_left=True``) we therefore draw with clip y negated and read back without the flip:
 llvmpipe's memory rows are then image rows, and ties follow the top-left rule in image
 coordinates (row 0 = top), as docs/lighting.md asks of our rasterizer.
-``image_top_left=False`` renders the plain GL way (bottom-left in image terms). Only exact ties differ between the two.
+``image_top_left=False`` renders the plain GL way (bottom-left in image terms). Only exact ties
+differ between the two.
 """
 
 from __future__ import annotations
