@@ -245,7 +245,12 @@ def start_paused(session: TermSession, timeout: float = START_TIMEOUT) -> tuple[
     wait_view(session, timeout, what="the first frame")
     session.send("p")
     t_max = time.monotonic() - session.started_at + 0.5
-    # (the status bar's PAUSED may fall off a narrow terminal: a still view is the sign)
+    # The paused frame may be held back a while by the link pacing on a loaded machine, and a
+    # view that merely looks still for a moment would then be the last moving frame: wait for
+    # PAUSED with the link caught up, and for the bytes to stop, before calling it still.
+    session.wait_for(lambda ss: "PAUSED" in status_line(ss)
+                     and "link behind" not in status_line(ss), timeout, what="PAUSED")
+    wait_quiet(session, 0.6, timeout)
     return wait_stable(session, quiet=0.6), t_max
 
 
