@@ -30,7 +30,10 @@ import tty
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-TIMEOUT = 0.25  # seconds for all questions together
+# Seconds for the first reply to all questions together. Every terminal answers DA1 at once, so
+# this is only ever waited out in full by something that is not a terminal (a bare pty, a pipe);
+# a real one over SSH needs a round trip, plus a busy machine's scheduling, well above 0.25 s.
+TIMEOUT = 1.0
 LATE = 1.0  # seconds to wait for the DA1 reply once the terminal has begun to answer
 TMUX_TIMEOUT = 1.0
 
