@@ -64,6 +64,8 @@ def kitty_events(raw: bytes) -> list[KittyEvent]:
     for m in APC.finditer(raw):
         keys, payload = _keys(m.group(1)), m.group(2) or b""
         if first is None:
+            if set(keys) <= {"m", "q"}:  # the tail of a transmission begun before `raw`
+                continue
             if keys.get("a", "t") not in ("t", "T"):
                 events.append(KittyEvent(keys, offset=m.end()))
                 continue

@@ -1,8 +1,10 @@
 """A virtual X display for tests that run a real graphical terminal, and its screenshots.
 
 `XDisplay` starts ``Xvfb -displayfd`` (Xvfb picks a free display number and writes it back), so
-parallel runs never collide; `screenshot` reads the root window through Pillow's XCB grabber.
-Everything started here is stopped by its own PID.
+parallel runs never collide, with ``-noreset`` (by default Xvfb resets whenever its last client
+leaves, and a screenshot that connects during the reset fails: "X connection failed").
+`screenshot` reads the root window through Pillow's XCB grabber. Everything started here is
+stopped by its own PID.
 """
 
 from __future__ import annotations
@@ -59,7 +61,8 @@ class XDisplay:
         read, write = os.pipe()
         w, h = self.size
         self.proc = subprocess.Popen(
-            ["Xvfb", "-displayfd", str(write), "-screen", "0", f"{w}x{h}x24", "-nolisten", "tcp"],
+            ["Xvfb", "-displayfd", str(write), "-screen", "0", f"{w}x{h}x24", "-nolisten", "tcp",
+             "-noreset"],
             pass_fds=(write,), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL, start_new_session=True,
         )
