@@ -14,6 +14,14 @@ from termphong.ssao import ssao as occlusion
 FLOOR = [((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))]
 
 
+@pytest.fixture(params=["full", "half"], autouse=True)
+def grid(request, monkeypatch):
+    """Every test on both paths: the occlusion sampled at every pixel, and on every other row
+    and column and upsampled (what frames over ssao.HALF_ABOVE pixels do)."""
+    monkeypatch.setattr(ssao, "HALF_ABOVE", 0 if request.param == "half" else 10**9)
+    return request.param
+
+
 def ao(g: GBuffer, radius: float, samples: int = 16, **kw) -> np.ndarray:
     return occlusion(g.position, g.normal, g.covered, g.proj, radius, samples, **kw)
 
@@ -36,7 +44,7 @@ def test_a_lone_plane_is_exactly_open_from_any_angle(eye, radius, samples):
 def test_sphere_on_plane_follows_the_formula_ring_by_ring(sphere_scene):
     """The issue's goal is within 0.12 per ring; it measures under 0.035 at 16 samples (and
     0.08 at 4), see benchmarks/bench_ssao.py."""
-    for samples, bound in ((16, 0.05), (4, 0.1)):
+    for samples, bound in ((16, 0.05), (4, 0.1)):  # the half grid: 0.04 and 0.09
         errors = ring_errors(ao(sphere_scene, 4.0, samples), sphere_scene)
         assert not np.isnan(errors).any()
         assert errors.max() < bound, (samples, np.round(errors, 3))
@@ -51,10 +59,11 @@ def test_the_sphere_darkens_the_plane_towards_the_contact(sphere_scene):
     assert near < 0.8 < 0.93 < far
 
 
-def test_a_corner_follows_the_finite_radius_formula():
+def test_a_corner_follows_the_finite_radius_formula(grid):
     """On a floor at distance d from a wall, with rays cut at `radius`: the cosine-weighted
-    share of directions hitting the wall is the disk segment beyond a = d / radius."""
-    g = render(200, 120, (5.0, 3.0, 4.0), (0.0, 0.5, 0.0),
+    share of directions hitting the wall is the disk segment beyond a = d / radius. (The half
+    grid blurs over twice the pixels: it gets twice the pixels, as it would in use.)"""
+    g = render(*((200, 120) if grid == "full" else (400, 240)), (5.0, 3.0, 4.0), (0.0, 0.5, 0.0),
                planes=[((0, 0, 0), (0, 1, 0)), ((0, 0, 0), (1, 0, 0))])
     radius = 2.0
     a = ao(g, radius, 32)
@@ -93,7 +102,7 @@ def test_out_is_filled_and_returned_and_calls_repeat_exactly(sphere_scene):
     assert out.tobytes() == ao(sphere_scene, 4.0).tobytes()
 
 
-@pytest.mark.parametrize("size", [(200, 120), (37, 23)])
+@pytest.mark.parametrize("size", [(200, 120), (37, 23), (641, 479)])
 def test_the_same_on_any_thread_count(monkeypatch, size):
     monkeypatch.setattr(ssao, "BAND_PIXELS", 64)  # many bands: every band edge is crossed
     g = sphere_on_plane(*size)

@@ -34,6 +34,9 @@ STEPS = 4
 """Points tested along each direction."""
 BAND_PIXELS = 4096
 """Fewest pixels in a row band: the occlusion costs far more per pixel than the raster."""
+HALF_ABOVE = 320 * 240
+"""Frames of more pixels sample the occlusion on every other row and column and upsample it
+within surfaces: a quarter of the work where the blur already spans several pixels."""
 NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
@@ -114,34 +117,37 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     h, w = _check(position, normal, covered, proj, radius, samples, out)
     if out is None:
         out = np.empty((h, w), dtype=np.float32)
-    surface = np.empty((h, w, 8), dtype=np.float32)
-    plane = np.empty((h, w, 4), dtype=np.float32)
-    raw = np.empty((h, w), dtype=np.float32)
     position = np.ascontiguousarray(position, dtype=np.float64)
     normal = np.ascontiguousarray(normal, dtype=np.float64)
     covered = np.ascontiguousarray(covered, dtype=np.bool_)
     proj = np.ascontiguousarray(proj, dtype=np.float64)
+    surface = np.empty((h, w, 8), dtype=np.float32)
+    plane = np.empty((h, w, 4), dtype=np.float32)
     steps = min(STEPS, int(samples))
     offsets = kernels(int(samples) // steps)
+    step = 2 if h * w > HALF_ABOVE else 1  # the grid the occlusion is sampled on
+    lh, lw = -(-h // step), -(-w // step)
+    raw = np.empty((lh, lw), dtype=np.float32)
+    low = out if step == 1 else np.empty((lh, lw), dtype=np.float32)
     n = threads.count()
-    bands = min(threads.pieces(w * h, BAND_PIXELS, n), h)
-    rows = -(-h // bands)
-    bands = -(-h // rows)
 
-    def band(i: int) -> tuple[int, int]:
-        return i * rows, min(h, (i + 1) * rows)
+    def bands(rows: int, cols: int) -> list[tuple[int, int]]:
+        count = min(threads.pieces(rows * cols, BAND_PIXELS, n), rows)
+        return [threads.bounds(rows, count, i) for i in range(count)]
 
-    def pack(i: int) -> None:
-        pack_surface(position, normal, covered, *band(i), surface, plane)
-
-    def occlude(i: int) -> None:
-        occlude_rows(surface, plane, covered, proj, float(radius), offsets, steps, *band(i), raw)
-
-    def blur(i: int) -> None:
-        blur_rows(raw, surface, covered, *band(i), out)
-
-    for task in (pack, occlude, blur):  # each pass reads rows the previous one wrote
-        threads.run(task, bands, n)
+    full, grid = bands(h, w), bands(lh, lw)
+    passes = [
+        (full, lambda y0, y1: pack_surface(position, normal, covered, y0, y1, surface, plane)),
+        (grid, lambda y0, y1: occlude_rows(surface, plane, covered, proj, float(radius), offsets,
+                                           steps, step, y0, y1, raw)),
+        (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, y0, y1, low)),
+    ]
+    if step > 1:
+        passes.append((full, lambda y0, y1: upsample_rows(low, surface, plane, covered, proj,
+                                                          float(radius), offsets, steps, y0, y1,
+                                                          out)))
+    for rows, task in passes:  # each pass reads rows the previous one wrote
+        threads.run(lambda i, rows=rows, task=task: task(*rows[i]), len(rows), n)
     return out
 
 
@@ -179,86 +185,122 @@ def _tangents(nx, ny, nz):
 
 
 @njit(cache=True, nogil=True)
-def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, y0, y1, raw):
-    """Rows y0..y1 of the unblurred occlusion: the weighted share of directions along which
-    one of `steps` points lies behind the scene. A point's clip coordinates are p's plus its
-    distance times the direction's (projection is linear), so each step costs one division."""
+def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, y0, y1, raw):
+    """Rows y0..y1 of the unblurred occlusion on the grid of every `step`-th pixel."""
+    for y in range(y0, y1):
+        for x in range(raw.shape[1]):
+            raw[y, x] = _occlusion(surface, plane, covered, proj, radius, offsets, steps,
+                                   y * step, x * step, (y % PATTERN) * PATTERN + x % PATTERN)
+
+
+@njit(cache=True, nogil=True)
+def _occlusion(surface, plane, covered, proj, radius, offsets, steps, y, x, cell):
+    """1 minus the weighted share of pixel (y, x)'s directions along which one of `steps`
+    points lies behind the scene, with the kernel of tile cell `cell`. A point's clip
+    coordinates are p's plus its distance times the direction's (projection is linear), so
+    each step costs one division."""
+    if not covered[y, x]:
+        return 1.0
     h, w = covered.shape
     directions = offsets.shape[1]
     half_w, half_h = 0.5 * w, 0.5 * h
     reach = 1.0 / radius
     stride = (1.0 - NEAREST) / steps
-    for y in range(y0, y1):
-        for x in range(w):
-            if not covered[y, x]:
-                raw[y, x] = 1.0
+    px, py, pz = float(surface[y, x, 0]), float(surface[y, x, 1]), float(surface[y, x, 2])
+    nx, ny, nz = float(surface[y, x, 3]), float(surface[y, x, 4]), float(surface[y, x, 5])
+    t, b = _tangents(nx, ny, nz)
+    # p in clip space, x and y pre-scaled to pixels: pixel = clip / w + half (y down)
+    pw = proj[3, 0] * px + proj[3, 1] * py + proj[3, 2] * pz + proj[3, 3]
+    pcx = half_w * (proj[0, 0] * px + proj[0, 1] * py + proj[0, 2] * pz + proj[0, 3])
+    pcy = -half_h * (proj[1, 0] * px + proj[1, 1] * py + proj[1, 2] * pz + proj[1, 3])
+    hidden = 0.0
+    for i in range(directions):  # indices, not row views: a view costs a reference count
+        u, v, k = offsets[cell, i, 0], offsets[cell, i, 1], offsets[cell, i, 2]
+        dx = radius * (u * t[0] + v * b[0] + k * nx)
+        dy = radius * (u * t[1] + v * b[1] + k * ny)
+        dz = radius * (u * t[2] + v * b[2] + k * nz)
+        dw = proj[3, 0] * dx + proj[3, 1] * dy + proj[3, 2] * dz
+        dcx = half_w * (proj[0, 0] * dx + proj[0, 1] * dy + proj[0, 2] * dz)
+        dcy = -half_h * (proj[1, 0] * dx + proj[1, 1] * dy + proj[1, 2] * dz)
+        f = NEAREST + stride * offsets[cell, i, 3]
+        for _ in range(steps):
+            cw = pw + f * dw
+            if cw <= 0.0:
+                break  # behind the camera: nothing seen there
+            inv = 1.0 / cw
+            fx = (pcx + f * dcx) * inv + half_w  # the raster's mapping: row 0 on top
+            fy = (pcy + f * dcy) * inv + half_h
+            if not (0.0 <= fx < w and 0.0 <= fy < h):
+                break  # off screen: unknown, counted open
+            qy, qx = int(fy), int(fx)
+            sx, sy, sz = px + f * dx, py + f * dy, pz + f * dz
+            behind = (plane[qy, qx, 0] * sx + plane[qy, qx, 1] * sy
+                      + plane[qy, qx, 2] * sz + plane[qy, qx, 3])
+            f += stride
+            if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
                 continue
-            px, py, pz = float(surface[y, x, 0]), float(surface[y, x, 1]), float(surface[y, x, 2])
-            nx, ny, nz = float(surface[y, x, 3]), float(surface[y, x, 4]), float(surface[y, x, 5])
-            t, b = _tangents(nx, ny, nz)
-            # p in clip space, x and y pre-scaled to pixels: pixel = clip / w + half (y down)
-            pw = proj[3, 0] * px + proj[3, 1] * py + proj[3, 2] * pz + proj[3, 3]
-            pcx = half_w * (proj[0, 0] * px + proj[0, 1] * py + proj[0, 2] * pz + proj[0, 3])
-            pcy = -half_h * (proj[1, 0] * px + proj[1, 1] * py + proj[1, 2] * pz + proj[1, 3])
-            cell = (y % PATTERN) * PATTERN + x % PATTERN  # indices, not views: no refcounts
-            hidden = 0.0
-            for i in range(directions):
-                u, v, k = offsets[cell, i, 0], offsets[cell, i, 1], offsets[cell, i, 2]
-                dx = radius * (u * t[0] + v * b[0] + k * nx)
-                dy = radius * (u * t[1] + v * b[1] + k * ny)
-                dz = radius * (u * t[2] + v * b[2] + k * nz)
-                dw = proj[3, 0] * dx + proj[3, 1] * dy + proj[3, 2] * dz
-                dcx = half_w * (proj[0, 0] * dx + proj[0, 1] * dy + proj[0, 2] * dz)
-                dcy = -half_h * (proj[1, 0] * dx + proj[1, 1] * dy + proj[1, 2] * dz)
-                f = NEAREST + stride * offsets[cell, i, 3]
-                for _ in range(steps):
-                    cw = pw + f * dw
-                    if cw <= 0.0:
-                        break  # behind the camera: nothing seen there
-                    inv = 1.0 / cw
-                    fx = (pcx + f * dcx) * inv + half_w  # the raster's mapping: row 0 on top
-                    fy = (pcy + f * dcy) * inv + half_h
-                    if not (0.0 <= fx < w and 0.0 <= fy < h):
-                        break  # off screen: unknown, counted open
-                    qy, qx = int(fy), int(fx)
-                    sx, sy, sz = px + f * dx, py + f * dy, pz + f * dz
-                    behind = (plane[qy, qx, 0] * sx + plane[qy, qx, 1] * sy
-                              + plane[qy, qx, 2] * sz + plane[qy, qx, 3])
-                    f += stride
-                    if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
-                        continue
-                    nearer = (surface[qy, qx, 2] - pz) * reach  # occluder's lead, in radii
-                    if nearer <= 2.0:
-                        hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
-                        break
-            raw[y, x] = 1.0 - hidden / directions
+            nearer = (surface[qy, qx, 2] - pz) * reach  # the occluder's lead, in radii
+            if nearer <= 2.0:
+                hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
+                break
+    return 1.0 - hidden / directions
 
 
 @njit(cache=True, nogil=True)
-def blur_rows(raw, surface, covered, y0, y1, out):
-    """Rows y0..y1 of the PATTERN x PATTERN average of `raw` over the neighbours on the same
-    surface as the centre (near its tangent plane, facing its way): one of each kernel angle
-    on open ground, fewer across an edge, where no colour from the other side leaks in."""
+def _same_surface(surface, y, x, j, i):
+    """Whether pixel (j, i) lies near pixel (y, x)'s tangent plane and faces its way: what the
+    blur and the upsampling may average, so that no value crosses a depth or crease edge."""
+    off = (surface[y, x, 3] * surface[j, i, 0] + surface[y, x, 4] * surface[j, i, 1]
+           + surface[y, x, 5] * surface[j, i, 2] + surface[y, x, 6])
+    facing = (surface[y, x, 3] * surface[j, i, 3] + surface[y, x, 4] * surface[j, i, 4]
+              + surface[y, x, 5] * surface[j, i, 5])
+    return abs(off) <= BLUR_PLANE * abs(surface[y, x, 2]) and facing >= BLUR_NORMAL
+
+
+@njit(cache=True, nogil=True)
+def blur_rows(raw, surface, covered, step, y0, y1, out):
+    """Rows y0..y1 of the PATTERN x PATTERN average of `raw` (on the grid of every `step`-th
+    pixel) over the neighbours on the centre's surface: one of each kernel angle on open
+    ground, fewer across an edge, where no value from the other side leaks in."""
     h, w = raw.shape
     lo = PATTERN // 2 - 1  # the window is x - lo .. x - lo + PATTERN - 1
     for y in range(y0, y1):
         for x in range(w):
-            if not covered[y, x]:
+            cy, cx = y * step, x * step
+            if not covered[cy, cx]:
                 out[y, x] = 1.0
                 continue
-            c0, c1, c2 = surface[y, x, 3], surface[y, x, 4], surface[y, x, 5]
-            c3 = surface[y, x, 6]
-            tol = BLUR_PLANE * abs(float(surface[y, x, 2]))
             total = 0.0
             weight = 0.0
             for j in range(max(0, y - lo), min(h, y - lo + PATTERN)):
                 for i in range(max(0, x - lo), min(w, x - lo + PATTERN)):
-                    if not covered[j, i]:
-                        continue
-                    off = (c0 * surface[j, i, 0] + c1 * surface[j, i, 1]
-                           + c2 * surface[j, i, 2] + c3)
-                    facing = c0 * surface[j, i, 3] + c1 * surface[j, i, 4] + c2 * surface[j, i, 5]
-                    if abs(off) <= tol and facing >= BLUR_NORMAL:
+                    if covered[j * step, i * step] and _same_surface(surface, cy, cx,
+                                                                     j * step, i * step):
                         total += raw[j, i]
                         weight += 1.0
             out[y, x] = total / weight  # the centre always counts
+
+
+@njit(cache=True, nogil=True)
+def upsample_rows(low, surface, plane, covered, proj, radius, offsets, steps, y0, y1, out):
+    """Rows y0..y1 of the frame from the half-resolution `low` (grid pixel (Y, X) is frame
+    pixel (2Y, 2X)): the mean of the up to 2 x 2 nearest grid pixels on the same surface, or,
+    where none is (a thin or edge pixel), the pixel's own unblurred occlusion."""
+    lh, lw = low.shape
+    for y in range(y0, y1):
+        for x in range(out.shape[1]):
+            if not covered[y, x]:
+                out[y, x] = 1.0
+                continue
+            total = 0.0
+            weight = 0.0
+            for j in range(y // 2, min(lh, (y + 1) // 2 + 1)):
+                for i in range(x // 2, min(lw, (x + 1) // 2 + 1)):
+                    if covered[2 * j, 2 * i] and _same_surface(surface, y, x, 2 * j, 2 * i):
+                        total += low[j, i]
+                        weight += 1.0
+            if weight > 0.0:
+                out[y, x] = total / weight
+            else:
+                out[y, x] = _occlusion(surface, plane, covered, proj, radius, offsets, steps,
+                                       y, x, (y % PATTERN) * PATTERN + x % PATTERN)
