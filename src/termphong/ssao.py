@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 
 import numpy as np
 from numba import njit
@@ -109,6 +110,22 @@ def _check(position, normal, covered, proj, radius, samples, out) -> tuple[int, 
     return h, w
 
 
+_scratch = threading.local()  # per calling thread: two renders may run at once
+
+
+def _buffers(h: int, w: int, step: int) -> tuple[np.ndarray, ...]:
+    """The passes' scratch arrays, kept between calls of one size: fresh ones cost page
+    faults that take longer than a small frame's blur."""
+    key = (h, w, step)
+    if getattr(_scratch, "key", None) != key:
+        lh, lw = -(-h // step), -(-w // step)
+        _scratch.buffers = (np.empty((h, w, 8), dtype=np.float32),  # position, normal, d
+                            np.empty((h, w, 4), dtype=np.float64),  # normal, d: the gathers
+                            *(np.empty((lh, lw), dtype=np.float32) for _ in range(3)))
+        _scratch.key = key
+    return _scratch.buffers
+
+
 def ssao(position, normal, covered, proj, radius: float, samples: int,
          out: np.ndarray | None = None) -> np.ndarray:
     """(H, W) float32 ambient occlusion in [0, 1] (1 = open; 1 where not covered) from
@@ -121,14 +138,12 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     normal = np.ascontiguousarray(normal, dtype=np.float64)
     covered = np.ascontiguousarray(covered, dtype=np.bool_)
     proj = np.ascontiguousarray(proj, dtype=np.float64)
-    surface = np.empty((h, w, 8), dtype=np.float32)
-    plane = np.empty((h, w, 4), dtype=np.float32)
     steps = min(STEPS, int(samples))
     offsets = kernels(int(samples) // steps)
     step = 2 if h * w > HALF_ABOVE else 1  # the grid the occlusion is sampled on
     lh, lw = -(-h // step), -(-w // step)
-    raw = np.empty((lh, lw), dtype=np.float32)
-    low = out if step == 1 else np.empty((lh, lw), dtype=np.float32)
+    surface, plane, raw, across, low = _buffers(h, w, step)
+    low = out if step == 1 else low
     n = threads.count()
 
     def bands(rows: int, cols: int) -> list[tuple[int, int]]:
@@ -140,7 +155,8 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
         (full, lambda y0, y1: pack_surface(position, normal, covered, y0, y1, surface, plane)),
         (grid, lambda y0, y1: occlude_rows(surface, plane, covered, proj, float(radius), offsets,
                                            steps, step, y0, y1, raw)),
-        (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, y0, y1, low)),
+        (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, 0, 1, y0, y1, across)),
+        (grid, lambda y0, y1: blur_rows(across, surface, covered, step, 1, 0, y0, y1, low)),
     ]
     if step > 1:
         passes.append((full, lambda y0, y1: upsample_rows(low, surface, plane, covered, proj,
@@ -153,9 +169,9 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
 
 @njit(cache=True, nogil=True)
 def pack_surface(position, normal, covered, y0, y1, surface, plane):
-    """Rows y0..y1 of the float32 records the passes read: `surface` position, normal and the
-    offset d of the tangent plane n.x + d = 0 (an uncovered pixel: n = 0, d huge, never in
-    front), and `plane`, its last four, the half that the occlusion's scattered reads need."""
+    """Rows y0..y1 of the records the passes read: `surface` (float32) position, normal and
+    the offset d of the tangent plane n.x + d = 0 (an uncovered pixel: n = 0, d huge, never
+    in front), and `plane` (float64: no conversions), n and d, what the gathers read."""
     w = position.shape[1]
     for y in range(y0, y1):
         for x in range(w):
@@ -258,12 +274,12 @@ def _same_surface(surface, y, x, j, i):
 
 
 @njit(cache=True, nogil=True)
-def blur_rows(raw, surface, covered, step, y0, y1, out):
-    """Rows y0..y1 of the PATTERN x PATTERN average of `raw` (on the grid of every `step`-th
-    pixel) over the neighbours on the centre's surface: one of each kernel angle on open
-    ground, fewer across an edge, where no value from the other side leaks in."""
-    h, w = raw.shape
-    lo = PATTERN // 2 - 1  # the window is x - lo .. x - lo + PATTERN - 1
+def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
+    """Rows y0..y1 of the PATTERN-tap average of `src` (on the grid of every `step`-th pixel)
+    along (dy, dx) over the neighbours on the centre's surface. Run across, then down: one of
+    each kernel angle on open ground, fewer across an edge, where nothing leaks over it."""
+    h, w = src.shape
+    lo = PATTERN // 2 - 1  # the window is centre - lo .. centre - lo + PATTERN - 1
     for y in range(y0, y1):
         for x in range(w):
             cy, cx = y * step, x * step
@@ -272,12 +288,12 @@ def blur_rows(raw, surface, covered, step, y0, y1, out):
                 continue
             total = 0.0
             weight = 0.0
-            for j in range(max(0, y - lo), min(h, y - lo + PATTERN)):
-                for i in range(max(0, x - lo), min(w, x - lo + PATTERN)):
-                    if covered[j * step, i * step] and _same_surface(surface, cy, cx,
-                                                                     j * step, i * step):
-                        total += raw[j, i]
-                        weight += 1.0
+            for k in range(-lo, PATTERN - lo):
+                j, i = y + k * dy, x + k * dx
+                if (0 <= j < h and 0 <= i < w and covered[j * step, i * step]
+                        and _same_surface(surface, cy, cx, j * step, i * step)):
+                    total += src[j, i]
+                    weight += 1.0
             out[y, x] = total / weight  # the centre always counts
 
 

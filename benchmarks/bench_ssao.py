@@ -1,0 +1,73 @@
+"""Benchmark termphong.ssao: milliseconds per call and the error against the analytic case.
+
+The input is the sphere-on-plane G-buffer of tests/ssao_scenes.py (a sphere of radius 1 on
+y = 0, seen from 55 degrees up, 9 units away; AO radius 4 so every ray that hits the sphere
+from 3 R does so within it). For each size and sample count: the median wall time of --runs
+calls on the frame's threads and on one thread (and that thread's CPU time, which other
+processes on the machine inflate far less), after a warm-up call, and the largest and mean
+|ssao - formula| over the rings 0.1 R wide from 1.05 R to 3 R. The issue's goals: at most 2 ms
+at 200x120 and 10 ms at 640x480 with 16 samples, and each ring within 0.12. Share the machine
+with nothing else when the figures matter: a busy core slows the threaded case most.
+
+Run: python benchmarks/bench_ssao.py [--runs 15] [--radius 4.0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from ssao_scenes import ring_errors, sphere_on_plane  # noqa: E402
+from termphong import ssao, threads  # noqa: E402
+
+SIZES = ((200, 120), (640, 480))
+SAMPLES = (4, 8, 16, 32, 64)
+
+
+def median_ms(call, runs: int, clock=time.perf_counter) -> float:
+    call()  # warm-up: compiled or loaded from the cache, scratch allocated
+    times = []
+    for _ in range(runs):
+        t0 = clock()
+        call()
+        times.append(clock() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--radius", type=float, default=4.0)
+    args = ap.parse_args()
+    n = threads.count()
+    print(f"ssao, sphere on plane, radius {args.radius}, median of {args.runs} runs, "
+          f"{n} threads (cores here: {threads.cores()})")
+    print(f"{'size':>8} {'samples':>7} {f'ms {n}T':>8} {'ms 1T':>8} {'cpu 1T':>8} {'ring max':>9} "
+          f"{'ring mean':>9}")
+    for w, h in SIZES:
+        g = sphere_on_plane(w, h)
+        out = np.empty((h, w), np.float32)
+        for samples in SAMPLES:
+            def call(g=g, out=out, samples=samples):
+                return ssao.ssao(g.position, g.normal, g.covered, g.proj, args.radius,
+                                 samples, out=out)
+
+            threaded = median_ms(call, args.runs)
+            threads.use(1)
+            single = median_ms(call, args.runs)
+            cpu = median_ms(call, args.runs, time.thread_time)  # what another process cannot
+            threads.use(None)
+            errors = ring_errors(call(), g)
+            print(f"{w}x{h:<4} {samples:>7} {threaded:8.2f} {single:8.2f} {cpu:8.2f} "
+                  f"{np.nanmax(errors):9.3f} {np.nanmean(errors):9.3f}")
+
+
+if __name__ == "__main__":
+    main()
