@@ -41,6 +41,16 @@ def test_a_lone_plane_is_exactly_open_from_any_angle(eye, radius, samples):
     assert (a[g.covered] == 1.0).all()
 
 
+@pytest.mark.parametrize("radius", [0.05, 0.3, 1.0, 3.0])
+@pytest.mark.parametrize("eye", [(0.0, 0.0, 5.0), (1.0, 2.0, 3.0)])
+def test_a_lone_sphere_has_no_dark_rim(eye, radius):
+    """A convex object occludes nothing of itself; its silhouette, seen edge-on, must not
+    pass for an occluder (ssao.GRAZING)."""
+    g = render(200, 120, eye, (0.0, 0.0, 0.0), spheres=[((0.0, 0.0, 0.0), 1.0)])
+    a = ao(g, radius)[g.covered]
+    assert a.min() >= 0.95 and (a < 1.0).mean() < 0.01
+
+
 def test_sphere_on_plane_follows_the_formula_ring_by_ring(sphere_scene):
     """The issue's goal is within 0.12 per ring; it measures under 0.035 at 16 samples (and
     0.08 at 4), see benchmarks/bench_ssao.py."""

@@ -42,6 +42,8 @@ NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
 """Tolerance of the behind-the-surface test, as a fraction of the sample's depth."""
+GRAZING = 0.1
+"""An occluder seen this edge-on (the cosine of its normal with its view ray) is skipped."""
 BLUR_PLANE = 0.02
 """The blur keeps a neighbour within this fraction of p's depth of p's tangent plane..."""
 BLUR_NORMAL = 0.8
@@ -255,7 +257,10 @@ def _occlusion(surface, plane, covered, proj, radius, offsets, steps, y, x, cell
             f += stride
             if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
                 continue
-            nearer = (surface[qy, qx, 2] - pz) * reach  # the occluder's lead, in radii
+            qx_, qy_, qz_ = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
+            if plane[qy, qx, 3] < GRAZING * math.sqrt(qx_ * qx_ + qy_ * qy_ + qz_ * qz_):
+                continue  # seen edge-on, its plane says little a pixel away
+            nearer = (qz_ - pz) * reach  # the occluder's lead, in radii
             if nearer <= 2.0:
                 hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
                 break
