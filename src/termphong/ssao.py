@@ -1,20 +1,21 @@
 """Screen-space ambient occlusion: how open the hemisphere above each pixel is, from the
 view-space position and normal buffers alone.
 
-Each covered pixel p with normal n sends `samples` points into its hemisphere: directions
-cosine-weighted about n (a Vogel spiral on the unit disk lifted to the hemisphere, so every
-sample weighs the same and an open point is exactly 1), each at its own distance up to `radius`.
-A point is occluded when it lies behind the surface seen at the pixel it projects to; that
-surface is taken as the plane through its position with its normal, so a flat surface never
-occludes itself at any angle and no depth-dependent bias has to hide acne on planes. An
-occluder nearer the camera than p by more than `radius` fades out by twice `radius` (the range
-check against halos). The spiral is turned by one of PATTERN**2 angles in an interleaved
-PATTERN x PATTERN tile, and a PATTERN x PATTERN blur that skips neighbours off p's plane or
-facing elsewhere averages the tile's angles back together without crossing depth edges.
+Each covered pixel p with normal n marches `samples // STEPS` directions, cosine-weighted about
+n (a Vogel spiral on the unit disk lifted to the hemisphere: every direction weighs the same,
+so an open point is exactly 1), STEPS points each out to `radius`. A direction is occluded at
+its first point behind the surface seen at the pixel that point projects to: that surface is
+the plane through its position with its normal, so a flat surface never occludes itself at any
+angle and no depth bias has to hide acne. An occluder nearer the camera than p by more than
+`radius` fades out by twice `radius` (the range check against halos); one seen edge-on is
+skipped (its plane says little a pixel away: convex silhouettes stayed dark). The spiral turns
+by one of PATTERN**2 angles over a PATTERN x PATTERN tile, and a PATTERN-tap blur across then
+down, over neighbours on p's surface only, averages the angles back together without crossing
+depth edges. Large frames sample every other row and column and upsample within surfaces.
 
-Both passes run in numba over row bands on the frame's threads; every pixel is computed by
-the same arithmetic whichever band holds it, so the result does not depend on the count.
-See docs/ssao.md for what it misses.
+The passes run in numba over row bands on the frame's threads; every pixel is computed by the
+same arithmetic whichever band holds it, so the result does not depend on the count.
+See docs/ssao.md for what it computes, what it misses and what it costs.
 """
 
 from __future__ import annotations
@@ -76,15 +77,16 @@ def kernels(directions: int) -> np.ndarray:
     fraction, one kernel per tile cell: the spiral turned by the cell's angle, its distances
     shifted by the cell's fraction, so the tile together holds PATTERN**2 times as many."""
     cells = PATTERN * PATTERN
+    order = _bayer(PATTERN).ravel() / cells  # each cell's share of a turn, spread out
     golden = math.pi * (3.0 - math.sqrt(5.0))
     out = np.empty((cells, directions, 4))
     for c in range(cells):
-        turn = 2.0 * math.pi * c / cells
+        turn = 2.0 * math.pi * order[c]
         for i in range(directions):
             r2 = (i + 0.5) / directions  # equal-area rings: cosine-weighted once lifted
             phi = i * golden + turn
             r = math.sqrt(r2)
-            u = (_radical_inverse(i) + c / cells) % 1.0
+            u = (_radical_inverse(i) + order[c]) % 1.0
             out[c, i] = (r * math.cos(phi), r * math.sin(phi), math.sqrt(1.0 - r2),
                          u + 0.5 / (directions * cells))
     return out
@@ -132,7 +134,8 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
          out: np.ndarray | None = None) -> np.ndarray:
     """(H, W) float32 ambient occlusion in [0, 1] (1 = open; 1 where not covered) from
     view-space position and unit normal buffers, the coverage mask and the projection that
-    made them; `radius` in view units, `samples` 1..MAX_SAMPLES per pixel."""
+    made them; `radius` in view units, `samples` 1..MAX_SAMPLES points per pixel (in
+    samples // STEPS directions; fewer than STEPS: one direction of that many points)."""
     h, w = _check(position, normal, covered, proj, radius, samples, out)
     if out is None:
         out = np.empty((h, w), dtype=np.float32)
@@ -156,14 +159,15 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     passes = [
         (full, lambda y0, y1: pack_surface(position, normal, covered, y0, y1, surface, plane)),
         (grid, lambda y0, y1: occlude_rows(surface, plane, covered, proj, float(radius), offsets,
-                                           steps, step, y0, y1, raw)),
+                                           steps, step, False, y0, y1, raw)),
         (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, 0, 1, y0, y1, across)),
         (grid, lambda y0, y1: blur_rows(across, surface, covered, step, 1, 0, y0, y1, low)),
     ]
-    if step > 1:
-        passes.append((full, lambda y0, y1: upsample_rows(low, surface, plane, covered, proj,
-                                                          float(radius), offsets, steps, y0, y1,
-                                                          out)))
+    if step > 1:  # upsample, then fill the gaps it leaves at every pixel's own position
+        passes.append((full, lambda y0, y1: upsample_rows(low, surface, covered, y0, y1, out)))
+        passes.append((full, lambda y0, y1: occlude_rows(surface, plane, covered, proj,
+                                                         float(radius), offsets, steps, 1, True,
+                                                         y0, y1, out)))
     for rows, task in passes:  # each pass reads rows the previous one wrote
         threads.run(lambda i, rows=rows, task=task: task(*rows[i]), len(rows), n)
     return out
@@ -203,71 +207,72 @@ def _tangents(nx, ny, nz):
 
 
 @njit(cache=True, nogil=True)
-def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, y0, y1, raw):
-    """Rows y0..y1 of the unblurred occlusion on the grid of every `step`-th pixel."""
-    for y in range(y0, y1):
-        for x in range(raw.shape[1]):
-            raw[y, x] = _occlusion(surface, plane, covered, proj, radius, offsets, steps,
-                                   y * step, x * step, (y % PATTERN) * PATTERN + x % PATTERN)
-
-
-@njit(cache=True, nogil=True)
-def _occlusion(surface, plane, covered, proj, radius, offsets, steps, y, x, cell):
-    """1 minus the weighted share of pixel (y, x)'s directions along which one of `steps`
-    points lies behind the scene, with the kernel of tile cell `cell`. A point's clip
-    coordinates are p's plus its distance times the direction's (projection is linear), so
-    each step costs one division."""
-    if not covered[y, x]:
-        return 1.0
+def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, gaps, y0, y1,
+                 raw):
+    """Rows y0..y1 of the unblurred occlusion on the grid of every `step`-th pixel (`gaps`:
+    only where `raw` is still negative, the pixels the upsampling found no value for): 1 minus
+    the weighted share of directions along which one of `steps` points lies behind the scene.
+    A point's clip coordinates are p's plus its distance times the direction's (projection is
+    linear), so a step costs one division. One loop, no helper: a call per pixel (even inlined)
+    counted references to every array it was passed, and cost more than the samples."""
     h, w = covered.shape
     directions = offsets.shape[1]
     half_w, half_h = 0.5 * w, 0.5 * h
     reach = 1.0 / radius
     stride = (1.0 - NEAREST) / steps
-    px, py, pz = float(surface[y, x, 0]), float(surface[y, x, 1]), float(surface[y, x, 2])
-    nx, ny, nz = float(surface[y, x, 3]), float(surface[y, x, 4]), float(surface[y, x, 5])
-    t, b = _tangents(nx, ny, nz)
-    # p in clip space, x and y pre-scaled to pixels: pixel = clip / w + half (y down)
-    pw = proj[3, 0] * px + proj[3, 1] * py + proj[3, 2] * pz + proj[3, 3]
-    pcx = half_w * (proj[0, 0] * px + proj[0, 1] * py + proj[0, 2] * pz + proj[0, 3])
-    pcy = -half_h * (proj[1, 0] * px + proj[1, 1] * py + proj[1, 2] * pz + proj[1, 3])
-    hidden = 0.0
-    for i in range(directions):  # indices, not row views: a view costs a reference count
-        u, v, k = offsets[cell, i, 0], offsets[cell, i, 1], offsets[cell, i, 2]
-        dx = radius * (u * t[0] + v * b[0] + k * nx)
-        dy = radius * (u * t[1] + v * b[1] + k * ny)
-        dz = radius * (u * t[2] + v * b[2] + k * nz)
-        dw = proj[3, 0] * dx + proj[3, 1] * dy + proj[3, 2] * dz
-        dcx = half_w * (proj[0, 0] * dx + proj[0, 1] * dy + proj[0, 2] * dz)
-        dcy = -half_h * (proj[1, 0] * dx + proj[1, 1] * dy + proj[1, 2] * dz)
-        f = NEAREST + stride * offsets[cell, i, 3]
-        for _ in range(steps):
-            cw = pw + f * dw
-            if cw <= 0.0:
-                break  # behind the camera: nothing seen there
-            inv = 1.0 / cw
-            fx = (pcx + f * dcx) * inv + half_w  # the raster's mapping: row 0 on top
-            fy = (pcy + f * dcy) * inv + half_h
-            if not (0.0 <= fx < w and 0.0 <= fy < h):
-                break  # off screen: unknown, counted open
-            qy, qx = int(fy), int(fx)
-            sx, sy, sz = px + f * dx, py + f * dy, pz + f * dz
-            behind = (plane[qy, qx, 0] * sx + plane[qy, qx, 1] * sy
-                      + plane[qy, qx, 2] * sz + plane[qy, qx, 3])
-            f += stride
-            if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
+    for gy in range(y0, y1):
+        for gx in range(raw.shape[1]):
+            if gaps and raw[gy, gx] >= 0.0:
                 continue
-            qx_, qy_, qz_ = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
-            if plane[qy, qx, 3] < GRAZING * math.sqrt(qx_ * qx_ + qy_ * qy_ + qz_ * qz_):
-                continue  # seen edge-on, its plane says little a pixel away
-            nearer = (qz_ - pz) * reach  # the occluder's lead, in radii
-            if nearer <= 2.0:
-                hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
-                break
-    return 1.0 - hidden / directions
+            y, x = gy * step, gx * step
+            if not covered[y, x]:
+                raw[gy, gx] = 1.0
+                continue
+            cell = (gy % PATTERN) * PATTERN + gx % PATTERN
+            px, py, pz = float(surface[y, x, 0]), float(surface[y, x, 1]), float(surface[y, x, 2])
+            nx, ny, nz = float(surface[y, x, 3]), float(surface[y, x, 4]), float(surface[y, x, 5])
+            t, b = _tangents(nx, ny, nz)
+            # p in clip space, x and y pre-scaled to pixels: pixel = clip / w + half (y down)
+            pw = proj[3, 0] * px + proj[3, 1] * py + proj[3, 2] * pz + proj[3, 3]
+            pcx = half_w * (proj[0, 0] * px + proj[0, 1] * py + proj[0, 2] * pz + proj[0, 3])
+            pcy = -half_h * (proj[1, 0] * px + proj[1, 1] * py + proj[1, 2] * pz + proj[1, 3])
+            hidden = 0.0
+            for i in range(directions):  # indices, not row views: a view counts references
+                u, v, k = offsets[cell, i, 0], offsets[cell, i, 1], offsets[cell, i, 2]
+                dx = radius * (u * t[0] + v * b[0] + k * nx)
+                dy = radius * (u * t[1] + v * b[1] + k * ny)
+                dz = radius * (u * t[2] + v * b[2] + k * nz)
+                dw = proj[3, 0] * dx + proj[3, 1] * dy + proj[3, 2] * dz
+                dcx = half_w * (proj[0, 0] * dx + proj[0, 1] * dy + proj[0, 2] * dz)
+                dcy = -half_h * (proj[1, 0] * dx + proj[1, 1] * dy + proj[1, 2] * dz)
+                f = NEAREST + stride * offsets[cell, i, 3]
+                for _ in range(steps):
+                    cw = pw + f * dw
+                    if cw <= 0.0:
+                        break  # behind the camera: nothing seen there
+                    inv = 1.0 / cw
+                    fx = (pcx + f * dcx) * inv + half_w  # the raster's mapping: row 0 on top
+                    fy = (pcy + f * dcy) * inv + half_h
+                    if not (0.0 <= fx < w and 0.0 <= fy < h):
+                        break  # off screen: unknown, counted open
+                    qy, qx = int(fy), int(fx)
+                    sx, sy, sz = px + f * dx, py + f * dy, pz + f * dz
+                    behind = (plane[qy, qx, 0] * sx + plane[qy, qx, 1] * sy
+                              + plane[qy, qx, 2] * sz + plane[qy, qx, 3])
+                    f += stride
+                    if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
+                        continue
+                    ox, oy, oz = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
+                    if plane[qy, qx, 3] < GRAZING * math.sqrt(ox * ox + oy * oy + oz * oz):
+                        continue  # seen edge-on, its plane says little a pixel away
+                    nearer = (oz - pz) * reach  # the occluder's lead, in radii
+                    if nearer <= 2.0:
+                        hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
+                        break
+            raw[gy, gx] = 1.0 - hidden / directions
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _same_surface(surface, y, x, j, i):
     """Whether pixel (j, i) lies near pixel (y, x)'s tangent plane and faces its way: what the
     blur and the upsampling may average, so that no value crosses a depth or crease edge."""
@@ -303,10 +308,10 @@ def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
 
 
 @njit(cache=True, nogil=True)
-def upsample_rows(low, surface, plane, covered, proj, radius, offsets, steps, y0, y1, out):
+def upsample_rows(low, surface, covered, y0, y1, out):
     """Rows y0..y1 of the frame from the half-resolution `low` (grid pixel (Y, X) is frame
-    pixel (2Y, 2X)): the mean of the up to 2 x 2 nearest grid pixels on the same surface, or,
-    where none is (a thin or edge pixel), the pixel's own unblurred occlusion."""
+    pixel (2Y, 2X)): the mean of the up to 2 x 2 nearest grid pixels on the same surface, or
+    -1 where none is (a thin or edge pixel: `occlude_rows` fills those in)."""
     lh, lw = low.shape
     for y in range(y0, y1):
         for x in range(out.shape[1]):
@@ -320,8 +325,4 @@ def upsample_rows(low, surface, plane, covered, proj, radius, offsets, steps, y0
                     if covered[2 * j, 2 * i] and _same_surface(surface, y, x, 2 * j, 2 * i):
                         total += low[j, i]
                         weight += 1.0
-            if weight > 0.0:
-                out[y, x] = total / weight
-            else:
-                out[y, x] = _occlusion(surface, plane, covered, proj, radius, offsets, steps,
-                                       y, x, (y % PATTERN) * PATTERN + x % PATTERN)
+            out[y, x] = total / weight if weight > 0.0 else -1.0
