@@ -24,7 +24,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
-from ssao_scenes import ring_errors, sphere_on_plane  # noqa: E402
+from ssao_scenes import render, ring_errors, sphere_on_plane  # noqa: E402
 from termphong import ssao, threads  # noqa: E402
 
 SIZES = ((200, 120), (640, 480))
@@ -67,6 +67,42 @@ def main() -> None:
             errors = ring_errors(call(), g)
             print(f"{w}x{h:<4} {samples:>7} {threaded:8.2f} {single:8.2f} {cpu:8.2f} "
                   f"{np.nanmax(errors):9.3f} {np.nanmean(errors):9.3f}")
+    failure_modes(args.radius)
+
+
+def failure_modes(radius: float) -> None:
+    """The issue's failure modes, measured at 200x120 and 16 samples."""
+    sphere, floor = [((0.0, 1.0, 0.0), 1.0)], [((0, 0, 0), (0, 1, 0))]
+
+    def ao(g, radius=radius):
+        return ssao.ssao(g.position, g.normal, g.covered, g.proj, radius, 16)
+
+    print("\nfailure modes (200x120, 16 samples)")
+    for elevation in (20, 35, 55, 80):  # view dependence: the same rings from other heights
+        g = sphere_on_plane(200, 120, elevation=elevation)
+        e = ring_errors(ao(g), g)
+        print(f"  view {elevation:2d} deg up: ring max {np.nanmax(e):.3f} mean {np.nanmean(e):.3f}")
+    for x in (0.0, 2.6, 3.2):  # off screen: looking down beside the sphere
+        g = render(200, 120, (x, 7.0, 0.01), (x, 0.0, 0.0), sphere, floor, fov=30.0)
+        e = ring_errors(ao(g), g)
+        print(f"  looking down at x = {x}: {int((g.hit == 0).sum()):4d} sphere pixels on "
+              f"screen, ring max {np.nanmax(e):.3f} mean {np.nanmean(e):.3f}")
+    g = render(200, 120, (4.0, 0.6, 3.0), (0.0, 0.0, 0.0), planes=floor)
+    print(f"  lone plane at a grazing angle: min {ao(g)[g.covered].min():.4f}")
+    g = render(200, 120, (0.0, 0.0, 5.0), (0.0, 0.0, 0.0), spheres=[((0, 0, 0), 1.0)])
+    print(f"  lone sphere (convex): min {ao(g)[g.covered].min():.4f}")
+    g = render(200, 120, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0), [((0.0, 0.0, 5.0), 1.0)],
+               [((0, 0, 0), (0, 0, 1))])
+    for near in (0.5, 1.0, 2.0):  # the sphere is 4 in front of the wall: out of reach
+        print(f"  halo: wall 4 behind a sphere, radius {near}: wall min "
+              f"{ao(g, near)[g.hit == 1].min():.4f}")
+    g = render(200, 120, (0.0, 3.0, 6.0), (0.0, 0.0, 0.0), [((0.0, 0.15, 0.0), 0.15)], floor)
+    on = g.hit == 1
+    r = np.hypot(g.world[..., 0], g.world[..., 2]) / 0.15
+    band = on & (r > 1.05) & (r < 2.0)
+    exact = 1.0 - (1.0 / np.hypot(r[band], 1.0)) ** 3
+    print(f"  small: a sphere of R 0.15 ({int((g.hit == 0).sum())} pixels), radius 0.6: ring "
+          f"1.05-2 R mean {ao(g, 0.6)[band].mean():.3f}, formula {exact.mean():.3f}")
 
 
 if __name__ == "__main__":
