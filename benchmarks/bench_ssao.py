@@ -5,7 +5,9 @@ y = 0, seen from 55 degrees up, 9 units away; AO radius 4 so every ray that hits
 from 3 R does so within it). For each size and sample count: the median wall time of --runs
 calls on the frame's threads and on one thread (and that thread's CPU time, which other
 processes on the machine inflate far less), after a warm-up call, and the largest and mean
-|ssao - formula| over the rings 0.1 R wide from 1.05 R to 3 R. The issue's goals: at most 2 ms
+|ssao - formula| over the rings 0.1 R wide from 1.05 R to 3 R. "half" marks the occlusion
+sampled on every other row and column (frames over ssao.HALF_ABOVE pixels; 200x120 is also
+run that way, to show what lowering that threshold would buy). The issue's goals: at most 2 ms
 at 200x120 and 10 ms at 640x480 with 16 samples, and each ring within 0.12. Share the machine
 with nothing else when the figures matter: a busy core slows the threaded case most.
 
@@ -27,7 +29,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from ssao_scenes import render, ring_errors, sphere_on_plane  # noqa: E402
 from termphong import ssao, threads  # noqa: E402
 
-SIZES = ((200, 120), (640, 480))
+SIZES = ((200, 120, None), (200, 120, 0), (640, 480, None))  # (w, h, HALF_ABOVE override)
 SAMPLES = (4, 8, 16, 32, 64)
 
 
@@ -49,9 +51,12 @@ def main() -> None:
     n = threads.count()
     print(f"ssao, sphere on plane, radius {args.radius}, median of {args.runs} runs, "
           f"{n} threads (cores here: {threads.cores()})")
-    print(f"{'size':>8} {'samples':>7} {f'ms {n}T':>8} {'ms 1T':>8} {'cpu 1T':>8} {'ring max':>9} "
+    print(f"{'size':>12} {'samples':>7} {f'ms {n}T':>8} {'ms 1T':>8} {'cpu 1T':>8} {'ring max':>9} "
           f"{'ring mean':>9}")
-    for w, h in SIZES:
+    default_half = ssao.HALF_ABOVE
+    for w, h, half in SIZES:
+        ssao.HALF_ABOVE = default_half if half is None else half
+        label = f"{w}x{h}" + (" half" if w * h > ssao.HALF_ABOVE else "")
         g = sphere_on_plane(w, h)
         out = np.empty((h, w), np.float32)
         for samples in SAMPLES:
@@ -65,8 +70,9 @@ def main() -> None:
             cpu = median_ms(call, args.runs, time.thread_time)  # what another process cannot
             threads.use(None)
             errors = ring_errors(call(), g)
-            print(f"{w}x{h:<4} {samples:>7} {threaded:8.2f} {single:8.2f} {cpu:8.2f} "
+            print(f"{label:>12} {samples:>7} {threaded:8.2f} {single:8.2f} {cpu:8.2f} "
                   f"{np.nanmax(errors):9.3f} {np.nanmean(errors):9.3f}")
+    ssao.HALF_ABOVE = default_half
     failure_modes(args.radius)
 
 
