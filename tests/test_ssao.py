@@ -106,6 +106,16 @@ def test_uncovered_pixels_are_open_and_the_result_is_float32_in_range(sphere_sce
     assert ((a >= 0.0) & (a <= 1.0)).all() and (a < 1.0).any()
 
 
+def test_degenerate_pixels_do_not_raise(sphere_scene):
+    """A zero normal, or a covered pixel at the eye, is bad input but no reason to stop."""
+    normal = sphere_scene.normal.copy()
+    position = sphere_scene.position.copy()
+    normal[60, 100] = 0.0
+    position[61, 100] = 0.0
+    a = occlusion(position, normal, sphere_scene.covered, sphere_scene.proj, 4.0, 16)
+    assert np.isfinite(a).all() and ((a >= 0.0) & (a <= 1.0)).all()
+
+
 def test_out_is_filled_and_returned_and_calls_repeat_exactly(sphere_scene):
     out = np.full(sphere_scene.covered.shape, -1.0, np.float32)
     assert ao(sphere_scene, 4.0, out=out) is out

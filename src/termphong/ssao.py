@@ -300,11 +300,11 @@ def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
             weight = 0.0
             for k in range(-lo, PATTERN - lo):
                 j, i = y + k * dy, x + k * dx
-                if (0 <= j < h and 0 <= i < w and covered[j * step, i * step]
-                        and _same_surface(surface, cy, cx, j * step, i * step)):
-                    total += src[j, i]
+                if k == 0 or (0 <= j < h and 0 <= i < w and covered[j * step, i * step]
+                              and _same_surface(surface, cy, cx, j * step, i * step)):
+                    total += src[j, i]  # the centre always counts (even with a zero normal)
                     weight += 1.0
-            out[y, x] = total / weight  # the centre always counts
+            out[y, x] = total / weight
 
 
 @njit(cache=True, nogil=True)
