@@ -189,6 +189,41 @@ def test_a_file_triangle_count_for_the_status_bar():
     assert pipeline.file_triangles(termphong.load_scene("seed")) == 0
 
 
+def test_the_render_thread_hands_the_file_count_to_the_status_bar(warm_shaders, monkeypatch):
+    """The frame carries "in the file", counted once per scene: the status bar (repainted
+    twice a second) never loads a mesh file to know it."""
+    import time
+
+    from termphong.tui.app import triangles_text
+    from termphong.tui.view import Clock, RenderThread, ViewState
+
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    counted = []
+    real = pipeline.file_triangles
+    monkeypatch.setattr(pipeline, "file_triangles", lambda s: counted.append(s) or real(s))
+    ready = threading.Event()
+    thread = RenderThread(ready.set, "truecolor", 8, fps=1000.0)
+    thread.start()
+    try:
+        frames = []
+        for version in (1, 2):  # the same scene, drawn twice
+            ready.clear()
+            thread.submit(ViewState(scene, (get_shader("blinn"),), Clock(0.0, time.monotonic(),
+                                    False), (40, 12), version=version))
+            assert ready.wait(60)
+            frames.append(thread.take())
+    finally:
+        thread.stop()
+    assert [f.file_triangles for f in frames] == [69451, 69451] and counted == [scene]
+
+    def no_loading(*args, **kwargs):
+        raise AssertionError("the status bar loaded a mesh file")
+
+    monkeypatch.setattr(meshes, "load_file", no_loading)
+    monkeypatch.setattr(pipeline, "file_triangles", no_loading)
+    assert triangles_text(frames[-1]).startswith(f"{frames[-1].triangles:,}/69,451 triangles")
+
+
 def test_the_stats_line_reports_triangles():
     from termphong.tui.view import Clock, Frame, ViewState
 

@@ -30,7 +30,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
-from termphong import lod, pipeline
+from termphong import lod
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.meshes import MeshError, load_file
@@ -178,6 +178,18 @@ def _check(check, failed: list[BaseException]) -> None:
 
 # ------------------------------------------------------------------------------------------
 # The app.
+
+
+def triangles_text(frame: Frame) -> str:
+    """The status bar's triangles drawn, out of those in the mesh files (as the render thread
+    counted them), and a detail chain's progress."""
+    text = f"{frame.triangles:,} triangles"
+    if frame.file_triangles:
+        text = f"{frame.triangles:,}/{frame.file_triangles:,} triangles"
+    building = lod.progress()
+    if building:
+        text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
+    return text
 
 
 class _ViewerScreen(Screen):
@@ -792,23 +804,9 @@ class TermphongApp(App[int]):
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
-                      self._triangles_text(frame)]
+                      triangles_text(frame)]
         parts.append(self.view.presenter_label)  # "kitty 960x640: why"
         return " │ ".join(parts)
-
-    def _triangles_text(self, frame: Frame) -> str:
-        """Triangles drawn, out of those in the mesh files, and a detail chain's progress."""
-        text = f"{frame.triangles:,} triangles"
-        try:
-            in_files = pipeline.file_triangles(frame.state.scene)
-        except MeshError:  # the file broke since that frame: its notice says so
-            in_files = 0
-        if in_files:
-            text = f"{frame.triangles:,}/{in_files:,} triangles"
-        building = lod.progress()
-        if building:
-            text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
-        return text
 
     def _link_text(self) -> str:
         """The measured output rate, and "(link behind)" while the render thread spent more

@@ -44,6 +44,7 @@ from textual.widget import Widget
 
 from termphong import kernels, pipeline
 from termphong.image import to_rgb8
+from termphong.meshes import MeshError
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import should_send
@@ -135,6 +136,7 @@ class Frame:
     render_ms: float = 0.0
     encode_ms: float = 0.0
     triangles: int = 0
+    file_triangles: int = 0  # in the scene's mesh files at full detail (pipeline.file_triangles)
     failure: tuple[int, str] | None = None  # (index of the failing shader, message)
     graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
 
@@ -211,6 +213,7 @@ class RenderThread(threading.Thread):
         self._taken = True
         self._stopping = False
         self._busy: ViewState | None = None
+        self._counted: tuple[Scene | None, int] = (None, 0)  # file_triangles of the last scene
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -341,7 +344,19 @@ class RenderThread(threading.Thread):
         out = presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     triangles, graphics=out.graphics)
+                     triangles, self._file_triangles(state.scene), graphics=out.graphics)
+
+    def _file_triangles(self, scene: Scene) -> int:
+        """The status bar's "in the file", counted once per scene (a scene is never mutated
+        once submitted), here where its meshes were just loaded: not by the UI, a stat per
+        mesh file twice a second."""
+        if self._counted[0] is not scene:
+            try:
+                count = pipeline.file_triangles(scene)
+            except MeshError:  # the file broke since this frame loaded it: its notice says so
+                count = 0
+            self._counted = (scene, count)
+        return self._counted[1]
 
 
 # ------------------------------------------------------------------------------------------
