@@ -236,13 +236,13 @@ def test_metered_file_records_each_flushed_batch():
     meter = LinkMeter(30, clock=clock)
     raw = SlowFile(clock, 0.1)
     out = MeteredFile(raw, meter)
-    meter.queued(len("héllo".encode()) + 3)
+    meter.queued(len("hélloabc"))  # the queue in characters: no encode on the UI thread
     out.write("héllo")  # 6 bytes in UTF-8
     out.write("abc")
-    assert meter.total == 0 and meter.pending == 9  # not flushed yet
+    assert meter.total == 0 and meter.pending == 8  # not flushed yet
     out.flush()
     assert raw.getvalue() == "hélloabc"
-    assert meter.total == 9 and meter.pending == 0
+    assert meter.total == 9 and meter.pending == 0  # the link in bytes
     assert meter.throughput == pytest.approx(90)  # 9 bytes in 0.1 s
     assert not meter.ready()  # blocked 100 ms > 33 ms: hold off
     out.flush()  # nothing written: nothing recorded
@@ -284,3 +284,40 @@ def test_parse_bandwidth(text, value):
 def test_parse_bandwidth_refuses(text):
     with pytest.raises(ValueError, match="^--bandwidth: "):
         parse_bandwidth(text)
+
+
+def test_the_metered_driver_counts_exact_bytes_without_encoding_on_the_ui_thread():
+    """driver.write (the UI thread) only takes len of the text; the writer thread's
+    MeteredFile counts the UTF-8 bytes that reach the terminal, exactly."""
+    import asyncio
+    import threading
+
+    from textual.app import App
+    from textual.drivers._writer_thread import WriterThread
+
+    from termphong.tui.run import _metered_driver
+
+    ui = threading.current_thread()
+
+    class NotEncoded(str):
+        def encode(self, *args, **kwargs):
+            if threading.current_thread() is ui:
+                raise AssertionError("driver.write encoded the frame")
+            return str(self).encode(*args, **kwargs)  # the writer thread may
+
+    async def made():  # a driver is made inside the app's event loop
+        return _metered_driver(meter)(App())
+
+    meter = LinkMeter(30)
+    driver = asyncio.run(made())
+    raw = io.StringIO()
+    driver._file = MeteredFile(raw, meter)
+    driver._writer_thread = WriterThread(driver._file)
+    driver._writer_thread.start()
+    frame = "\x1b[38;2;1;2;3m▀▀\x1b[0m" * 100
+    driver.write(NotEncoded(frame))
+    driver.write("ascii")
+    driver._writer_thread.stop()  # drains and flushes
+    assert raw.getvalue() == frame + "ascii"
+    assert meter.total == len((frame + "ascii").encode()) and meter.pending == 0
+    assert meter.ready()

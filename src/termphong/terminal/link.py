@@ -11,7 +11,10 @@ write waits for the link is therefore spent in that thread's ``write``/``flush``
 ``driver.write``. To measure it, replace the driver's ``_file`` with a :class:`MeteredFile`
 before application mode starts (in the driver subclass's ``__init__``), and tell the meter what
 ``driver.write`` queued (:meth:`LinkMeter.queued`): queued minus written is what is still
-waiting for the link.
+waiting for the link. The queue is counted in characters, the link in bytes: ``len`` of a str
+costs nothing on the UI thread, its UTF-8 length an encode (a few per cent of the UI thread
+for a half-block close-up, where every pixel pair is a 3-byte ``▀``); the writer thread, which
+encodes anyway, counts both.
 
 A write only blocks once every buffer between the program and the link is full (the pty, then
 sshd's channel buffer, up to the SSH window of 2 MB by default, then the socket), so blocking
@@ -167,15 +170,16 @@ class StatusGate:
 class LinkMeter:
     """Output accounting and the frame-skip rule. Thread-safe (writer thread + UI/render).
 
-    * :meth:`queued` (``driver.write``, any thread): bytes handed to Textual's writer thread.
-    * :meth:`record` (:class:`MeteredFile`, writer thread): bytes that reached the terminal,
-      with the time spent in the write calls.
+    * :meth:`queued` (``driver.write``, any thread): characters handed to Textual's writer
+      thread.
+    * :meth:`record` (:class:`MeteredFile`, writer thread): bytes (and characters) that reached
+      the terminal, with the time spent in the write calls.
     * :meth:`ready`: whether to start the next frame now (False = skip it).
     * :meth:`rate`: the sliding-window output rate in bytes/s, for the status bar.
 
     ``ready(now)`` is False while
 
-    1. bytes queued earlier are still waiting for the writer thread (the link is behind: the
+    1. text queued earlier is still waiting for the writer thread (the link is behind: the
        previous frame has not drained), or
     2. the last write blocked for longer than a frame interval, and as long again (at most
        :data:`STALL`) has not passed since it ended (the link stalled; give it the time back),
@@ -198,8 +202,8 @@ class LinkMeter:
         self.skipped = 0  # frames ready() refused
         self.total = 0  # bytes written to the terminal
         self._lock = threading.Lock()
-        self._queued = 0
-        self._written = 0
+        self._queued = 0  # characters handed to the writer thread
+        self._written = 0  # characters it has written
         self._events: deque[tuple[float, int]] = deque()  # (end time, bytes) of writes
         self._paid_until = 0.0  # when the bytes written so far are paid off at the budget
         self._link_paid_until = 0.0  # same, at the measured throughput
@@ -210,16 +214,18 @@ class LinkMeter:
 
     # accounting -------------------------------------------------------------------------
 
-    def queued(self, nbytes: int) -> None:
-        """``nbytes`` were handed to the writer (``driver.write``); not yet on the terminal."""
+    def queued(self, chars: int) -> None:
+        """``chars`` characters were handed to the writer (``driver.write``); not yet on the
+        terminal."""
         with self._lock:
-            self._queued += nbytes
+            self._queued += chars
 
-    def record(self, nbytes: int, start: float, end: float) -> None:
-        """``nbytes`` reached the terminal; the write calls ran from ``start`` to ``end``."""
+    def record(self, nbytes: int, start: float, end: float, chars: int | None = None) -> None:
+        """``nbytes`` bytes, ``chars`` characters (as many as bytes unless given: ASCII)
+        reached the terminal; the write calls ran from ``start`` to ``end``."""
         busy = max(end - start, 0.0)
         with self._lock:
-            self._written += nbytes
+            self._written += nbytes if chars is None else chars
             self.total += nbytes
             self._events.append((end, nbytes))
             self._trim(end)
@@ -244,7 +250,7 @@ class LinkMeter:
 
     @property
     def pending(self) -> int:
-        """Bytes queued but not written yet (0 when the writer thread has caught up)."""
+        """Characters queued but not written yet (0 when the writer thread has caught up)."""
         with self._lock:
             return max(self._queued - self._written, 0)
 
@@ -294,8 +300,8 @@ class MeteredFile:
 
     Give it to Textual's writer thread as the driver's ``_file``. It times every ``write`` and
     ``flush`` call on the real file (a text stream buffers, so the OS write, and any wait for
-    the link, happens in either) and, at each ``flush``, records the bytes since the previous
-    flush with the time those calls took.
+    the link, happens in either) and, at each ``flush``, records the bytes and characters since
+    the previous flush with the time those calls took.
     """
 
     def __init__(self, file: TextIO | _Writable, meter: LinkMeter,
@@ -304,13 +310,16 @@ class MeteredFile:
         self._meter = meter
         self._clock = clock or meter.clock  # one time base: ready(now) compares with it
         self._bytes = 0
+        self._chars = 0
         self._busy = 0.0
 
     def write(self, text: str) -> int:
         t0 = self._clock()
         self._file.write(text)
         self._busy += self._clock() - t0
-        self._bytes += len(text.encode("utf-8", "replace"))
+        # str.isascii is a flag lookup in CPython: only non-ASCII text is encoded to count it
+        self._bytes += len(text) if text.isascii() else len(text.encode("utf-8", "replace"))
+        self._chars += len(text)
         return len(text)
 
     def flush(self) -> None:
@@ -318,9 +327,9 @@ class MeteredFile:
         self._file.flush()
         end = self._clock()
         busy = self._busy + (end - t0)
-        nbytes, self._bytes, self._busy = self._bytes, 0, 0.0
+        nbytes, chars, self._bytes, self._chars, self._busy = self._bytes, self._chars, 0, 0, 0.0
         if nbytes:
-            self._meter.record(nbytes, end - busy, end)
+            self._meter.record(nbytes, end - busy, end, chars)
 
     def fileno(self) -> int:
         return self._file.fileno()

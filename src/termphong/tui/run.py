@@ -54,21 +54,18 @@ def _metered_driver(meter: LinkMeter) -> type:
 
     ``LinuxDriver.write`` only queues text for Textual's writer thread, which writes it to the
     driver's ``_file``: wrapping that file in a MeteredFile times the writes that wait for the
-    link, and telling the meter what was queued lets it see a link that has fallen behind.
+    link and counts their bytes, and telling the meter how many characters were queued (no
+    encode on the UI thread) lets it see a link that has fallen behind.
     """
     from textual.drivers.linux_driver import LinuxDriver
 
     class MeteredDriver(LinuxDriver):
-        written = 0  # bytes queued for the terminal, for the --exit-after stats
-
         def __init__(self, *args: Any, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
             self._file = MeteredFile(self._file, meter)  # before the writer thread starts
 
         def write(self, data: str) -> None:
-            nbytes = len(data.encode("utf-8", "replace"))
-            MeteredDriver.written += nbytes
-            meter.queued(nbytes)
+            meter.queued(len(data))
             super().write(data)
 
     return MeteredDriver
@@ -153,6 +150,6 @@ def run_viewer(args: Any) -> int:
         except OSError:  # SIGHUP: the terminal has gone
             pass
     if opt.get("exit_after") is not None:
-        stats = app.stats.summary(driver.written, app.stopped_at)
+        stats = app.stats.summary(meter.total, app.stopped_at)  # all written: the writer ended
         print(json.dumps(stats), file=sys.stderr)
     return int(status or 0) if app.return_code in (None, 0) else int(app.return_code)
