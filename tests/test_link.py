@@ -197,6 +197,22 @@ def test_budget_paces_average_output():
     assert meter.skipped > 150
 
 
+def test_a_new_budget_paces_from_then_on():
+    clock = FakeClock()
+    meter = LinkMeter(30, budget=PIXEL_SSH_BUDGET, clock=clock)
+    meter.set_budget(300_000)  # g: pixels to half-blocks over SSH
+    sent, t0 = 0, clock()
+    for _ in range(300):
+        if meter.ready():
+            meter.queued(30_000)
+            meter.record(30_000, clock(), clock() + 0.0005)
+            sent += 30_000
+        clock.advance(1 / 30)
+    assert 250_000 < sent / (clock() - t0) <= 310_000
+    with pytest.raises(ValueError, match="budget must be positive"):
+        meter.set_budget(0)
+
+
 def test_budget_does_not_bind_when_output_is_small():
     clock = FakeClock()
     meter = LinkMeter(30, budget=1_000_000, clock=clock)

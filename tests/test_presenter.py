@@ -23,6 +23,7 @@ import termphong
 from graphics_decode import GraphicsStripper, kitty_events, sixel_images
 from ptyterm import TermSession, child_env
 from termphong.terminal import probe
+from termphong.terminal.link import PIXEL_SSH_BUDGET, LinkMeter
 from termphong.terminal.presenters import (
     HALFBLOCKS,
     KITTY,
@@ -363,6 +364,26 @@ async def _panel_switch() -> None:
 
 def test_panel_switches_presenter():
     asyncio.run(_panel_switch())
+
+
+async def _budget_follows_the_presenter() -> None:
+    meter = LinkMeter(30, budget=PIXEL_SSH_BUDGET)  # as run.py makes it over SSH
+    app = make_app(paused=True, meter=meter, halfblocks_budget=1e6,
+                   graphics=GraphicsChoice(KITTY, "test", cell_pixels=CELL,
+                                           budget=PIXEL_SSH_BUDGET))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        app.action_graphics()  # g: half-blocks
+        await settle(pilot, app)
+        assert app.view.graphics.name == HALFBLOCKS and meter.budget == 1e6
+        app.action_graphics()  # g: pixels again
+        await settle(pilot, app)
+        assert app.view.graphics.name == KITTY and meter.budget == PIXEL_SSH_BUDGET
+
+
+def test_g_switches_the_links_byte_budget_with_the_presenter():
+    """Over SSH pixels get 4 MB/s, half-blocks 1 MB/s: a g switch must not keep the other's."""
+    asyncio.run(_budget_follows_the_presenter())
 
 
 async def _no_choice_without_pixels() -> None:

@@ -193,10 +193,8 @@ class LinkMeter:
                  clock: Clock = time.monotonic) -> None:
         if not fps > 0:
             raise ValueError(f"fps must be positive, not {fps}")
-        if budget is not None and not budget > 0:
-            raise ValueError(f"budget must be positive bytes/s or None, not {budget}")
         self.interval = 1.0 / fps
-        self.budget = budget
+        self.set_budget(budget)
         self.window = window
         self.clock = clock
         self.skipped = 0  # frames ready() refused
@@ -211,6 +209,14 @@ class LinkMeter:
         self._stall = 0.0
         self._throughput: float | None = None
         self._throughput_at = 0.0
+
+    def set_budget(self, budget: float | None) -> None:
+        """Pace at ``budget`` bytes/s from now on (None: no budget). The budget belongs to the
+        presenter (default_budget): g switching from pixels to half-blocks over SSH changes it.
+        Bytes already written stay paid off at the rate they were sent under."""
+        if budget is not None and not budget > 0:
+            raise ValueError(f"budget must be positive bytes/s or None, not {budget}")
+        self.budget = budget
 
     # accounting -------------------------------------------------------------------------
 

@@ -517,7 +517,8 @@ class TermphongApp(App[int]):
         self._update_status()
 
     def action_graphics(self) -> None:
-        """g: between the pixel presenter chosen at start and half-blocks."""
+        """g: between the pixel presenter chosen at start and half-blocks; the link's byte
+        budget follows (over SSH 4 MB/s for pixels, 1 MB/s or 300 KB/s for half-blocks)."""
         from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice
 
         start = self.options.graphics
@@ -525,7 +526,10 @@ class TermphongApp(App[int]):
             self.notify(f"half-blocks only: {start.reason}", title="graphics")
             return
         pixels = self.view.graphics.name != HALFBLOCKS
-        self.view.set_graphics(GraphicsChoice(HALFBLOCKS, "g") if pixels else start)
+        choice = (GraphicsChoice(HALFBLOCKS, "g", budget=self.options.halfblocks_budget)
+                  if pixels else start)
+        self.meter.set_budget(choice.budget)
+        self.view.set_graphics(choice)
         self.panel.show_presenter(not pixels)
         self._update_status()
 

@@ -47,7 +47,10 @@ class ViewerOptions:
     tty_fd: int | None = None
     """The terminal's file descriptor, to measure its pixel aspect; None: square pixels."""
     graphics: GraphicsChoice = GraphicsChoice()
-    """How frames reach the screen (half-blocks, kitty, sixel) and why; run.py decides."""
+    """How frames reach the screen (half-blocks, kitty, sixel) and why, with the link's byte
+    budget while it draws (the meter's at start); run.py decides."""
+    halfblocks_budget: float | None = None
+    """The link's byte budget once g switches to half-blocks (default_budget); None: none."""
 
     @property
     def color_label(self) -> str:

@@ -75,6 +75,7 @@ def run_viewer(args: Any) -> int:
     """Run the viewer for an argparse Namespace (see cli.py); returns the exit status."""
     from termphong.terminal.colors import DUMB, decided_without_asking, detect_color_mode
     from termphong.terminal.presenters import (
+        HALFBLOCKS,
         cell_pixels_of_tty,
         choose_graphics,
         in_multiplexer,
@@ -132,6 +133,7 @@ def run_viewer(args: Any) -> int:
 
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode, graphics.name,
                                                   opt.get("bandwidth")))
+    halfblocks_budget = default_budget(os.environ, mode, HALFBLOCKS, opt.get("bandwidth"))
     driver = _metered_driver(meter)
     graphics = dataclasses.replace(graphics, budget=meter.budget)
     options = ViewerOptions(
@@ -140,7 +142,7 @@ def run_viewer(args: Any) -> int:
         export_dir=Path(opt.get("export_dir") or "."), export_size=export_size,
         turntable_frames=opt.get("turntable_frames") or 60,
         turntable_size=opt.get("turntable_size"),
-        tty_fd=sys.stdout.fileno(), graphics=graphics,
+        tty_fd=sys.stdout.fileno(), graphics=graphics, halfblocks_budget=halfblocks_budget,
     )
     app = TermphongApp(scene, options, recovery=Recovery.of(scene), driver_class=driver)
     status = app.run()
