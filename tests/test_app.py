@@ -6,6 +6,7 @@ The app runs paused at scene time 0 (`paused=True`), so every frame is reproduci
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import functools
 import math
 import time
@@ -336,3 +337,34 @@ def test_animated_is_what_moves_with_time():
     assert animated(scene)  # the lamp cube still spins
     scene.lights[0].lamp = 0.0
     assert not animated(scene)
+
+
+def screen_text(app: TermphongApp) -> str:
+    """What the screen shows, as text (the compositor's strips, one line per row)."""
+    strips = app.screen._compositor.render_strips()  # noqa: SLF001
+    return "\n".join("".join(segment.text for segment in strip).rstrip() for strip in strips)
+
+
+@run_async
+async def test_names_from_files_and_plugins_show_literally():
+    """A "[" in an object's name or a plugin's name and title shows as written, never read as
+    Textual or Rich markup ("[b]" and "[bold]" are styles to them); a control character shows
+    escaped: the object picker, the compare label, the status bar and the help screen."""
+    name = "a[b]c [bold]x"
+    scene = seed()
+    scene.objects[0].name = name
+    models = list(discover()[0].values())
+    blinn = next(m for m in models if m.name == "blinn")
+    plugin = dataclasses.replace(blinn, name="[i]blinn", title=f"{name}\x1b")
+    app = make_app(scene, models=[plugin, *models], shader=plugin, show_panel=True)
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        await pilot.press("c")
+        await settle(pilot, app)
+        shown = screen_text(app)
+        assert f"{name} ({scene.objects[0].mesh})" in shown  # the object picker
+        assert f"◀ {name}\\x1b" in shown  # the compare label, the title's ESC escaped
+        assert "[i]blinn | " in str(app.status.render())
+        await pilot.press("question_mark")
+        await pilot.pause(0.2)
+        assert "1 [i]blinn" in screen_text(app)

@@ -299,7 +299,9 @@ class TermphongApp(App[int]):
         self._tty_fd = options.tty_fd
         self._tty_attrs = _tty_attrs(options.tty_fd)  # before the driver makes it raw
         self._failing: set[str] = set()  # shaders that failed since the last frame drawn
-        self.status = Static(id="status")
+        # markup=False here and in the labels below: they show plugin and file names, whose
+        # "[" must stay a "[" (Textual would parse "[bold]" as a style and drop it)
+        self.status = Static(id="status", markup=False)
         self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
                                fps=options.fps,
                                clock=Clock(options.start_time, time.monotonic(),
@@ -316,8 +318,8 @@ class TermphongApp(App[int]):
         with Horizontal(id="main"):
             with Vertical(id="viewport"):
                 with Horizontal(id="compare-bar"):
-                    yield Label(id="left-label")
-                    yield Label(id="right-label")
+                    yield Label(id="left-label", markup=False)  # shader titles
+                    yield Label(id="right-label", markup=False)
                 yield self.view
             yield self.panel
         yield self.status
@@ -454,7 +456,8 @@ class TermphongApp(App[int]):
     def _shader_failed(self, message: ShadedView.Failed) -> None:
         problem = mesh_problem(self.scene)
         if problem is not None:  # no shader draws a broken file: keep this one, say which file
-            self.notify(problem, title="mesh failed", severity="error", timeout=8)
+            self.notify(safe_text(problem), title="mesh failed", severity="error", timeout=8,
+                        markup=False)
             return
         self._failing.add(message.shader)
         fallback = self._good[message.index]
@@ -523,7 +526,8 @@ class TermphongApp(App[int]):
 
         start = self.options.graphics
         if start.name == HALFBLOCKS:
-            self.notify(f"half-blocks only: {start.reason}", title="graphics")
+            self.notify(safe_text(f"half-blocks only: {start.reason}"), title="graphics",
+                        markup=False)
             return
         pixels = self.view.graphics.name != HALFBLOCKS
         choice = (GraphicsChoice(HALFBLOCKS, "g", budget=self.options.halfblocks_budget)
@@ -760,7 +764,8 @@ class TermphongApp(App[int]):
             try:
                 kept = self.recovery.load()
             except SceneError as exc:  # the file stays where it is, for a look by hand
-                self.notify(f"{exc}", title="edits not restored", severity="error", timeout=8)
+                self.notify(safe_text(exc), title="edits not restored", severity="error",
+                            timeout=8, markup=False)
                 return
             for f in dataclasses.fields(Scene):  # in place: the panel edits this very object
                 setattr(self.scene, f.name, getattr(kept, f.name))
@@ -810,7 +815,7 @@ class TermphongApp(App[int]):
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
                       triangles_text(frame)]
         parts.append(self.view.presenter_label)  # "kitty 960x640: why"
-        return " │ ".join(parts)
+        return safe_text(" │ ".join(parts))  # mesh file names (detail), reasons from the env
 
     def _link_text(self) -> str:
         """The measured output rate, and "(link behind)" while the render thread spent more

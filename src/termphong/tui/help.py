@@ -6,6 +6,7 @@ import os
 from collections.abc import Mapping
 
 from rich.table import Table
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
@@ -41,7 +42,8 @@ class HelpScreen(ModalScreen[None]):
         table.add_column(style="bold", no_wrap=True)
         table.add_column()
         for keys, description in self.rows:
-            table.add_row(keys, description)  # plain strings: "[" is a key, not markup
+            # Text, not str: Rich would parse "[" (a key, or in a plugin's name) as markup
+            table.add_row(Text(keys), Text(description))
         with VerticalScroll(id="help"):
             yield Label("termphong: keys and mouse", classes="title")
             yield Static(table)

@@ -21,6 +21,7 @@ from textual.screen import ModalScreen
 from textual.widgets import Label
 
 from termphong.scene import Scene, load_scene, save_scene
+from termphong.text import safe_text
 
 
 def recovery_dir() -> Path:
@@ -85,7 +86,7 @@ class RecoverScreen(ModalScreen[bool]):
     def compose(self) -> ComposeResult:
         with Vertical(id="confirm"):
             yield Label("Unsaved edits from a session ended by a signal:", classes="title")
-            yield Label(self.what, markup=False)
+            yield Label(safe_text(self.what), markup=False)  # a scene path
             yield Label("[b]r[/b] restore them    [b]d[/b] discard them", markup=True)
 
     def action_choose(self, restore: bool) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import PurePath
 
+from rich.markup import escape
 from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
@@ -126,7 +127,8 @@ class MaterialEditor(Editor):
         yield Static("The scene has no objects.", classes="note", id="no-objects")
 
     def _options(self) -> list[tuple[str, int]]:
-        options = [(safe_text(f"{obj.name} ({PurePath(obj.mesh).name})"), i)
+        # escaped: a Select parses its prompts as markup, and "[" in a name must stay a "["
+        options = [(escape(safe_text(f"{obj.name} ({PurePath(obj.mesh).name})")), i)
                    for i, obj in enumerate(self.scene.objects)]
         return options or [("no objects", NO_ITEM)]
 
