@@ -36,6 +36,7 @@ from functools import cached_property
 import numpy as np
 from rich.segment import Segment
 from textual import events
+from textual.app import App
 from textual.binding import Binding
 from textual.geometry import Region
 from textual.message import Message
@@ -621,18 +622,13 @@ class ShadedView(Widget, can_focus=True):
 
     def _write(self, data: str, final: bool = False) -> None:
         """Write escapes at the view's top-left cell, in one synchronized update; once the
-        app is exiting only the `final` removal (a late frame would land on the main screen).
-
-        Textual has no public way to send raw bytes; its driver's `write` queues them in
-        order with Textual's own screen updates (and run.py's meter counts them)."""
-        driver = self.app._driver  # noqa: SLF001
+        app is exiting only the `final` removal (a late frame would land on the main screen)."""
         exiting = self.app.return_code is not None
-        if not data or driver is None or self.app.is_headless or (exiting and not final):
+        if not data or self.app.is_headless or (exiting and not final):
             return
         region = self.content_region
-        driver.write(f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
-                     "\x1b8\x1b[?2026l")
-        driver.flush()
+        write_raw(self.app, f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
+                            "\x1b8\x1b[?2026l")
 
     # drawing -------------------------------------------------------------------------------
 
@@ -708,6 +704,22 @@ class ShadedView(Widget, can_focus=True):
 
     def on_mouse_scroll_down(self, event: events.MouseScrollDown) -> None:
         self.post_message(self.Zoom(1))
+
+
+def write_raw(app: App, data: str) -> None:
+    """Send `data` to the terminal as it is, in order with Textual's own screen updates (its
+    driver's `write` queues both for one writer thread, and run.py's meter counts them).
+
+    The only place that touches Textual's private `App._driver`: Textual 8.2.8 has no public
+    way to send raw bytes (`App.console` writes to a null file; Textual's own clipboard and
+    cursor escapes go through `_driver.write` too). textual-image instead returns its kitty
+    and sixel escapes as control segments in the strips of `render_lines`, which sends the
+    whole picture again whenever Textual repaints those rows; the view sends it only when the
+    picture changed, so it writes after Textual's drawing, here."""
+    driver = app._driver  # noqa: SLF001
+    if driver is not None:
+        driver.write(data)
+        driver.flush()
 
 
 def _wrap(text: str, width: int) -> list[str]:
