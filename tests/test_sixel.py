@@ -99,3 +99,13 @@ def test_real_xterm_sixel_mean_error(xdisplay, still_scene, tmp_path):  # noqa: 
         proc.terminate()
         proc.wait(10)
         xdisplay.children.remove(proc)
+
+
+def test_the_shared_digit_writer_writes_any_count_as_str_does():
+    """terminal.digits.put_int: the numbers of sixel runs and half-block SGR colours."""
+    from termphong.terminal.digits import put_int
+
+    buf = np.zeros(32, dtype=np.uint8)
+    for value in (*range(0, 1200), 9999, 10000, 123456, 2**31 - 1):
+        end = put_int(buf, 3, value)
+        assert buf[3:end].tobytes().decode() == str(value)

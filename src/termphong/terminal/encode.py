@@ -46,6 +46,7 @@ from rich.style import Style
 from textual.strip import Strip
 
 from .colors import ColorMode
+from .digits import put_int
 from .quantize import MODES, MONO_LEVELS, quantize
 
 NONE = 0xFFFFFFFF  # "no colour" in the segment kernel's fg / bg codes
@@ -202,7 +203,12 @@ def _ids_kernel(chars, bounds, seg_fg, seg_bg, n, short, ids, long_keys, long_te
 
 @njit(cache=True, nogil=True)
 def _sgr(out, pos, code, truecolor, fg):
-    """One colour's SGR parameters ("38;2;r;g;b", "38;5;n", "3n", "9n"; 4x/10x for bg) at pos."""
+    """One colour's SGR parameters at pos: "38;2;r;g;b", "38;5;n", "3n", "9n" or, for NONE,
+    "39" (the default colour); 4x/10x and "49" for the background."""
+    if code == NONE:
+        out[pos] = 0x33 if fg else 0x34  # 3 / 4
+        out[pos + 1] = 0x39  # 9
+        return pos + 2
     if truecolor or code >= 16:
         out[pos] = 0x33 if fg else 0x34  # 3 / 4
         out[pos + 1] = 0x38  # 8
@@ -211,25 +217,10 @@ def _sgr(out, pos, code, truecolor, fg):
         pos += 4
         parts = 3 if truecolor else 1
         for j in range(parts):
-            v = (code >> (8 * (parts - 1 - j))) & 0xFF
             out[pos] = 0x3B
-            pos += 1
-            if v >= 100:
-                out[pos] = 0x30 + v // 100
-                pos += 1
-            if v >= 10:
-                out[pos] = 0x30 + (v // 10) % 10
-                pos += 1
-            out[pos] = 0x30 + v % 10
-            pos += 1
+            pos = put_int(out, pos + 1, (code >> (8 * (parts - 1 - j))) & 0xFF)
         return pos
-    v = (30 if fg else 40) + code if code < 8 else (82 if fg else 92) + code
-    if v >= 100:
-        out[pos] = 0x31
-        pos += 1
-    out[pos] = 0x30 + (v // 10) % 10
-    out[pos + 1] = 0x30 + v % 10
-    return pos + 2
+    return put_int(out, pos, (30 if fg else 40) + code if code < 8 else (82 if fg else 92) + code)
 
 
 @njit(cache=True, nogil=True)
@@ -261,23 +252,13 @@ def _escapes_kernel(chars, bounds, seg_fg, seg_bg, row_start, truecolor, out, ro
                 out[pos + 1] = 0x5B  # [
                 pos += 2
                 if need_fg:
-                    if fg == none:
-                        out[pos] = 0x33
-                        out[pos + 1] = 0x39  # 39: default foreground
-                        pos += 2
-                    else:
-                        pos = _sgr(out, pos, fg, truecolor, True)
+                    pos = _sgr(out, pos, fg, truecolor, True)
                     cf = fg
                 if need_bg:
                     if need_fg:
                         out[pos] = 0x3B
                         pos += 1
-                    if bg == none:
-                        out[pos] = 0x34
-                        out[pos + 1] = 0x39  # 49: default background
-                        pos += 2
-                    else:
-                        pos = _sgr(out, pos, bg, truecolor, False)
+                    pos = _sgr(out, pos, bg, truecolor, False)
                     cb = bg
                 out[pos] = 0x6D  # m
                 pos += 1

@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .digits import put_int
+
 MAX_COLORS = 256
 BINS = 32 * 32 * 32  # 5 bits per channel
 
@@ -102,41 +104,15 @@ def _indices(bins, lut, out):
 
 
 @njit(cache=True, nogil=True)
-def _put_int(buf, pos, value):
-    if value >= 100:
-        buf[pos] = 48 + value // 100
-        pos += 1
-    if value >= 10:
-        buf[pos] = 48 + (value // 10) % 10
-        pos += 1
-    buf[pos] = 48 + value % 10
-    return pos + 1
-
-
-@njit(cache=True, nogil=True)
 def _flush(buf, pos, char, run):
     if run >= 4:
         buf[pos] = 33  # '!'
         pos += 1
-        pos = _put_int(buf, pos, run) if run < 1000 else _put_big(buf, pos, run)
+        pos = put_int(buf, pos, run)
         buf[pos] = char
         return pos + 1
     for _ in range(run):
         buf[pos] = char
-        pos += 1
-    return pos
-
-
-@njit(cache=True, nogil=True)
-def _put_big(buf, pos, value):
-    digits = np.empty(20, dtype=np.uint8)
-    n = 0
-    while value > 0:
-        digits[n] = 48 + value % 10
-        value //= 10
-        n += 1
-    for i in range(n - 1, -1, -1):
-        buf[pos] = digits[i]
         pos += 1
     return pos
 
@@ -167,7 +143,7 @@ def _bands(index, colors, buf):
             first = False
             buf[pos] = 35  # '#'
             pos += 1
-            pos = _put_int(buf, pos, c)
+            pos = put_int(buf, pos, c)
             run, char = 0, 0
             empty = 0  # empty sixels pending (dropped if the line ends with them)
             for x in range(width):
