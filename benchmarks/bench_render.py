@@ -34,53 +34,13 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 import gl_oracle  # noqa: E402
 import termphong  # noqa: E402
+from scene_files import torus_scene  # noqa: E402
 from termphong import pipeline, threads  # noqa: E402
 from termphong.plugins import get_shader  # noqa: E402
 
 SCENES = termphong.scene.scenes_dir()
 BUNNY = HERE.parent / "tests" / "meshes" / "stanford-bunny.obj"
 MODELS = ("flat", "gouraud", "phong", "blinn")
-
-# Issue 11's torus: 9,216 triangles, scaled unevenly, under three coloured lights.
-TORUS_SCENE = """
-background = [0.1, 0.1, 0.12]
-shader = "phong"
-[camera]
-position = [0.0, 1.2, 4.0]
-[[lights]]
-position = [3.0, 2.0, 3.0]
-ambient = [0.1, 0.1, 0.1]
-diffuse = [1.0, 0.3, 0.3]
-lamp = 0.0
-[[lights]]
-position = [-3.0, 2.0, 2.0]
-ambient = [0.1, 0.1, 0.1]
-diffuse = [0.3, 1.0, 0.3]
-lamp = 0.0
-[[lights]]
-position = [0.0, -3.0, 3.0]
-ambient = [0.1, 0.1, 0.1]
-diffuse = [0.3, 0.3, 1.0]
-lamp = 0.0
-[[objects]]
-name = "torus"
-mesh = "torus.obj"
-material = "gold"
-scale = [1.4, 1.0, 0.7]
-axis = [1.0, 0.3, 0.0]
-angle = 60.0
-"""
-
-
-def torus_scene(folder: Path) -> Path:
-    import trimesh
-
-    trimesh.creation.torus(1.0, 0.35, major_sections=96, minor_sections=48).export(
-        folder / "torus.obj")
-    path = folder / "torus.toml"
-    path.write_text(TORUS_SCENE, encoding="utf-8")
-    return path
-
 
 def medians_ms(fns, runs: int) -> list[float]:
     """Warm median of each function, timed in turn within every run."""

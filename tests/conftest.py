@@ -30,6 +30,18 @@ def seed_scene():
 
 
 @pytest.fixture(scope="session")
+def still_seed(tmp_path_factory):
+    """(path, scene): the seed with nothing moving (test_ssh_viewer.still_scene), saved and
+    loaded back, for the pixel tests in a pty (every frame is the same `render`)."""
+    from test_ssh_viewer import require_viewer, still_scene, warm_kernels
+
+    require_viewer()
+    warm_kernels()
+    path = still_scene(tmp_path_factory.mktemp("still"))
+    return path, termphong.load_scene(path)
+
+
+@pytest.fixture(scope="session")
 def warm_shaders():
     """Render a tiny frame with every built-in model once, so later tests time nothing cold."""
     scene = termphong.load_scene(SCENES / "seed.toml")

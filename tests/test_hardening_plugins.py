@@ -1,7 +1,7 @@
 """Issue 13, items 4-7: a shading plugin must never take termphong down.
 
 Each hostile plugin is a real distribution (a module plus a dist-info folder, as
-tests/test_plugins.py fakes them) in a temporary folder on sys.path, or on PYTHONPATH for the
+tests/plugin_files.py fakes them) in a temporary folder on sys.path, or on PYTHONPATH for the
 commands run as subprocesses:
 
 - `hang`: its `illuminate` does not return for minutes (it waits in C, through ctypes, so
@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -25,9 +24,10 @@ from pathlib import Path
 import pytest
 
 import termphong
+from plugin_files import make_distribution, uncompilable_plugin
 from ptyterm import spawn
 from termphong import kernels
-from termphong.plugins import GROUP, PluginError, ShaderError, discover, get_shader
+from termphong.plugins import PluginError, ShaderError, discover, get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 
@@ -83,22 +83,7 @@ model = ShadingModel(name="nan", title="NaN", stage=Stage.FACE, illuminate=illum
                      order=97)
 '''
 
-UNCOMPILABLE_PLUGIN = '''
-from numba import njit
-
-from termphong.shading import ShadingModel, Stage
-
-_TABLE = {"red": 1.0}
-
-
-@njit
-def illuminate(position, normal, view, material, lights):
-    return _TABLE["red"], 0.0, 0.0
-
-
-model = ShadingModel(name="uncompilable", title="Uncompilable", stage=Stage.FACE,
-                     illuminate=illuminate, order=98)
-'''
+UNCOMPILABLE_PLUGIN = uncompilable_plugin("FACE", 98)
 
 DISTRIBUTIONS = {  # distribution: ({entry point: target}, {module: source})
     "tp-hang": ({"hang": "tp_hang_plugin:model", "hang-vertex": "tp_hang_plugin:vertex"},
@@ -124,17 +109,7 @@ def plugins(tmp_path_factory: pytest.TempPathFactory):
         if dists not in made:
             root = made[dists] = tmp_path_factory.mktemp("plugins-" + "-".join(dists))
             for dist in dists:
-                entries, modules = DISTRIBUTIONS[dist]
-                for module, source in modules.items():
-                    (root / f"{module}.py").write_text(textwrap.dedent(source),
-                                                       encoding="utf-8")
-                info = root / f"{dist.replace('-', '_')}-0.1.dist-info"
-                info.mkdir()
-                (info / "METADATA").write_text(
-                    f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n", encoding="utf-8")
-                lines = [f"[{GROUP}]"] + [f"{ep} = {to}" for ep, to in entries.items()]
-                (info / "entry_points.txt").write_text("\n".join(lines) + "\n",
-                                                       encoding="utf-8")
+                make_distribution(root, dist, "0.1", *DISTRIBUTIONS[dist])
         return made[dists]
 
     return make

@@ -9,7 +9,6 @@ where it, Xvfb, kitty, xdotool or Pillow's XCB screenshots are missing.
 from __future__ import annotations
 
 import base64
-import dataclasses
 import os
 import shlex
 import subprocess
@@ -101,21 +100,6 @@ def xdisplay():
         yield display
 
 
-@pytest.fixture(scope="module")
-def still_scene(tmp_path_factory):
-    from test_ssh_viewer import require_viewer, warm_kernels
-
-    require_viewer()
-    warm_kernels()
-    seed = termphong.load_scene("seed")
-    scene = dataclasses.replace(
-        seed, objects=[dataclasses.replace(o, spin=0.0) for o in seed.objects],
-        lights=[dataclasses.replace(light, lamp=0.0) for light in seed.lights])
-    path = tmp_path_factory.mktemp("kitty") / "still.toml"
-    termphong.scene.save_scene(scene, path)
-    return path, termphong.load_scene(path)
-
-
 def _start_kitty(x, command: str, env: dict | None = None):
     return x.run(["kitty", "--config", "NONE", "-o", "font_size=10",
                   "-o", f"initial_window_width={WINDOW[0]}",
@@ -140,8 +124,8 @@ def _best_match(shot: np.ndarray, expected: np.ndarray, search: int = 8):
 
 
 @pytest.mark.parametrize("how", ["file", "direct"])
-def test_real_kitty_shows_render_pixel_for_pixel(xdisplay, still_scene, tmp_path, how):
-    path, scene = still_scene
+def test_real_kitty_shows_render_pixel_for_pixel(xdisplay, still_seed, tmp_path, how):
+    path, scene = still_seed
     size_file = tmp_path / "size"
     # The view's pixel size is what the viewer renders: read it from the viewer's own tty.
     probe = ("import fcntl, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("

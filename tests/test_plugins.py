@@ -1,8 +1,7 @@
 """Shading plugins: entry-point discovery, error reporting, and the example toon distribution.
 
-Third-party distributions are faked without installing anything: a module plus a
-`NAME-VERSION.dist-info/` folder (METADATA, entry_points.txt) in a temporary directory on
-sys.path is all `importlib.metadata` needs to see a distribution and its entry points.
+Third-party distributions are faked without installing anything (tests/plugin_files.py): a
+module plus a `NAME-VERSION.dist-info/` folder in a temporary directory on sys.path.
 """
 
 from __future__ import annotations
@@ -12,7 +11,6 @@ import importlib
 import importlib.metadata
 import importlib.util
 import sys
-import textwrap
 import threading
 import tomllib
 from collections.abc import Iterator
@@ -22,6 +20,7 @@ import numpy as np
 import pytest
 
 import termphong
+from plugin_files import make_distribution, uncompilable_plugin
 from termphong import kernels, pipeline
 from termphong.plugins import (
     GROUP,
@@ -73,39 +72,9 @@ BROKEN_PLUGIN = '''
 raise RuntimeError("tp_broken_plugin exploded on import")
 '''
 
-# A dict global: numba cannot type it, so the plugin imports fine but cannot compile.
-UNCOMPILABLE_PLUGIN = '''
-from numba import njit
-
-from termphong.shading import ShadingModel, Stage
-
-_TABLE = {"red": 1.0}
-
-
-@njit
-def illuminate(position, normal, view, material, lights):
-    return _TABLE["red"], 0.0, 0.0
-
-
-model = ShadingModel(name="uncompilable", title="Uncompilable", stage=Stage.PIXEL,
-                     illuminate=illuminate, order=90)
-'''
+UNCOMPILABLE_PLUGIN = uncompilable_plugin("PIXEL", 90)
 
 PLUGIN_MODULES = ("tp_extra_plugin", "tp_broken_plugin", "tp_uncompilable_plugin")
-
-
-def make_distribution(root: Path, name: str, version: str, entry: dict[str, str],
-                      modules: dict[str, str]) -> None:
-    """A distribution as an installer would leave it: modules plus a dist-info folder."""
-    for module, source in modules.items():
-        (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
-    info = root / f"{name.replace('-', '_')}-{version}.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(
-        f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n", encoding="utf-8"
-    )
-    lines = [f"[{GROUP}]"] + [f"{ep} = {target}" for ep, target in entry.items()]
-    (info / "entry_points.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 @pytest.fixture

@@ -35,7 +35,7 @@ from termphong.terminal.presenters import (
 from termphong.terminal.probe import TerminalReport, parse_replies
 from termphong.tui.panel import Choice
 from test_app import make_app, settle
-from test_ssh_viewer import START_TIMEOUT, quit_viewer, require_viewer, stats_line, warm_kernels
+from test_ssh_viewer import START_TIMEOUT, quit_viewer, require_viewer, stats_line
 
 CELL = (8, 16)  # pixels of one cell in the pty
 COLS, ROWS = 40, 12
@@ -144,21 +144,6 @@ def _argv(scene: Path, *args: str) -> list[str]:
     return [sys.executable, "-c", boot, "-m", "termphong", str(scene), *args]
 
 
-@pytest.fixture(scope="module")
-def still(tmp_path_factory):
-    """The seed scene with nothing spinning, saved; and its render at the view's size."""
-    require_viewer()
-    warm_kernels()
-    seed = termphong.load_scene("seed")
-    scene = dataclasses.replace(
-        seed, objects=[dataclasses.replace(o, spin=0.0) for o in seed.objects],
-        lights=[dataclasses.replace(light, lamp=0.0) for light in seed.lights])  # lamps spin
-    path = tmp_path_factory.mktemp("pixels") / "still.toml"
-    termphong.scene.save_scene(scene, path)
-    scene = termphong.load_scene(path)
-    return path, scene
-
-
 def _expected(scene, size=VIEW, shader=None):
     frame = termphong.render(scene, *size, shader=shader or scene.shader)
     return termphong.to_rgb8(frame, scene.gamma)
@@ -173,8 +158,8 @@ def _transmissions(s: TermSession) -> list:
 
 
 @pytest.mark.parametrize("env, medium", [({}, "d"), ({"KITTY_WINDOW_ID": "7"}, "t")])
-def test_kitty_stream_equals_render(still, env, medium):
-    path, scene = still
+def test_kitty_stream_equals_render(still_seed, env, medium):
+    path, scene = still_seed
     with PixelTerm(_argv(path), child_env({**PLAIN_ENV, **env}), "kitty") as s:
         first = s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")[0]
         assert first.keys["a"] == "T" and first.keys["q"] == "2"
@@ -201,8 +186,8 @@ def kitty_chunks(raw: bytes) -> list[bytes]:
     return [m.group(2) or b"" for m in APC.finditer(raw)]
 
 
-def test_kitty_image_leaves_while_help_is_up(still):
-    path, scene = still
+def test_kitty_image_leaves_while_help_is_up(still_seed):
+    path, scene = still_seed
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
         s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
         mark = len(s.raw())
@@ -225,8 +210,8 @@ def test_kitty_image_leaves_while_help_is_up(still):
         assert quit_viewer(s) == 0
 
 
-def test_sixel_stream_matches_render(still):
-    path, scene = still
+def test_sixel_stream_matches_render(still_seed):
+    path, scene = still_seed
     with PixelTerm(_argv(path, "--exit-after", "6"), child_env(PLAIN_ENV), "sixel") as s:
         image = s.wait_for(lambda t: sixel_images(t.raw()), START_TIMEOUT,
                            what="a sixel image")[0]
@@ -239,8 +224,8 @@ def test_sixel_stream_matches_render(still):
         assert len(sixel_images(s.raw())) == 1  # a still scene: one frame, sent once
 
 
-def test_silent_terminal_gives_halfblocks_and_says_why(still):
-    path, _ = still
+def test_silent_terminal_gives_halfblocks_and_says_why(still_seed):
+    path, _ = still_seed
     with PixelTerm(_argv(path, "--exit-after", "4"), child_env(PLAIN_ENV), None) as s:
         s.wait_for(lambda t: "half-blocks" in _status(t) or t.exit_status() is not None,
                    START_TIMEOUT, what="the status bar")
@@ -254,9 +239,9 @@ def test_silent_terminal_gives_halfblocks_and_says_why(still):
     (None, "half-blocks 240x20: no answer to the graphics query"),
     ("kitty", "kitty 1920x160: the terminal answers kitty's query"),
 ])
-def test_status_bar_names_presenter_resolution_and_why(still, monkeypatch, answer, label):
+def test_status_bar_names_presenter_resolution_and_why(still_seed, monkeypatch, answer, label):
     """On a terminal wide enough for the whole status bar."""
-    path, _ = still
+    path, _ = still_seed
     monkeypatch.setattr(sys.modules[__name__], "COLS", 240)
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), answer) as s:
         s.wait_for(lambda t: label in _status(t), START_TIMEOUT, what=label)
@@ -280,12 +265,12 @@ def test_paused_view_is_full_resolution():
         assert quit_viewer(s) == 0
 
 
-def test_compare_and_resize_in_pixels(still):
+def test_compare_and_resize_in_pixels(still_seed):
     """Compare mode draws both halves (and the divider) into the one image; a resize sends an
     image of the new cell box at the new pixel size."""
     from termphong.tui.view import DIVIDER
 
-    path, scene = still
+    path, scene = still_seed
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
         s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
         mark = len(s.raw())
@@ -312,12 +297,12 @@ def test_compare_and_resize_in_pixels(still):
         assert quit_viewer(s) == 0
 
 
-def test_g_switches_to_halfblocks_and_back(still):
+def test_g_switches_to_halfblocks_and_back(still_seed):
     """g: the image is removed and the view is drawn in half-blocks (= render at cells x 2
     rows); g again: pixels again."""
     from test_ssh_viewer import view_pixels
 
-    path, scene = still
+    path, scene = still_seed
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
         s.wait_for(_transmissions, START_TIMEOUT, what="a kitty image")
         mark = len(s.raw())

@@ -14,7 +14,7 @@ import termphong
 from graphics_decode import sixel_images
 from termphong.terminal import sixel
 from termphong.terminal.presenters import Sixel
-from test_kitty import _best_match, still_scene, xdisplay  # noqa: F401 (fixtures)
+from test_kitty import _best_match, xdisplay  # noqa: F401 (a fixture)
 
 PERCENT = 2  # colours travel in whole percent: up to 1.3/255 off
 
@@ -68,12 +68,12 @@ def test_seed_render_mean_error():
 # -- real xterm as a VT340 under Xvfb ---------------------------------------------------------
 
 
-def test_real_xterm_sixel_mean_error(xdisplay, still_scene, tmp_path):  # noqa: F811
+def test_real_xterm_sixel_mean_error(xdisplay, still_seed, tmp_path):  # noqa: F811
     import shutil
 
     if not shutil.which("xterm"):
         pytest.skip("xterm is not installed")
-    path, scene = still_scene
+    path, scene = still_seed
     size_file = tmp_path / "size"
     probe = ("import fcntl, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("
              "1, termios.TIOCGWINSZ, b'0' * 8)); "

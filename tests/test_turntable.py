@@ -13,6 +13,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 import termphong
+from scene_files import torus_scene
 from termphong.camera import turntable
 from termphong.image import save_animation
 from termphong.scene import Camera
@@ -22,23 +23,6 @@ from test_cli import SEED, assert_user_error, run
 SIZE = (48, 32)
 FRAMES = 8
 GIF_TOLERANCE = 3.0  # mean absolute error in 8-bit levels for a 256-colour palette frame
-
-STILL = """
-background = [0.1, 0.1, 0.15]
-shader = "phong"
-[camera]
-position = [0.0, 1.0, 4.0]
-[[lights]]
-position = [2.0, 3.0, 4.0]
-lamp = 0.0
-[[objects]]
-mesh = "pyramid"
-material = "gold"
-position = [0.4, 0.0, 0.0]
-angle = 30.0
-axis = [1.0, 1.0, 0.0]
-"""
-
 
 def read_frames(path) -> tuple[Image.Image, list[np.ndarray]]:
     image = Image.open(path)
@@ -72,8 +56,7 @@ def test_turntable_orbits_the_eye_about_up_through_the_target():
 
 @pytest.mark.parametrize("suffix", [".webp", ".apng", ".gif"])
 def test_render_turntable_frames_are_the_orbited_renders(tmp_path, suffix, warm_shaders):
-    source = tmp_path / "still.toml"
-    source.write_text(STILL)
+    source = torus_scene(tmp_path / "scene")  # nothing moves: only the camera turns
     out = tmp_path / f"spin{suffix}"
     proc = run("render", str(source), "-o", str(out), "--size", "48x32",
                "--frames", str(FRAMES), "--turntable")
@@ -87,7 +70,7 @@ def test_render_turntable_frames_are_the_orbited_renders(tmp_path, suffix, warm_
     unorbited = termphong.to_rgb8(termphong.render(scene, *SIZE, shader="phong"))
     assert_frame(frames[0], unorbited, suffix)
     assert np.abs(frames[-1].astype(int) - frames[0]).mean() > 1.0
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([source.name, out.name])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["scene", out.name])
 
 
 def test_a_spinning_scene_keeps_its_time_steps_while_turning(tmp_path, seed_scene):
