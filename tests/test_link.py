@@ -197,6 +197,22 @@ def test_budget_paces_average_output():
     assert meter.skipped > 150
 
 
+def test_a_new_budget_paces_from_then_on():
+    clock = FakeClock()
+    meter = LinkMeter(30, budget=PIXEL_SSH_BUDGET, clock=clock)
+    meter.set_budget(300_000)  # g: pixels to half-blocks over SSH
+    sent, t0 = 0, clock()
+    for _ in range(300):
+        if meter.ready():
+            meter.queued(30_000)
+            meter.record(30_000, clock(), clock() + 0.0005)
+            sent += 30_000
+        clock.advance(1 / 30)
+    assert 250_000 < sent / (clock() - t0) <= 310_000
+    with pytest.raises(ValueError, match="budget must be positive"):
+        meter.set_budget(0)
+
+
 def test_budget_does_not_bind_when_output_is_small():
     clock = FakeClock()
     meter = LinkMeter(30, budget=1_000_000, clock=clock)
@@ -236,13 +252,13 @@ def test_metered_file_records_each_flushed_batch():
     meter = LinkMeter(30, clock=clock)
     raw = SlowFile(clock, 0.1)
     out = MeteredFile(raw, meter)
-    meter.queued(len("héllo".encode()) + 3)
+    meter.queued(len("hélloabc"))  # the queue in characters: no encode on the UI thread
     out.write("héllo")  # 6 bytes in UTF-8
     out.write("abc")
-    assert meter.total == 0 and meter.pending == 9  # not flushed yet
+    assert meter.total == 0 and meter.pending == 8  # not flushed yet
     out.flush()
     assert raw.getvalue() == "hélloabc"
-    assert meter.total == 9 and meter.pending == 0
+    assert meter.total == 9 and meter.pending == 0  # the link in bytes
     assert meter.throughput == pytest.approx(90)  # 9 bytes in 0.1 s
     assert not meter.ready()  # blocked 100 ms > 33 ms: hold off
     out.flush()  # nothing written: nothing recorded
@@ -284,3 +300,40 @@ def test_parse_bandwidth(text, value):
 def test_parse_bandwidth_refuses(text):
     with pytest.raises(ValueError, match="^--bandwidth: "):
         parse_bandwidth(text)
+
+
+def test_the_metered_driver_counts_exact_bytes_without_encoding_on_the_ui_thread():
+    """driver.write (the UI thread) only takes len of the text; the writer thread's
+    MeteredFile counts the UTF-8 bytes that reach the terminal, exactly."""
+    import asyncio
+    import threading
+
+    from textual.app import App
+    from textual.drivers._writer_thread import WriterThread
+
+    from termphong.tui.run import _metered_driver
+
+    ui = threading.current_thread()
+
+    class NotEncoded(str):
+        def encode(self, *args, **kwargs):
+            if threading.current_thread() is ui:
+                raise AssertionError("driver.write encoded the frame")
+            return str(self).encode(*args, **kwargs)  # the writer thread may
+
+    async def made():  # a driver is made inside the app's event loop
+        return _metered_driver(meter)(App())
+
+    meter = LinkMeter(30)
+    driver = asyncio.run(made())
+    raw = io.StringIO()
+    driver._file = MeteredFile(raw, meter)
+    driver._writer_thread = WriterThread(driver._file)
+    driver._writer_thread.start()
+    frame = "\x1b[38;2;1;2;3m▀▀\x1b[0m" * 100
+    driver.write(NotEncoded(frame))
+    driver.write("ascii")
+    driver._writer_thread.stop()  # drains and flushes
+    assert raw.getvalue() == frame + "ascii"
+    assert meter.total == len((frame + "ascii").encode()) and meter.pending == 0
+    assert meter.ready()

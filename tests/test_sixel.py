@@ -14,7 +14,7 @@ import termphong
 from graphics_decode import sixel_images
 from termphong.terminal import sixel
 from termphong.terminal.presenters import Sixel
-from test_kitty import _best_match, still_scene, xdisplay  # noqa: F401 (fixtures)
+from test_kitty import _best_match, xdisplay  # noqa: F401 (a fixture)
 
 PERCENT = 2  # colours travel in whole percent: up to 1.3/255 off
 
@@ -68,12 +68,12 @@ def test_seed_render_mean_error():
 # -- real xterm as a VT340 under Xvfb ---------------------------------------------------------
 
 
-def test_real_xterm_sixel_mean_error(xdisplay, still_scene, tmp_path):  # noqa: F811
+def test_real_xterm_sixel_mean_error(xdisplay, still_seed, tmp_path):  # noqa: F811
     import shutil
 
     if not shutil.which("xterm"):
         pytest.skip("xterm is not installed")
-    path, scene = still_scene
+    path, scene = still_seed
     size_file = tmp_path / "size"
     probe = ("import fcntl, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("
              "1, termios.TIOCGWINSZ, b'0' * 8)); "
@@ -99,3 +99,13 @@ def test_real_xterm_sixel_mean_error(xdisplay, still_scene, tmp_path):  # noqa: 
         proc.terminate()
         proc.wait(10)
         xdisplay.children.remove(proc)
+
+
+def test_the_shared_digit_writer_writes_any_count_as_str_does():
+    """terminal.digits.put_int: the numbers of sixel runs and half-block SGR colours."""
+    from termphong.terminal.digits import put_int
+
+    buf = np.zeros(32, dtype=np.uint8)
+    for value in (*range(0, 1200), 9999, 10000, 123456, 2**31 - 1):
+        end = put_int(buf, 3, value)
+        assert buf[3:end].tobytes().decode() == str(value)

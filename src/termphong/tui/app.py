@@ -30,7 +30,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
-from termphong import lod, pipeline
+from termphong import lod
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.meshes import MeshError, load_file
@@ -180,6 +180,18 @@ def _check(check, failed: list[BaseException]) -> None:
 # The app.
 
 
+def triangles_text(frame: Frame) -> str:
+    """The status bar's triangles drawn, out of those in the mesh files (as the render thread
+    counted them), and a detail chain's progress."""
+    text = f"{frame.triangles:,} triangles"
+    if frame.file_triangles:
+        text = f"{frame.triangles:,}/{frame.file_triangles:,} triangles"
+    building = lod.progress()
+    if building:
+        text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
+    return text
+
+
 class _ViewerScreen(Screen):
     """The default screen; it sees Resize (the App never does: Textual stops it there), so it
     gives way to a message when the terminal is too small for the view."""
@@ -287,7 +299,9 @@ class TermphongApp(App[int]):
         self._tty_fd = options.tty_fd
         self._tty_attrs = _tty_attrs(options.tty_fd)  # before the driver makes it raw
         self._failing: set[str] = set()  # shaders that failed since the last frame drawn
-        self.status = Static(id="status")
+        # markup=False here and in the labels below: they show plugin and file names, whose
+        # "[" must stay a "[" (Textual would parse "[bold]" as a style and drop it)
+        self.status = Static(id="status", markup=False)
         self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
                                fps=options.fps,
                                clock=Clock(options.start_time, time.monotonic(),
@@ -304,8 +318,8 @@ class TermphongApp(App[int]):
         with Horizontal(id="main"):
             with Vertical(id="viewport"):
                 with Horizontal(id="compare-bar"):
-                    yield Label(id="left-label")
-                    yield Label(id="right-label")
+                    yield Label(id="left-label", markup=False)  # shader titles
+                    yield Label(id="right-label", markup=False)
                 yield self.view
             yield self.panel
         yield self.status
@@ -442,7 +456,8 @@ class TermphongApp(App[int]):
     def _shader_failed(self, message: ShadedView.Failed) -> None:
         problem = mesh_problem(self.scene)
         if problem is not None:  # no shader draws a broken file: keep this one, say which file
-            self.notify(problem, title="mesh failed", severity="error", timeout=8)
+            self.notify(safe_text(problem), title="mesh failed", severity="error", timeout=8,
+                        markup=False)
             return
         self._failing.add(message.shader)
         fallback = self._good[message.index]
@@ -505,15 +520,20 @@ class TermphongApp(App[int]):
         self._update_status()
 
     def action_graphics(self) -> None:
-        """g: between the pixel presenter chosen at start and half-blocks."""
+        """g: between the pixel presenter chosen at start and half-blocks; the link's byte
+        budget follows (over SSH 4 MB/s for pixels, 1 MB/s or 300 KB/s for half-blocks)."""
         from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice
 
         start = self.options.graphics
         if start.name == HALFBLOCKS:
-            self.notify(f"half-blocks only: {start.reason}", title="graphics")
+            self.notify(safe_text(f"half-blocks only: {start.reason}"), title="graphics",
+                        markup=False)
             return
         pixels = self.view.graphics.name != HALFBLOCKS
-        self.view.set_graphics(GraphicsChoice(HALFBLOCKS, "g") if pixels else start)
+        choice = (GraphicsChoice(HALFBLOCKS, "g", budget=self.options.halfblocks_budget)
+                  if pixels else start)
+        self.meter.set_budget(choice.budget)
+        self.view.set_graphics(choice)
         self.panel.show_presenter(not pixels)
         self._update_status()
 
@@ -744,7 +764,8 @@ class TermphongApp(App[int]):
             try:
                 kept = self.recovery.load()
             except SceneError as exc:  # the file stays where it is, for a look by hand
-                self.notify(f"{exc}", title="edits not restored", severity="error", timeout=8)
+                self.notify(safe_text(exc), title="edits not restored", severity="error",
+                            timeout=8, markup=False)
                 return
             for f in dataclasses.fields(Scene):  # in place: the panel edits this very object
                 setattr(self.scene, f.name, getattr(kept, f.name))
@@ -792,23 +813,9 @@ class TermphongApp(App[int]):
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal
             parts += [f"render {frame.render_ms:.1f} ms", f"encode {frame.encode_ms:.1f} ms",
-                      self._triangles_text(frame)]
+                      triangles_text(frame)]
         parts.append(self.view.presenter_label)  # "kitty 960x640: why"
-        return " │ ".join(parts)
-
-    def _triangles_text(self, frame: Frame) -> str:
-        """Triangles drawn, out of those in the mesh files, and a detail chain's progress."""
-        text = f"{frame.triangles:,} triangles"
-        try:
-            in_files = pipeline.file_triangles(frame.state.scene)
-        except MeshError:  # the file broke since that frame: its notice says so
-            in_files = 0
-        if in_files:
-            text = f"{frame.triangles:,}/{in_files:,} triangles"
-        building = lod.progress()
-        if building:
-            text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
-        return text
+        return safe_text(" │ ".join(parts))  # mesh file names (detail), reasons from the env
 
     def _link_text(self) -> str:
         """The measured output rate, and "(link behind)" while the render thread spent more

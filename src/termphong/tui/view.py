@@ -36,6 +36,7 @@ from functools import cached_property
 import numpy as np
 from rich.segment import Segment
 from textual import events
+from textual.app import App
 from textual.binding import Binding
 from textual.geometry import Region
 from textual.message import Message
@@ -44,6 +45,7 @@ from textual.widget import Widget
 
 from termphong import kernels, pipeline
 from termphong.image import to_rgb8
+from termphong.meshes import MeshError
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import should_send
@@ -135,6 +137,7 @@ class Frame:
     render_ms: float = 0.0
     encode_ms: float = 0.0
     triangles: int = 0
+    file_triangles: int = 0  # in the scene's mesh files at full detail (pipeline.file_triangles)
     failure: tuple[int, str] | None = None  # (index of the failing shader, message)
     graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
 
@@ -211,6 +214,7 @@ class RenderThread(threading.Thread):
         self._taken = True
         self._stopping = False
         self._busy: ViewState | None = None
+        self._counted: tuple[Scene | None, int] = (None, 0)  # file_triangles of the last scene
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -341,7 +345,19 @@ class RenderThread(threading.Thread):
         out = presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     triangles, graphics=out.graphics)
+                     triangles, self._file_triangles(state.scene), graphics=out.graphics)
+
+    def _file_triangles(self, scene: Scene) -> int:
+        """The status bar's "in the file", counted once per scene (a scene is never mutated
+        once submitted), here where its meshes were just loaded: not by the UI, a stat per
+        mesh file twice a second."""
+        if self._counted[0] is not scene:
+            try:
+                count = pipeline.file_triangles(scene)
+            except MeshError:  # the file broke since this frame loaded it: its notice says so
+                count = 0
+            self._counted = (scene, count)
+        return self._counted[1]
 
 
 # ------------------------------------------------------------------------------------------
@@ -606,18 +622,13 @@ class ShadedView(Widget, can_focus=True):
 
     def _write(self, data: str, final: bool = False) -> None:
         """Write escapes at the view's top-left cell, in one synchronized update; once the
-        app is exiting only the `final` removal (a late frame would land on the main screen).
-
-        Textual has no public way to send raw bytes; its driver's `write` queues them in
-        order with Textual's own screen updates (and run.py's meter counts them)."""
-        driver = self.app._driver  # noqa: SLF001
+        app is exiting only the `final` removal (a late frame would land on the main screen)."""
         exiting = self.app.return_code is not None
-        if not data or driver is None or self.app.is_headless or (exiting and not final):
+        if not data or self.app.is_headless or (exiting and not final):
             return
         region = self.content_region
-        driver.write(f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
-                     "\x1b8\x1b[?2026l")
-        driver.flush()
+        write_raw(self.app, f"\x1b[?2026h\x1b7\x1b[{region.y + 1};{region.x + 1}H{data}"
+                            "\x1b8\x1b[?2026l")
 
     # drawing -------------------------------------------------------------------------------
 
@@ -693,6 +704,22 @@ class ShadedView(Widget, can_focus=True):
 
     def on_mouse_scroll_down(self, event: events.MouseScrollDown) -> None:
         self.post_message(self.Zoom(1))
+
+
+def write_raw(app: App, data: str) -> None:
+    """Send `data` to the terminal as it is, in order with Textual's own screen updates (its
+    driver's `write` queues both for one writer thread, and run.py's meter counts them).
+
+    The only place that touches Textual's private `App._driver`: Textual 8.2.8 has no public
+    way to send raw bytes (`App.console` writes to a null file; Textual's own clipboard and
+    cursor escapes go through `_driver.write` too). textual-image instead returns its kitty
+    and sixel escapes as control segments in the strips of `render_lines`, which sends the
+    whole picture again whenever Textual repaints those rows; the view sends it only when the
+    picture changed, so it writes after Textual's drawing, here."""
+    driver = app._driver  # noqa: SLF001
+    if driver is not None:
+        driver.write(data)
+        driver.flush()
 
 
 def _wrap(text: str, width: int) -> list[str]:
