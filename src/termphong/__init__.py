@@ -1,7 +1,8 @@
 """termphong: flat, Gouraud, Phong and Blinn-Phong shading, rendered in the terminal.
 
-The public API is a scene loader, `render` (scene -> float32 linear frame), `to_rgb8`
-and `shaders()`; the viewer and the CLI are built on these alone.
+The public API is a scene loader, `render` (scene -> float32 linear frame), `to_rgb8`,
+`shaders()` and `occlusion_term` (the ambient occlusion alone); the viewer and the CLI are
+built on these alone.
 """
 
 from termphong.cache import configure as _configure_cache
@@ -10,7 +11,7 @@ _configure_cache()  # before anything imports numba
 
 from termphong.image import save_image, to_rgb8  # noqa: E402
 from termphong.materials import PRESETS, Material, mix  # noqa: E402
-from termphong.pipeline import render  # noqa: E402
+from termphong.pipeline import occlusion_term, render  # noqa: E402
 from termphong.plugins import shaders  # noqa: E402
 from termphong.scene import Scene, SceneError, load_scene, save_scene  # noqa: E402
 
@@ -22,6 +23,7 @@ __all__ = [
     "SceneError",
     "load_scene",
     "mix",
+    "occlusion_term",
     "render",
     "save_image",
     "save_scene",

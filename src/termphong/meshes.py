@@ -25,7 +25,7 @@ from termphong.image import atomic_write
 from termphong.limits import limit, override_hint
 from termphong.text import safe_text
 
-PROCEDURAL = ("cube", "pyramid", "sphere")
+PROCEDURAL = ("cube", "pyramid", "sphere", "plane")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
 DISK_FORMAT = 2  # bump when build() changes what it makes of a file
@@ -130,6 +130,14 @@ def pyramid() -> Mesh:
     apex = (0.0, 0.0, h)
     a, b, c, d = (-h, -h, -h), (h, -h, -h), (h, h, -h), (-h, h, -h)
     return _faceted([[a, b, apex], [b, c, apex], [c, d, apex], [d, a, apex], [a, d, c, b]])
+
+
+@lru_cache(maxsize=1)
+def plane() -> Mesh:
+    """The unit square x, z in [-0.5, 0.5] at y = 0, facing +y: two triangles. Scaled, a floor
+    (`scale = [20, 1, 20]`); what ambient occlusion needs under the objects resting on it."""
+    h = 0.5
+    return _faceted([[(-h, 0.0, -h), (-h, 0.0, h), (h, 0.0, h), (h, 0.0, -h)]])
 
 
 @lru_cache(maxsize=64)

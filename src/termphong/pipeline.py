@@ -4,18 +4,25 @@
 draw), `render` rasterizes them into a visibility buffer and lets the shading model colour
 it at the stage it asks for.
 
-`render` is an edge: it resolves a shader name once (`plugins.get_shader`). Below it only
-`ShadingModel` objects travel; nothing here looks a name up again.
+`render` is an edge: it resolves a shader name once (`plugins.get_shader`), and the scene's
+ambient occlusion method once (`occlusion.get_method`). Below it only `ShadingModel` and
+`occlusion.Occlusion` objects travel; nothing here looks a name up again.
+
+Ambient occlusion scales the ambient term only: the frame is linear and unclamped and the
+ambient term is fixed by the lighting equations (`ambient_term`), so subtracting
+(1 - AO) * ambient from the shaded frame is exact for every shading model, plugins included.
 """
 
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from termphong import camera, kernels, lod, meshes, raster, threads
+from termphong import camera, kernels, lod, meshes, raster, surfaces, threads
+from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
 from termphong.shading import ShadingModel, expect_model
@@ -76,6 +83,8 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
         return meshes.cube()
     if obj.mesh == "pyramid":
         return meshes.pyramid()
+    if obj.mesh == "plane":
+        return meshes.plane()
     if obj.mesh == "sphere":
         seg = obj.segments
         if isinstance(seg, str):
@@ -293,17 +302,103 @@ def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) 
     return kernels.pass_for(model).shade(setup, packed, tri_id, bary)
 
 
-def render_setup(setup: FrameSetup, model: ShadingModel) -> np.ndarray:
+def ambient_term(setup: FrameSetup, packed: Packed, tri_id: np.ndarray,
+                 bary: np.ndarray) -> np.ndarray:
+    """The ambient term of the lighting equations per pixel, float32 (h, w, 3): the sum over
+    lights of La * ka with the pixel's material (docs/lighting.md); zero on the background and
+    lamp cubes. The one place it is computed: ambient occlusion scales exactly this, so a
+    pixel's ambient colour that changes (a texture's, say) changes here and nowhere else."""
+    lights = np.asarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+    per_object = packed.materials[:, 0:3] * lights[:, 3:6].sum(axis=0)  # (k, 3)
+    per_object[packed.unlit[:, 0] > 0.0] = 0.0
+    per_face = np.concatenate([per_object[packed.face_obj], np.zeros((1, 3))])  # -1: nothing
+    return per_face[tri_id].astype(np.float32)
+
+
+def occlusion_input(setup: FrameSetup, packed: Packed, depth: np.ndarray, tri_id: np.ndarray,
+                    bary: np.ndarray) -> OcclusionInput:
+    """What an occlusion method sees of a frame (occlusion.OcclusionInput)."""
+    covered, position, normal = surfaces.surfaces(
+        tri_id, bary, packed.positions, packed.normals, packed.faces, packed.face_obj,
+        packed.face_normals, packed.unlit)
+    lit = packed.unlit[:, 0] <= 0.0  # per object: lamp cubes do not occlude
+    return OcclusionInput(setup.width, setup.height, covered, position, normal, depth,
+                          setup.view, setup.proj, setup.eye, packed.positions, packed.faces,
+                          lit[packed.face_obj], lit[packed.vertex_obj])
+
+
+Progress = Callable[[int, int], None]  # (samples done, samples goal) per pixel
+
+
+def converge(frame: OcclusionInput, ao: Occlusion, progress: Progress | None = None
+             ) -> np.ndarray:
+    """The AO term, refined until a converging method reports its goal met (one call of any
+    other method); `progress` hears of every step."""
+    term = occlude(frame, ao)
+    while ao.method.converges:
+        done, goal = ao.samples_done, ao.samples_goal
+        if progress is not None and done is not None and goal is not None:
+            progress(done, goal)
+        if done is None or goal is None or done >= goal:
+            break
+        term = occlude(frame, ao)
+    return term
+
+
+def render_setup(setup: FrameSetup, model: ShadingModel, ao: Occlusion | None = None,
+                 converged: bool = False, progress: Progress | None = None) -> np.ndarray:
+    """The shaded frame; with `ao`, its ambient term occluded (refined to the method's goal
+    when `converged`). `ao.term` keeps the AO term of this frame."""
     packed = pack(setup.items)
-    _, tri_id, bary = rasterize(setup, packed)
-    return shade(setup, packed, tri_id, bary, model)
+    depth, tri_id, bary = rasterize(setup, packed)
+    frame = shade(setup, packed, tri_id, bary, model)
+    if ao is None:
+        return frame
+    surfaces_in = occlusion_input(setup, packed, depth, tri_id, bary)
+    term = converge(surfaces_in, ao, progress) if converged else occlude(surfaces_in, ao)
+    frame -= (1.0 - term)[..., None] * ambient_term(setup, packed, tri_id, bary)
+    return frame
+
+
+def scene_occlusion(scene: Scene) -> Occlusion | None:
+    """The scene's ambient occlusion, its method resolved (None when "off"), with fresh state.
+    Keep it and pass it to every frame of one view: a converging method accumulates in it."""
+    method = get_method(scene.ambient_occlusion.method)
+    return None if method is None else Occlusion(method, scene.ambient_occlusion)
+
+
+def _model(scene: Scene, shader: str | ShadingModel | None) -> ShadingModel:
+    return shader if isinstance(shader, ShadingModel) else get_shader(shader or scene.shader)
 
 
 def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | None = None,
-           time: float = 0.0) -> np.ndarray:
+           time: float = 0.0, occlusion: Occlusion | None = None, converged: bool = False,
+           progress: Progress | None = None) -> np.ndarray:
     """The frame as float32 (height, width, 3), linear and unclamped; `shader` is a name or a
-    ShadingModel, by default the scene's own."""
+    ShadingModel, by default the scene's own. The scene's ambient occlusion applies (none with
+    method "off"): `occlusion` (scene_occlusion) carries a view's state across calls, else each
+    call starts afresh; `converged` refines a converging method to its goal."""
     if width < 1 or height < 1:
         raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
-    model = shader if isinstance(shader, ShadingModel) else get_shader(shader or scene.shader)
-    return render_setup(prepare(scene, width, height, model, time), model)
+    model = _model(scene, shader)
+    ao = occlusion if occlusion is not None else scene_occlusion(scene)
+    return render_setup(prepare(scene, width, height, model, time), model, ao, converged,
+                        progress)
+
+
+def occlusion_term(scene: Scene, width: int, height: int,
+                   shader: str | ShadingModel | None = None, time: float = 0.0,
+                   occlusion: Occlusion | None = None, converged: bool = False,
+                   progress: Progress | None = None) -> np.ndarray:
+    """The AO term alone, float32 (height, width) in [0, 1] (1: open, and wherever no lit
+    surface shows); all ones when the scene's method is "off"."""
+    if width < 1 or height < 1:
+        raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
+    ao = occlusion if occlusion is not None else scene_occlusion(scene)
+    if ao is None:
+        return np.ones((height, width), dtype=np.float32)
+    setup = prepare(scene, width, height, _model(scene, shader), time)  # tessellated for it
+    packed = pack(setup.items)
+    depth, tri_id, bary = rasterize(setup, packed)
+    frame = occlusion_input(setup, packed, depth, tri_id, bary)
+    return converge(frame, ao, progress) if converged else occlude(frame, ao)

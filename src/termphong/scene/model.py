@@ -32,6 +32,8 @@ MAX_LIGHT = 100.0  # light colours may exceed 1 (an HDR-ish intensity); material
 MAX_EXPONENT = 1e5  # shininess * shininess_scale
 MAX_SEGMENTS = 1024
 MAX_TRIANGLES = 10**9  # a lod triangle count
+MAX_AO_SAMPLES = 1024  # ambient occlusion samples per pixel (and frame)
+AO_OFF = "off"  # the ambient occlusion method that is none: every other name is a plugin's
 
 
 class SceneError(Exception):
@@ -102,12 +104,23 @@ class Light:
     lamp: float = 0.25  # edge of the unlit cube drawn at the light; 0 draws none
 
 
+@dataclass
+class AmbientOcclusion:
+    """How the ambient term is occluded (docs/scene-format.md). `method` is "off" or the name of
+    a `termphong.occlusion` plugin ("ssao", "raytraced", ...): it is resolved where plugins
+    are (`occlusion.get_method`), like a shader name, not when the scene loads."""
+
+    method: str = AO_OFF
+    radius: float = 1.0  # world units: geometry farther than this along a ray does not occlude
+    samples: int = 16  # per pixel (ssao) or per point and frame (raytraced)
+
+
 @dataclass(eq=False)
 class SceneObject:
     """One drawn object: model = translate(position) * scale * rotate(axis, angle + spin*t)."""
 
     name: str = "cube"
-    mesh: str = "cube"  # 'cube' | 'pyramid' | 'sphere' | a mesh file path as written
+    mesh: str = "cube"  # 'cube' | 'pyramid' | 'sphere' | 'plane' | a mesh file path as written
     material: MaterialSpec = field(default_factory=default_material)
     position: Vec3 = (0.0, 0.0, 0.0)
     scale: Vec3 = (1.0, 1.0, 1.0)
@@ -150,6 +163,7 @@ class Scene:
     camera: Camera = field(default_factory=Camera)
     lights: list[Light] = field(default_factory=lambda: [Light()])
     objects: list[SceneObject] = field(default_factory=list)
+    ambient_occlusion: AmbientOcclusion = field(default_factory=AmbientOcclusion)
     path: Path | None = field(default=None, compare=False)
 
     def material_array(self, obj: SceneObject) -> np.ndarray:

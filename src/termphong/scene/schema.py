@@ -20,10 +20,12 @@ from termphong.meshes import MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
     GAMMAS,
+    MAX_AO_SAMPLES,
     MAX_COORD,
     MAX_DEPTH_RATIO,
     MAX_EXPONENT,
     MAX_LIGHT,
+    AmbientOcclusion,
     Camera,
     Light,
     MaterialSpec,
@@ -87,7 +89,7 @@ def parse_table(raw: Any, where: str, section: _Section, ctx: Context) -> Any:
 def _elsewhere(section: _Section) -> dict[str, str]:
     """key -> the other sections that take it ("[camera] or [[lights]]"), for messages."""
     places: dict[str, list[str]] = {}
-    for other in (SCENE, _CAMERA, _LIGHT, _OBJECT):
+    for other in (SCENE, _CAMERA, _LIGHT, _OBJECT, _OCCLUSION):
         if other is not section:
             for key in other.keys:
                 places.setdefault(key, []).append(other.label)
@@ -227,13 +229,20 @@ _OBJECT = _Section(SceneObject, {
 }, finish=_finish_object, finish_dump=_finish_dump_object, label="[[objects]]")
 
 
+_OCCLUSION = _Section(AmbientOcclusion, {
+    "method": _simple(v.text(nonempty=True)),  # a plugin's name: resolved where plugins are
+    "radius": _simple(v.number(v.Range(0.0, MAX_COORD, lo_open=True))),
+    "samples": _simple(v.integer(1, MAX_AO_SAMPLES)),
+}, label="[ambient_occlusion]")
+
+
 def _triangles(obj: SceneObject) -> int:
     """Triangles of an object whose size does not depend on the frame ("auto" spheres do)."""
     if obj.mesh == "sphere":
         return 0 if obj.segments == "auto" else 2 * obj.segments[1] * (obj.segments[0] - 1)
     if obj.mesh_path is not None:
         return load_file(obj.mesh_path, obj.smooth).triangles  # cached: already loaded
-    return {"cube": 12, "pyramid": 6}.get(obj.mesh, 0)
+    return {"cube": 12, "pyramid": 6, "plane": 2}.get(obj.mesh, 0)
 
 
 def _finish_scene(scene: Scene, raw: dict[str, Any], where: str, ctx: Context) -> None:
@@ -258,4 +267,5 @@ SCENE = _Section(Scene, {
     "camera": _table_key(_CAMERA, always=True),
     "lights": _array_key(_LIGHT, "MAX_LIGHTS", always=True),
     "objects": _array_key(_OBJECT, "MAX_OBJECTS"),
+    "ambient_occlusion": _table_key(_OCCLUSION),
 }, finish=_finish_scene, label="the top level (before any [table])")

@@ -175,6 +175,17 @@ def scale(value: Any, where: str) -> Vec3:
     return triple(SIZE, what)(value, where)
 
 
+def integer(lo: int, hi: int) -> Callable[[Any, str], int]:
+    what = f"a whole number in [{lo}, {hi}]"
+
+    def parse(value: Any, where: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            raise expected(where, what, value)
+        return value
+
+    return parse
+
+
 def segments(value: Any, where: str) -> tuple[int, int] | str:
     what = (f'"auto" or [rings, sectors] with 2 <= rings <= {MAX_SEGMENTS} '
             f"and 3 <= sectors <= {MAX_SEGMENTS}")
@@ -230,7 +241,7 @@ def boolean(value: Any, where: str) -> bool:
 
 
 def mesh(value: Any, where: str) -> str:
-    what = "cube, pyramid, sphere or a mesh file (" + " ".join(MESH_EXTENSIONS) + ")"
+    what = ", ".join(PRIMITIVES) + " or a mesh file (" + " ".join(MESH_EXTENSIONS) + ")"
     if not isinstance(value, str) or not value.strip():
         raise expected(where, what, value)
     if value in PRIMITIVES or Path(value).suffix.lower() in MESH_EXTENSIONS:

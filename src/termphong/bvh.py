@@ -1,0 +1,167 @@
+"""A bounding volume hierarchy over triangles, and the one query ambient occlusion asks of it:
+does a ray meet any triangle within a distance?
+
+Built top down in numba: each node's triangles are split at the median of their centroids
+along the longest axis of the centroids' box, until a leaf holds at most `LEAF` triangles.
+Median splits make a balanced tree in O(n log^2 n) (a sort per level); 70k triangles build
+in well under a second. Nodes are flat arrays: node i has its box (lo, hi); an inner node's
+children are nodes `first` and `first + 1` (`count` = 0); a leaf holds the triangles
+`first .. first + count` of the tree's own triangle order, stored as (v0, v1 - v0, v2 - v0)
+for the Moller-Trumbore test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+LEAF = 4  # triangles per leaf at most
+STACK = 64  # traversal stack depth; a median-split tree of 2^31 triangles is 31 deep
+
+
+@dataclass(frozen=True)
+class BVH:
+    lo: np.ndarray  # (nodes, 3) float64
+    hi: np.ndarray  # (nodes, 3) float64
+    first: np.ndarray  # (nodes,) int32: first child, or first triangle of a leaf
+    count: np.ndarray  # (nodes,) int32: triangles in a leaf, 0 for an inner node
+    v0: np.ndarray  # (triangles, 3) float64, in tree order
+    e1: np.ndarray  # (triangles, 3) float64: v1 - v0
+    e2: np.ndarray  # (triangles, 3) float64: v2 - v0
+    extent: float  # the diagonal of the whole box (rays offset by a fraction of it)
+
+    @property
+    def triangles(self) -> int:
+        return int(self.v0.shape[0])
+
+
+@njit(cache=True, nogil=True)
+def _build(tri_lo, tri_hi, centroid, order, lo, hi, first, count):
+    """Fill the node arrays; returns how many nodes were used. `order` is permuted in place
+    into the tree's triangle order."""
+    n = order.shape[0]
+    stack = np.empty((2 * STACK + 8, 3), np.int64)  # (node, start, end)
+    stack[0, 0], stack[0, 1], stack[0, 2] = 0, 0, n
+    top = 1
+    used = 1
+    while top > 0:
+        top -= 1
+        node, start, end = stack[top, 0], stack[top, 1], stack[top, 2]
+        for k in range(3):
+            lo[node, k] = np.inf
+            hi[node, k] = -np.inf
+        clo = np.full(3, np.inf)
+        chi = np.full(3, -np.inf)
+        for i in range(start, end):
+            t = order[i]
+            for k in range(3):
+                lo[node, k] = min(lo[node, k], tri_lo[t, k])
+                hi[node, k] = max(hi[node, k], tri_hi[t, k])
+                clo[k] = min(clo[k], centroid[t, k])
+                chi[k] = max(chi[k], centroid[t, k])
+        axis = 0
+        for k in range(1, 3):
+            if chi[k] - clo[k] > chi[axis] - clo[axis]:
+                axis = k
+        if end - start <= LEAF or chi[axis] - clo[axis] <= 0.0:
+            first[node] = start
+            count[node] = end - start
+            continue
+        keys = np.empty(end - start)
+        for i in range(start, end):
+            keys[i - start] = centroid[order[i], axis]
+        sorted_part = order[start:end][np.argsort(keys, kind="mergesort")]
+        order[start:end] = sorted_part
+        mid = (start + end) // 2
+        first[node] = used
+        count[node] = 0
+        stack[top, 0], stack[top, 1], stack[top, 2] = used, start, mid
+        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = used + 1, mid, end
+        top += 2
+        used += 2
+    return used
+
+
+def build(vertices: np.ndarray, faces: np.ndarray) -> BVH:
+    """The tree over triangles `faces` (m, 3) of `vertices` (n, 3); m may be 0."""
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
+    m = len(faces)
+    corners = vertices[faces] if m else np.zeros((0, 3, 3))  # (m, 3 corners, 3)
+    tri_lo, tri_hi = corners.min(axis=1), corners.max(axis=1)
+    centroid = corners.mean(axis=1)
+    order = np.arange(m, dtype=np.int64)
+    size = max(1, 2 * m)  # a binary tree with leaves of >= 1 triangle has < 2m nodes
+    lo, hi = np.zeros((size, 3)), np.zeros((size, 3))
+    first, count = np.zeros(size, np.int32), np.zeros(size, np.int32)
+    used = _build(tri_lo, tri_hi, centroid, order, lo, hi, first, count) if m else 1
+    tree = corners[order]
+    extent = float(np.linalg.norm(tri_hi.max(axis=0) - tri_lo.min(axis=0))) if m else 0.0
+    return BVH(lo[:used], hi[:used], first[:used], count[:used],
+               np.ascontiguousarray(tree[:, 0]), np.ascontiguousarray(tree[:, 1] - tree[:, 0]),
+               np.ascontiguousarray(tree[:, 2] - tree[:, 0]), extent)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _hits_box(lo, hi, node, ox, oy, oz, ix, iy, iz, t_max):
+    """Whether the ray (origin o, inverse direction i) meets node's box within [0, t_max]."""
+    t0 = (lo[node, 0] - ox) * ix
+    t1 = (hi[node, 0] - ox) * ix
+    near, far = min(t0, t1), max(t0, t1)
+    t0 = (lo[node, 1] - oy) * iy
+    t1 = (hi[node, 1] - oy) * iy
+    near, far = max(near, min(t0, t1)), min(far, max(t0, t1))
+    t0 = (lo[node, 2] - oz) * iz
+    t1 = (hi[node, 2] - oz) * iz
+    near, far = max(near, min(t0, t1)), min(far, max(t0, t1))
+    return near <= far and far >= 0.0 and near <= t_max
+
+
+@njit(cache=True, nogil=True)
+def any_hit(lo, hi, first, count, v0, e1, e2, ox, oy, oz, dx, dy, dz, t_min, t_max, stack):
+    """Whether the ray o + t d (d unit) meets a triangle, either side, for t in
+    (t_min, t_max]. `stack` is scratch of STACK int32."""
+    if v0.shape[0] == 0:
+        return False
+    big = 1e300
+    ix = 1.0 / dx if dx != 0.0 else big
+    iy = 1.0 / dy if dy != 0.0 else big
+    iz = 1.0 / dz if dz != 0.0 else big
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if not _hits_box(lo, hi, node, ox, oy, oz, ix, iy, iz, t_max):
+            continue
+        c = count[node]
+        if c == 0:
+            stack[top] = first[node]
+            stack[top + 1] = first[node] + 1
+            top += 2
+            continue
+        for t in range(first[node], first[node] + c):
+            # Moller-Trumbore: p = d x e2, det = e1 . p
+            px = dy * e2[t, 2] - dz * e2[t, 1]
+            py = dz * e2[t, 0] - dx * e2[t, 2]
+            pz = dx * e2[t, 1] - dy * e2[t, 0]
+            det = e1[t, 0] * px + e1[t, 1] * py + e1[t, 2] * pz
+            if det == 0.0:
+                continue
+            inv = 1.0 / det
+            sx, sy, sz = ox - v0[t, 0], oy - v0[t, 1], oz - v0[t, 2]
+            u = (sx * px + sy * py + sz * pz) * inv
+            if u < 0.0 or u > 1.0:
+                continue
+            qx = sy * e1[t, 2] - sz * e1[t, 1]
+            qy = sz * e1[t, 0] - sx * e1[t, 2]
+            qz = sx * e1[t, 1] - sy * e1[t, 0]
+            v = (dx * qx + dy * qy + dz * qz) * inv
+            if v < 0.0 or u + v > 1.0:
+                continue
+            dist = (e2[t, 0] * qx + e2[t, 1] * qy + e2[t, 2] * qz) * inv
+            if t_min < dist <= t_max:
+                return True
+    return False

@@ -1,0 +1,223 @@
+"""Ambient occlusion methods are plugins, found through the `termphong.occlusion` entry points.
+
+AO(p) = (1/pi) * integral over the hemisphere around n of V(p, w) (n . w) dw, where V = 0 when
+a ray from p in direction w meets scene geometry within `radius`. A method turns one frame's
+surfaces (`OcclusionInput`, built by the pipeline from its visibility buffer) into that number
+per pixel; the pipeline multiplies the ambient term by it, for every shading model alike.
+
+As with shading plugins, the core holds no list of methods (the built-ins `ssao` and
+`raytraced` are registered the same way), a broken plugin is reported by name and the others
+still load, and an unknown name gets the closest known one as a hint.
+
+The `state` protocol: whoever draws a view keeps one dict per view and passes it to every call.
+The core never reads it, with one exception it documents: a method whose estimate refines over
+calls (`converges=True`) keeps `state["samples_done"]` (int, per pixel, since its last reset)
+and `state["samples_goal"]` (int, the count after which more calls change nothing it promises);
+it resets its own sums when the frame's key (geometry, camera, radius) changes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib.metadata import entry_points
+
+import numpy as np
+
+from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
+
+GROUP = "termphong.occlusion"
+
+
+@dataclass(frozen=True)
+class OcclusionInput:
+    """One frame's visible surfaces in world space, and the scene's occluding triangles.
+
+    Arrays are (height, width, ...); `covered` is True where a lit surface shows (not a lamp
+    cube, not the background); `position` and `normal` are meaningful only there (zero
+    elsewhere). `normal` is the unit normal as Stage.PIXEL shading interpolates it (the face
+    normal where the vertex normals cancel). `depth` is the rasterizer's depth buffer (NDC z in
+    [-1, 1], larger where there is nothing). Lamp cubes are neither covered nor occluders.
+    """
+
+    width: int
+    height: int
+    covered: np.ndarray  # (h, w) bool
+    position: np.ndarray  # (h, w, 3) float64, world
+    normal: np.ndarray  # (h, w, 3) float64, world, unit
+    depth: np.ndarray  # (h, w) float64
+    view: np.ndarray  # (4, 4) world -> camera (camera looks down -z)
+    proj: np.ndarray  # (4, 4) camera -> clip
+    eye: np.ndarray  # (3,) the camera's world position
+    drawn_vertices: np.ndarray  # (n, 3) float64 world: every vertex drawn, lamps' too
+    drawn_faces: np.ndarray  # (m, 3) int32 into drawn_vertices: every triangle drawn
+    face_occludes: np.ndarray  # (m,) bool: which triangles occlude (not lamp cubes)
+    vertex_occludes: np.ndarray  # (n,) bool: which vertices belong to them
+
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        """(n', 3) float64: the occluders' world vertices (made on first use)."""
+        return np.ascontiguousarray(self.drawn_vertices[self.vertex_occludes])
+
+    @cached_property
+    def faces(self) -> np.ndarray:
+        """(k, 3) int32: the occluding triangles, indices into `vertices`."""
+        index = np.cumsum(self.vertex_occludes, dtype=np.int64) - 1
+        return np.ascontiguousarray(index[self.drawn_faces[self.face_occludes]],
+                                    dtype=np.int32)
+
+    @cached_property
+    def geometry_key(self) -> str:
+        """A digest of the occluders' world vertices and faces: equal while the geometry is
+        unchanged (a spinning lamp cube does not change it), so a method keeps its
+        acceleration structure; about 2 ms per 70k triangles, paid only by methods that ask."""
+        digest = hashlib.blake2b(digest_size=16)
+        digest.update(self.vertices.tobytes())
+        digest.update(self.faces.tobytes())
+        return digest.hexdigest()
+
+    @cached_property
+    def camera_key(self) -> bytes:
+        """Equal while the camera (view and projection) and frame size are unchanged."""
+        return (np.ascontiguousarray(self.view).tobytes() + np.ascontiguousarray(self.proj)
+                .tobytes() + bytes(f"{self.width}x{self.height}", "ascii"))
+
+
+# occlusion(frame, settings, state) -> (height, width) float32 in [0, 1], 1 = fully open
+Occlude = Callable[[OcclusionInput, AmbientOcclusion, dict], np.ndarray]
+
+
+@dataclass(frozen=True)
+class OcclusionMethod:
+    """An ambient occlusion plugin: what `termphong.occlusion` entry points name."""
+
+    name: str
+    title: str
+    occlusion: Occlude
+    converges: bool = False  # repeated calls on an unchanged frame refine the answer
+    order: int = 100  # sort key for listings (built-ins: 10, 20)
+    description: str = ""
+    distribution: str = ""  # filled in by discovery: which package provided it
+
+
+@dataclass(frozen=True)
+class OcclusionPluginError:
+    """One broken occlusion plugin; `str()` is one line."""
+
+    name: str
+    distribution: str
+    error: str
+
+    def __str__(self) -> str:
+        return f"occlusion plugin {self.name!r} ({self.distribution}) failed to load: {self.error}"
+
+
+class UnknownOcclusion(SceneError, LookupError):
+    """No working occlusion method of that name (a broken plugin's report says why)."""
+
+
+_cache: tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]] | None = None
+
+
+def discover(refresh: bool = False
+             ) -> tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]]:
+    """Load every entry point once; methods ordered by (order, name). A plugin that raises
+    anything at import, even SystemExit, is listed as broken (only Ctrl-C goes through)."""
+    global _cache
+    if _cache is not None and not refresh:
+        return _cache
+    found: list[OcclusionMethod] = []
+    errors: list[OcclusionPluginError] = []
+    for ep in entry_points(group=GROUP):
+        dist = ep.dist.name if ep.dist is not None else "?"
+        try:
+            method = ep.load()
+            if not isinstance(method, OcclusionMethod):
+                raise TypeError(f"{ep.value} is a {type(method).__name__}, "
+                                "not an OcclusionMethod")
+            if not callable(method.occlusion):
+                raise TypeError("occlusion must be a function")
+            if method.name == AO_OFF:
+                raise ValueError(f'"{AO_OFF}" is reserved: it means no occlusion')
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # sys.exit(3) at import must not take the others down
+            errors.append(OcclusionPluginError(ep.name, dist, f"{type(exc).__name__}: {exc}"))
+            continue
+        if any(m.name == method.name for m in found):
+            errors.append(OcclusionPluginError(ep.name, dist,
+                                               f"duplicate method name {method.name!r}"))
+            continue
+        found.append(dataclasses.replace(method, distribution=dist))
+    found.sort(key=lambda m: (m.order, m.name))
+    _cache = ({m.name: m for m in found}, errors)
+    return _cache
+
+
+def methods() -> list[OcclusionMethod]:
+    """The discovered occlusion methods, in listing order ("off" is not one of them)."""
+    return list(discover()[0].values())
+
+
+def names() -> list[str]:
+    """Every value `[ambient_occlusion] method` may take here: "off", then the plugins'."""
+    return [AO_OFF, *discover()[0]]
+
+
+def get_method(name: str) -> OcclusionMethod | None:
+    """The one resolver of a method name, called at the edges (CLI, viewer, `render()`):
+    None for "off", else the plugin; UnknownOcclusion (a SceneError) names the known ones."""
+    if not isinstance(name, str):
+        raise TypeError(f"an occlusion method name is a str, not {type(name).__name__}")
+    if name == AO_OFF:
+        return None
+    found, errors = discover()
+    if name in found:
+        return found[name]
+    broken = [e for e in errors if e.name == name]
+    if broken:
+        raise UnknownOcclusion(str(broken[0]))
+    close = difflib.get_close_matches(name, names(), n=1)
+    hint = f'; did you mean "{close[0]}"?' if close else ""
+    raise UnknownOcclusion(f'unknown ambient occlusion method "{name}"{hint} '
+                           f'(available: {", ".join(names())})')
+
+
+@dataclass
+class Occlusion:
+    """A method with its settings and the per-view state it keeps across frames: what the
+    pipeline is handed to occlude a frame. Keep one per view and reuse it frame after frame
+    (a converging method accumulates in `state`); `term` is the last frame's AO, (h, w)."""
+
+    method: OcclusionMethod
+    settings: AmbientOcclusion
+    state: dict = field(default_factory=dict)
+    term: np.ndarray | None = None
+
+    @property
+    def samples_done(self) -> int | None:
+        """Samples per pixel accumulated so far, for a converging method; else None."""
+        return self.state.get("samples_done") if self.method.converges else None
+
+    @property
+    def samples_goal(self) -> int | None:
+        """Samples per pixel at which a converging method's estimate meets its goal."""
+        return self.state.get("samples_goal") if self.method.converges else None
+
+
+def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
+    """Call the method and check what it returns: (h, w) float32 in [0, 1], 1 where nothing
+    is covered. A plugin returning anything else is its fault, said in one line."""
+    term = ao.method.occlusion(frame, ao.settings, ao.state)
+    shape = (frame.height, frame.width)
+    if not isinstance(term, np.ndarray) or term.shape != shape:
+        raise TypeError(f"occlusion plugin {ao.method.name!r} returned "
+                        f"{getattr(term, 'shape', type(term).__name__)}, not an array {shape}")
+    term = np.clip(np.nan_to_num(term.astype(np.float32, copy=False), nan=1.0), 0.0, 1.0)
+    term[~frame.covered] = 1.0
+    ao.term = term
+    return term
