@@ -215,6 +215,27 @@ def _shader(name: str | None, scene):
         raise UsageError(f"{where}{exc}") from None
 
 
+def _occlusion(scene):
+    """The scene's ambient occlusion (pipeline.scene_occlusion), its method name resolved
+    here, once, and reported with the scene's file and key when unknown."""
+    from termphong.pipeline import scene_occlusion
+    from termphong.scene import SceneError
+
+    try:
+        return scene_occlusion(scene)
+    except SceneError as exc:
+        where = "" if scene.path is None else f"{scene.path}: ambient_occlusion.method: "
+        raise UsageError(f"{where}{exc}") from None
+
+
+def _occlusion_progress(done: int, goal: int, width: int = 20) -> None:
+    """'ambient occlusion 96/256 rays [#######.............]' on stderr, redrawn in place."""
+    bar = "#" * round(width * min(done, goal) / goal)
+    end = "\n" if done >= goal else ""
+    print(f"\rambient occlusion {min(done, goal)}/{goal} rays [{bar:.<{width}}]", end=end,
+          file=sys.stderr, flush=True)
+
+
 def _shader_failure(exc: Exception) -> str:
     """A broken plugin's one line; with TERMPHONG_DEBUG, numba's whole report after it."""
     error = getattr(exc, "error", None)
@@ -315,6 +336,7 @@ def cmd_render(argv: list[str]) -> int:
         raise UsageError(f"{exc.filename}: cannot write: {exc.strerror}") from None
     scene = _load(args.scene)
     shader = _shader(args.shader, scene)
+    occlusion = _occlusion(scene)  # one per run: a converging method keeps its tree in it
     import dataclasses
 
     import numpy as np
@@ -322,16 +344,21 @@ def cmd_render(argv: list[str]) -> int:
     from termphong.camera import turntable
     from termphong.image import save_animation, save_image, to_rgb8
     from termphong.meshes import MeshError
+    from termphong.occlusion import OcclusionFailed
     from termphong.pipeline import render
     from termphong.plugins import ShaderError
 
     show_progress = bool(args.frames) and sys.stderr.isatty()
+    # a converging method's rays take seconds a frame: say how far they are (one frame only)
+    ao_progress = (_occlusion_progress if sys.stderr.isatty() and not args.frames
+                   and occlusion is not None and occlusion.method.converges else None)
 
     def frame(i: int):
         placed = (dataclasses.replace(scene, camera=turntable(scene.camera, i / count))
                   if args.turntable else scene)
         image = _in_thread(lambda: render(placed, w, h, shader=shader,
-                                          time=args.time + i / args.fps))
+                                          time=args.time + i / args.fps, occlusion=occlusion,
+                                          converged=True, progress=ao_progress))
         if not np.isfinite(image).all():  # black in a PNG, NaN in an NPY: never written
             raise UsageError(f"shading plugin {shader.name!r} ({shader.distribution or '?'}) "
                              f"returned NaN or infinite colours (frame {i}: not written)")
@@ -351,6 +378,8 @@ def cmd_render(argv: list[str]) -> int:
         raise UsageError(str(exc)) from None
     except ShaderError as exc:  # a plugin that won't compile: one line, the rest on request
         raise UsageError(_shader_failure(exc)) from None
+    except OcclusionFailed as exc:
+        raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"{exc.filename or out}: cannot write: {exc.strerror or exc}") from None
     finally:

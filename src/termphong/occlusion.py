@@ -120,6 +120,11 @@ class UnknownOcclusion(SceneError, LookupError):
     """No working occlusion method of that name (a broken plugin's report says why)."""
 
 
+class OcclusionFailed(RuntimeError):
+    """A method that raised, or returned something other than its (h, w) term: one line
+    naming the plugin (its traceback is the exception's __cause__)."""
+
+
 _cache: tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]] | None = None
 
 
@@ -211,12 +216,19 @@ class Occlusion:
 
 def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
     """Call the method and check what it returns: (h, w) float32 in [0, 1], 1 where nothing
-    is covered. A plugin returning anything else is its fault, said in one line."""
-    term = ao.method.occlusion(frame, ao.settings, ao.state)
+    is covered. A plugin that raises or returns anything else fails in one line
+    (OcclusionFailed) that names it."""
+    who = f"occlusion plugin {ao.method.name!r} ({ao.method.distribution or '?'})"
+    try:
+        term = ao.method.occlusion(frame, ao.settings, ao.state)
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:
+        raise OcclusionFailed(f"{who} failed: {type(exc).__name__}: {exc}") from exc
     shape = (frame.height, frame.width)
     if not isinstance(term, np.ndarray) or term.shape != shape:
-        raise TypeError(f"occlusion plugin {ao.method.name!r} returned "
-                        f"{getattr(term, 'shape', type(term).__name__)}, not an array {shape}")
+        found = getattr(term, "shape", type(term).__name__)
+        raise OcclusionFailed(f"{who} returned {found}, not an array of shape {shape}")
     term = np.clip(np.nan_to_num(term.astype(np.float32, copy=False), nan=1.0), 0.0, 1.0)
     term[~frame.covered] = 1.0
     ao.term = term

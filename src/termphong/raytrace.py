@@ -117,15 +117,15 @@ def trace(tree: BVH, position: np.ndarray, normal: np.ndarray, covered: np.ndarr
 
 
 SEED = 0  # the sample pattern's seed: the same frame converges to the same picture every run
-GOAL_PER_SAMPLE = 16  # a view has converged after this many calls' worth of `samples`
-MIN_GOAL = 256  # ... and at least this many rays per pixel (docs/cli.md: export's budget)
+GOAL = 256  # rays per pixel at which a view counts as converged (docs/cli.md: export's budget)
 
 
 def samples_goal(samples: int) -> int:
-    """Rays per pixel after which the estimate is converged: 16 x `samples`, at least 256.
-    At 256 stratified rays the mean AO over a ring of pixels is within 0.02 of the exact
-    value on the sphere-on-plane case (tests/test_occlusion.py), a pixel within about 0.03."""
-    return max(MIN_GOAL, GOAL_PER_SAMPLE * samples)
+    """Rays per pixel after which the estimate counts as converged: the whole number of calls
+    of `samples` rays that first reaches 256. On the sphere-on-plane case 256 stratified rays
+    put 99% of the pixels within 0.015 of the exact AO (RMS 0.005), and every ring's mean
+    within 0.002; 16 rays already put the ring means within 0.02 (tests/test_occlusion.py)."""
+    return samples * -(-GOAL // samples)
 
 
 def occlusion(frame, settings, state: dict) -> np.ndarray:
