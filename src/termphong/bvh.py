@@ -1,10 +1,12 @@
 """A bounding volume hierarchy over triangles, and the one query ambient occlusion asks of it:
 does a ray meet any triangle within a distance?
 
-Built top down in numba: each node's triangles are split at the median of their centroids
-along the longest axis of the centroids' box, until a leaf holds at most `LEAF` triangles.
-Median splits make a balanced tree in O(n log^2 n) (a sort per level); 70k triangles build
-in well under a second. Nodes are flat arrays: node i has its box (lo, hi); an inner node's
+Built top down in numba with the surface area heuristic: a node's triangles are sorted into
+16 bins along each axis by centroid, and split at the bin boundary that minimises
+(area x triangles) summed over both sides, the expected cost of a ray through them. A big
+triangle (a floor under a detailed mesh) so gets its own branch near the root instead of
+inflating every box on its way down. Binning costs O(n) per level; 70k triangles build in a
+fraction of a second. Nodes are flat arrays: node i has its box (lo, hi); an inner node's
 children are nodes `first` and `first + 1` (`count` = 0); a leaf holds the triangles
 `first .. first + count` of the tree's own triangle order, stored as (v0, v1 - v0, v2 - v0)
 for the Moller-Trumbore test.
@@ -17,8 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-LEAF = 4  # triangles per leaf at most
-STACK = 64  # traversal stack depth; a median-split tree of 2^31 triangles is 31 deep
+LEAF = 2  # a node of this many triangles or fewer is always a leaf
+MAX_LEAF = 8  # ... and one of more than this is always split (when it can be)
+BINS = 16  # candidate split planes per axis
+TRAVERSAL = 0.125  # the cost of visiting a node, relative to one triangle test
+STACK = 128  # traversal stack size: more than the deepest tree the build makes
+MAX_DEPTH = STACK - 8  # a node this deep is a leaf, however many triangles it holds
 
 
 @dataclass(frozen=True)
@@ -37,23 +43,83 @@ class BVH:
         return int(self.v0.shape[0])
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _area(lo0, lo1, lo2, hi0, hi1, hi2):
+    """Half the surface area of a box (what a ray's chance of meeting it is proportional to)."""
+    dx, dy, dz = hi0 - lo0, hi1 - lo1, hi2 - lo2
+    if dx < 0.0:
+        return 0.0
+    return dx * dy + dy * dz + dz * dx
+
+
+@njit(cache=True, nogil=True)
+def _best_split(tri_lo, tri_hi, centroid, order, start, end, clo, chi):
+    """(axis, bin, cost) of the cheapest binned surface-area split of order[start:end]: a
+    triangle goes left when its centroid's bin is below `bin`. cost = sum over both sides of
+    (box area x triangles); axis -1 when no axis can split."""
+    best_axis, best_bin, best_cost = -1, 0, np.inf
+    count = np.zeros(BINS, np.int64)
+    blo = np.empty((BINS, 3))
+    bhi = np.empty((BINS, 3))
+    right_cost = np.empty(BINS)
+    for axis in range(3):
+        extent = chi[axis] - clo[axis]
+        if extent <= 0.0:
+            continue
+        scale = BINS / extent
+        count[:] = 0
+        blo[:] = np.inf
+        bhi[:] = -np.inf
+        for i in range(start, end):
+            t = order[i]
+            b = min(BINS - 1, int((centroid[t, axis] - clo[axis]) * scale))
+            count[b] += 1
+            for k in range(3):
+                blo[b, k] = min(blo[b, k], tri_lo[t, k])
+                bhi[b, k] = max(bhi[b, k], tri_hi[t, k])
+        # sweep from the right: right_cost[b] = area x count of bins b .. BINS-1
+        lo0 = lo1 = lo2 = np.inf
+        hi0 = hi1 = hi2 = -np.inf
+        n = 0
+        for b in range(BINS - 1, 0, -1):
+            lo0, lo1, lo2 = min(lo0, blo[b, 0]), min(lo1, blo[b, 1]), min(lo2, blo[b, 2])
+            hi0, hi1, hi2 = max(hi0, bhi[b, 0]), max(hi1, bhi[b, 1]), max(hi2, bhi[b, 2])
+            n += count[b]
+            right_cost[b] = _area(lo0, lo1, lo2, hi0, hi1, hi2) * n
+        lo0 = lo1 = lo2 = np.inf
+        hi0 = hi1 = hi2 = -np.inf
+        n = 0
+        for b in range(1, BINS):  # split between bin b - 1 and bin b
+            lo0, lo1, lo2 = (min(lo0, blo[b - 1, 0]), min(lo1, blo[b - 1, 1]),
+                             min(lo2, blo[b - 1, 2]))
+            hi0, hi1, hi2 = (max(hi0, bhi[b - 1, 0]), max(hi1, bhi[b - 1, 1]),
+                             max(hi2, bhi[b - 1, 2]))
+            n += count[b - 1]
+            if n == 0 or n == end - start:
+                continue
+            cost = _area(lo0, lo1, lo2, hi0, hi1, hi2) * n + right_cost[b]
+            if cost < best_cost:
+                best_axis, best_bin, best_cost = axis, b, cost
+    return best_axis, best_bin, best_cost
+
+
 @njit(cache=True, nogil=True)
 def _build(tri_lo, tri_hi, centroid, order, lo, hi, first, count):
     """Fill the node arrays; returns how many nodes were used. `order` is permuted in place
     into the tree's triangle order."""
     n = order.shape[0]
-    stack = np.empty((2 * STACK + 8, 3), np.int64)  # (node, start, end)
-    stack[0, 0], stack[0, 1], stack[0, 2] = 0, 0, n
+    stack = np.empty((STACK, 4), np.int64)  # (node, start, end, depth): at most depth + 1
+    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3] = 0, 0, n, 0
     top = 1
     used = 1
+    clo = np.empty(3)
+    chi = np.empty(3)
     while top > 0:
         top -= 1
-        node, start, end = stack[top, 0], stack[top, 1], stack[top, 2]
+        node, start, end, depth = stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3]
         for k in range(3):
-            lo[node, k] = np.inf
-            hi[node, k] = -np.inf
-        clo = np.full(3, np.inf)
-        chi = np.full(3, -np.inf)
+            lo[node, k], hi[node, k] = np.inf, -np.inf
+            clo[k], chi[k] = np.inf, -np.inf
         for i in range(start, end):
             t = order[i]
             for k in range(3):
@@ -61,24 +127,29 @@ def _build(tri_lo, tri_hi, centroid, order, lo, hi, first, count):
                 hi[node, k] = max(hi[node, k], tri_hi[t, k])
                 clo[k] = min(clo[k], centroid[t, k])
                 chi[k] = max(chi[k], centroid[t, k])
-        axis = 0
-        for k in range(1, 3):
-            if chi[k] - clo[k] > chi[axis] - clo[axis]:
-                axis = k
-        if end - start <= LEAF or chi[axis] - clo[axis] <= 0.0:
+        size = end - start
+        axis, split, cost = (-1, 0, 0.0) if size <= LEAF or depth >= MAX_DEPTH else \
+            _best_split(tri_lo, tri_hi, centroid, order, start, end, clo, chi)
+        area = _area(lo[node, 0], lo[node, 1], lo[node, 2], hi[node, 0], hi[node, 1],
+                     hi[node, 2])
+        # a leaf: too few triangles, too deep, no axis to split, or (small enough and) no
+        # split pays for the extra node
+        if axis < 0 or (size <= MAX_LEAF and cost + TRAVERSAL * area >= area * size):
             first[node] = start
-            count[node] = end - start
+            count[node] = size
             continue
-        keys = np.empty(end - start)
-        for i in range(start, end):
-            keys[i - start] = centroid[order[i], axis]
-        sorted_part = order[start:end][np.argsort(keys, kind="mergesort")]
-        order[start:end] = sorted_part
-        mid = (start + end) // 2
+        scale = BINS / (chi[axis] - clo[axis])
+        mid = start
+        for i in range(start, end):  # partition: bins below `split` first
+            t = order[i]
+            if min(BINS - 1, int((centroid[t, axis] - clo[axis]) * scale)) < split:
+                order[i], order[mid] = order[mid], t
+                mid += 1
         first[node] = used
         count[node] = 0
-        stack[top, 0], stack[top, 1], stack[top, 2] = used, start, mid
+        stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = used, start, mid, depth + 1
         stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = used + 1, mid, end
+        stack[top + 1, 3] = depth + 1
         top += 2
         used += 2
     return used
