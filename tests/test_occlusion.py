@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import subprocess
 import sys
 import textwrap
 from collections.abc import Iterator
@@ -468,3 +469,56 @@ def test_a_scaled_plane_covers_its_square_in_the_scene(tmp_path: Path) -> None:
     lit = termphong.render(scene, 80, 80, shader="flat")
     assert lit[40, 40].sum() > lit[2, 2].sum()  # lit from above, the background dull
     assert math.isclose(float((tri_id[:, 40] >= 0).sum()), 20.0, abs_tol=1)
+
+
+# --- export ---------------------------------------------------------------------------------
+
+
+SCENE_TEXT = """
+[camera]
+position = [4.0, 9.0, 7.0]
+target = [0.0, 0.0, 0.0]
+fov = 30.0
+near = 1.0
+[[lights]]
+position = [4.0, 6.0, 10.0]
+lamp = 0
+[[objects]]
+mesh = "plane"
+scale = [40.0, 1.0, 40.0]
+[[objects]]
+mesh = "sphere"
+position = [0.0, 1.0, 0.0]
+scale = 2.0
+segments = [16, 24]
+[ambient_occlusion]
+method = "{method}"
+radius = 2.0
+samples = 64
+"""
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "termphong", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_export_traces_raytraced_to_its_goal(tmp_path: Path) -> None:
+    path = tmp_path / "ao.toml"
+    path.write_text(SCENE_TEXT.format(method="raytraced"), encoding="utf-8")
+    proc = _cli("render", str(path), "-o", str(tmp_path / "ao.npy"), "--size", "48x36")
+    assert proc.returncode == 0, proc.stderr
+    scene = load_scene(path)
+    ao = pipeline.scene_occlusion(scene)
+    expect = termphong.render(scene, 48, 36, occlusion=ao, converged=True)
+    assert ao.samples_done == 256  # four calls of 64
+    assert np.array_equal(np.load(tmp_path / "ao.npy"), expect)
+
+
+def test_export_names_an_unknown_method_with_its_file_and_key(tmp_path: Path) -> None:
+    path = tmp_path / "ao.toml"
+    path.write_text(SCENE_TEXT.format(method="ssoa"), encoding="utf-8")
+    proc = _cli("render", str(path), "-o", str(tmp_path / "ao.png"), "--size", "8x6")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert f"{path}: ambient_occlusion.method: unknown ambient occlusion method" in proc.stderr
+    assert 'did you mean "ssao"?' in proc.stderr and not (tmp_path / "ao.png").exists()
