@@ -522,3 +522,32 @@ def test_export_names_an_unknown_method_with_its_file_and_key(tmp_path: Path) ->
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert f"{path}: ambient_occlusion.method: unknown ambient occlusion method" in proc.stderr
     assert 'did you mean "ssao"?' in proc.stderr and not (tmp_path / "ao.png").exists()
+
+
+def test_the_ssao_wrapper_hands_the_kernel_view_space(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ssao plugin only moves the frame to view space; the kernel is termphong.ssao's
+    (stood in for here, so this tests the wrapper alone)."""
+    import types
+
+    seen: dict = {}
+
+    def kernel(position, normal, covered, proj, radius, samples):
+        seen.update(position=position, normal=normal, covered=covered, proj=proj,
+                    radius=radius, samples=samples)
+        return np.full(covered.shape, 0.25, np.float32)
+
+    monkeypatch.setitem(sys.modules, "termphong.ssao", types.SimpleNamespace(ssao=kernel))
+    scene = sphere_on_plane(OBLIQUE, radius=0.7, method="ssao")
+    frame = frame_input(scene, 40, 30)
+    term = termphong.occlusion_term(scene, 40, 30)
+    covered = frame.covered
+    assert np.all(term[covered] == 0.25) and seen["radius"] == 0.7 and seen["samples"] == 16
+    view = frame.view
+    expect = frame.position[covered] @ view[:3, :3].T + view[:3, 3]
+    np.testing.assert_allclose(seen["position"][covered], expect, atol=1e-9)
+    assert np.all(seen["position"][covered][:, 2] < 0.0)  # in front of the camera: -z
+    np.testing.assert_allclose(np.linalg.norm(seen["normal"][covered], axis=1), 1.0, atol=1e-9)
+    floor = covered & (np.abs(frame.position[..., 1]) < 1e-9)
+    np.testing.assert_allclose(seen["normal"][floor], np.tile(view[:3, 1], (floor.sum(), 1)),
+                               atol=1e-9)  # world +y, turned by the view
+    assert np.array_equal(seen["proj"], frame.proj)
