@@ -40,8 +40,9 @@ class OcclusionInput:
     Arrays are (height, width, ...); `covered` is True where a lit surface shows (not a lamp
     cube, not the background); `position` and `normal` are meaningful only there (zero
     elsewhere). `normal` is the unit normal as Stage.PIXEL shading interpolates it (the face
-    normal where the vertex normals cancel). `depth` is the rasterizer's depth buffer (NDC z in
-    [-1, 1], larger where there is nothing). Lamp cubes are neither covered nor occluders.
+    normal where the vertex normals cancel). `depth` is the rasterizer's depth buffer (window
+    depth in [0, 1] as OpenGL's, 1 where there is nothing). Lamp cubes are neither covered
+    nor occluders.
     """
 
     width: int
