@@ -178,6 +178,31 @@ def test_raytraced_accumulates_and_resets_on_a_new_key() -> None:
     assert state["samples_done"] == 16
 
 
+def test_a_pixel_hidden_for_a_while_keeps_an_unbiased_count() -> None:
+    """A spinning lamp cube hides some pixels in some frames: those get fewer rays, never a
+    darker average (each pixel's sum is divided by its own count)."""
+    import dataclasses
+
+    scene = sphere_on_plane(OBLIQUE, radius=2.0)
+    frame = frame_input(scene, 40, 30)
+    hidden = frame.covered.copy()
+    hidden[:, :20] = False
+    blocked = dataclasses.replace(frame, covered=hidden)
+    state: dict = {}
+    for f in (frame, blocked, frame):
+        term = raytrace.occlusion(f, scene.ambient_occlusion, state)
+    assert state["samples_done"] == 48
+    assert np.array_equal(term[:, :20], _after(frame, scene, 2)[:, :20])  # 32 rays each
+    assert np.array_equal(term[:, 20:], _after(frame, scene, 3)[:, 20:])  # 48 rays each
+
+
+def _after(frame, scene: Scene, calls: int) -> np.ndarray:
+    state: dict = {}
+    for _ in range(calls):
+        term = raytrace.occlusion(frame, scene.ambient_occlusion, state)
+    return term
+
+
 def test_lamp_cubes_neither_occlude_nor_change_the_geometry_key() -> None:
     lamp_low = sphere_on_plane(OBLIQUE, radius=100.0, lamp=0.0)
     lamp_low.lights = [Light(position=(0.0, 0.3, 1.5), lamp=0.5)]  # a lamp just over the floor

@@ -54,10 +54,11 @@ def _hash(x, y, seed):
 
 @njit(cache=True, nogil=True)
 def occlusion_rows(y0, position, normal, covered, lo, hi, first, count, v0, e1, e2, radius,
-                   eps, start, samples, seed, open_rays):
-    """Trace `samples` more rays (sample numbers start .. start + samples) from every covered
-    pixel of these rows; add the rays that met nothing to `open_rays`. `y0` is the band's first
-    row in the frame (the per-pixel offsets are the frame's, not the band's)."""
+                   eps, samples, seed, rays, open_rays):
+    """Trace `samples` more rays from every covered pixel of these rows, numbered on from the
+    pixel's own count so far `rays[y, x]` (a pixel a spinning lamp cube hid for a while has
+    fewer); add them to `rays` and those that met nothing to `open_rays`. `y0` is the band's
+    first row in the frame (the per-pixel offsets are the frame's, not the band's)."""
     position, normal, covered = borrowed(position), borrowed(normal), borrowed(covered)
     lo, hi, first, count = borrowed(lo), borrowed(hi), borrowed(first), borrowed(count)
     v0, e1, e2 = borrowed(v0), borrowed(e1), borrowed(e2)
@@ -80,6 +81,7 @@ def occlusion_rows(y0, position, normal, covered, lo, hi, first, count, v0, e1, 
             du = _hash(x, y0 + y, seed)
             dv = _hash(x + 7919, y0 + y, seed + 1)
             hits = 0
+            start = rays[y, x]
             for i in range(start, start + samples):
                 u = _radical_inverse(i + 1, 2) + du
                 v = _radical_inverse(i + 1, 3) + dv
@@ -95,13 +97,15 @@ def occlusion_rows(y0, position, normal, covered, lo, hi, first, count, v0, e1, 
                 if any_hit(lo, hi, first, count, v0, e1, e2, ox, oy, oz, dx, dy, dz, eps,
                            radius, stack):
                     hits += 1
+            rays[y, x] = start + samples
             open_rays[y, x] += samples - hits
 
 
 def trace(tree: BVH, position: np.ndarray, normal: np.ndarray, covered: np.ndarray,
-          radius: float, start: int, samples: int, seed: int, open_rays: np.ndarray) -> None:
-    """Add `samples` rays per covered pixel (numbers start ..) to `open_rays` (h, w) int64,
-    in row bands on the frame's threads."""
+          radius: float, samples: int, seed: int, rays: np.ndarray,
+          open_rays: np.ndarray) -> None:
+    """Trace `samples` more rays per covered pixel, counted in `rays` and `open_rays` (both
+    (h, w) int64), in row bands on the frame's threads."""
     h, w = covered.shape
     eps = OFFSET * max(tree.extent, 1.0)
     n = threads.count()
@@ -111,7 +115,7 @@ def trace(tree: BVH, position: np.ndarray, normal: np.ndarray, covered: np.ndarr
         y0, y1 = threads.bounds(h, bands, b)
         occlusion_rows(y0, position[y0:y1], normal[y0:y1], covered[y0:y1], tree.lo, tree.hi,
                        tree.first, tree.count, tree.v0, tree.e1, tree.e2, float(radius), eps,
-                       start, samples, seed, open_rays[y0:y1])
+                       samples, seed, rays[y0:y1], open_rays[y0:y1])
 
     threads.run(band, bands, n)
 
@@ -133,8 +137,9 @@ def occlusion(frame, settings, state: dict) -> np.ndarray:
     pixel, added to the sums `state` keeps while the frame's key (occluders, camera and size,
     radius) is unchanged. The tree is kept while the occluders are unchanged.
 
-    State entries: "tree" and "tree_key" (the BVH and its geometry key), "key", "open_rays"
-    (h, w) int64, and the protocol's "samples_done" and "samples_goal"."""
+    State entries: "tree" and "tree_key" (the BVH and its geometry key), "key", "rays" and
+    "open_rays" (h, w) int64 per pixel, and the protocol's "samples_done" (calls x samples:
+    what every pixel not hidden meanwhile by a lamp cube has had) and "samples_goal"."""
     from termphong import bvh  # the plugin loads without compiling anything
 
     if state.get("tree_key") != frame.geometry_key:
@@ -143,11 +148,12 @@ def occlusion(frame, settings, state: dict) -> np.ndarray:
     key = (frame.geometry_key, frame.camera_key, float(settings.radius))
     if state.get("key") != key:
         state["key"] = key
+        state["rays"] = np.zeros((frame.height, frame.width), np.int64)
         state["open_rays"] = np.zeros((frame.height, frame.width), np.int64)
         state["samples_done"] = 0
-    done = state["samples_done"]
-    trace(state["tree"], frame.position, frame.normal, frame.covered, settings.radius, done,
-          settings.samples, SEED, state["open_rays"])
-    state["samples_done"] = done + settings.samples
+    rays, open_rays = state["rays"], state["open_rays"]
+    trace(state["tree"], frame.position, frame.normal, frame.covered, settings.radius,
+          settings.samples, SEED, rays, open_rays)
+    state["samples_done"] += settings.samples
     state["samples_goal"] = samples_goal(settings.samples)
-    return (state["open_rays"] / state["samples_done"]).astype(np.float32)
+    return (open_rays / np.maximum(rays, 1)).astype(np.float32)
