@@ -576,3 +576,16 @@ def test_the_ssao_wrapper_hands_the_kernel_view_space(monkeypatch: pytest.Monkey
     np.testing.assert_allclose(seen["normal"][floor], np.tile(view[:3, 1], (floor.sum(), 1)),
                                atol=1e-9)  # world +y, turned by the view
     assert np.array_equal(seen["proj"], frame.proj)
+
+
+def test_shaders_lists_the_methods_and_a_broken_one_by_name(fake_methods: Path) -> None:
+    import os
+
+    path = os.pathsep.join([str(fake_methods), os.environ.get("PYTHONPATH", "")])
+    proc = subprocess.run([sys.executable, "-m", "termphong", "shaders"], capture_output=True,
+                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": path})
+    assert proc.returncode == 0, proc.stderr
+    rows = {line.split()[0]: line.split()[1] for line in proc.stdout.splitlines()}
+    assert rows["ssao"] == rows["raytraced"] == rows["half"] == "ao" and rows["phong"] == "pixel"
+    assert ("termphong: occlusion plugin 'shattered' (tp-ao-broken) failed to load: "
+            "RuntimeError: tp_ao_broken exploded on import") in proc.stderr

@@ -390,16 +390,21 @@ def cmd_render(argv: list[str]) -> int:
 
 def cmd_shaders(argv: list[str]) -> int:
     ArgumentParser(prog="termphong shaders",
-                            description="List the shading plugins: name, stage, "
-                            "distribution, description.").parse_args(argv)
+                            description="List the shading plugins (name, stage, "
+                            "distribution, description), then the ambient occlusion methods "
+                            "(stage \"ao\").").parse_args(argv)
+    from termphong import occlusion
     from termphong.plugins import discover
 
     models, errors = discover()
     for m in models.values():  # a plugin's strings are its author's: escape them
         print(safe_text(f"{m.name:<10} {m.stage.value:<7} {m.distribution:<16} "
                         f"{m.description}"))
+    methods, ao_errors = occlusion.discover()
+    for a in methods.values():
+        print(safe_text(f"{a.name:<10} {'ao':<7} {a.distribution:<16} {a.description}"))
     debug = bool(os.environ.get("TERMPHONG_DEBUG"))
-    for e in errors:  # one line each; numba's whole report on request
+    for e in [*errors, *ao_errors]:  # one line each; numba's whole report on request
         detail = e.detail.splitlines() if debug and e.detail else []
         print("\n".join([f"termphong: {safe_text(e)}", *map(safe_text, detail)]),
               file=sys.stderr)
