@@ -22,7 +22,7 @@ def test_exit_status_and_files(run):
     status, out = run
     assert status == 0
     for name in ("results.csv", "results.json", "chart.png", "chart_640x480.png",
-                 "chart_200x120.png"):
+                 "chart_200x120.png", "ao_results.csv", "chart_ao.png"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "chart.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(out.glob("*.tmp*"))
@@ -66,6 +66,34 @@ def test_json_has_rows_auto_and_stability(run):
     assert autos and all(a["auto_err_mean"] < a["auto_threshold"] for a in autos)
     assert all(a["saved_vs_fine"] > 0.5 for a in autos)
     assert any(r["pareto"] for r in doc["rows"])
+
+
+def test_ambient_occlusion_rows(run):
+    """The AO part of the quick plan, read back: every sample count for both methods, times
+    positive, raytraced close to the formula and converging, ssao further from the reference."""
+    _, out = run
+    with open(out / "ao_results.csv", newline="") as f:
+        ao = list(csv.DictReader(f))
+    assert ao
+    doc = json.loads((out / "results.json").read_text())
+    assert len(doc["ambient_occlusion"]) == len(ao)
+    assert all(float(r["ms"]) > 0 for r in ao)
+
+    def pick(method, against, accumulated="False"):
+        return sorted((int(r["samples"]), float(r["err_mean"]), float(r["ring_max"]))
+                      for r in ao if r["method"] == method and r["against"] == against
+                      and r["accumulated"] == accumulated)
+
+    traced = pick("raytraced", "formula")
+    assert [n for n, _, _ in traced] == list(sweep.QUICK.ao.samples)
+    errs = [e for _, e, _ in traced]
+    assert all(a > b for a, b in zip(errs, errs[1:], strict=False)), traced  # noise falls
+    (rays, err, ring), = pick("raytraced", "formula", "True")
+    assert rays >= 256 and err < 0.01 and ring < 0.01  # measured 0.004, 0.002
+    ssao = pick("ssao", "raytraced")
+    assert [n for n, _, _ in ssao] == list(sweep.QUICK.ao.samples)
+    assert all(0.005 < e < 0.12 and r < 0.12 for _, e, r in ssao), ssao  # measured 0.017-0.07
+    assert min(e for _, e, _ in ssao) > 2 * err  # the reference is the better estimate
 
 
 def test_gl_column_where_gl_exists(run):

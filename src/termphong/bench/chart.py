@@ -3,7 +3,7 @@
 One PNG per frame size (`chart_WxH.png`) and `chart.png` for the README (640x480 when swept):
 error against ms per frame (log-log, one line per model, points labelled by triangles, the
 Pareto front and auto's picks marked), then error against triangles, time against triangles
-and time against pixels.
+and time against pixels. `chart_ao.png`: the ambient occlusion trade-off (write_ao_chart).
 """
 
 from __future__ import annotations
@@ -99,3 +99,57 @@ def write_charts(rows, out: Path) -> list[Path]:
     main = out / "chart.png"
     _chart(rows, readme, main)
     return [main, *paths]
+
+
+def write_ao_chart(rows, path: Path) -> Path:
+    """The ambient occlusion trade-off (bench/occlusion.py): mean error per pixel against ms
+    per frame (log-log, points labelled by samples), and the worst ring's error against
+    samples with issue 10's goals (raytraced 0.02 of the formula, ssao 0.12)."""
+    fig, (ax_ms, ax_ring) = plt.subplots(1, 2, figsize=(14, 6), dpi=100)
+    size = f"{rows[0].width}x{rows[0].height}" if rows else ""
+    lines = [("raytraced", "formula", None)] + [
+        ("ssao", "raytraced", radius)
+        for radius in dict.fromkeys(r.radius for r in rows if r.method == "ssao"
+                                    and r.against == "raytraced")]
+    for i, (method, against, radius) in enumerate(lines):
+        pts = sorted((r for r in rows if r.method == method and r.against == against
+                      and not r.accumulated and (radius is None or r.radius == radius)),
+                     key=lambda r: r.samples)
+        if not pts:
+            continue
+        colour = plt.cm.tab10(i % 10)
+        label = (f"raytraced, one frame, vs formula (radius {pts[0].radius:g} R)"
+                 if radius is None else f"ssao vs converged raytraced, radius {radius:g} R")
+        ax_ms.plot([r.ms for r in pts], [r.err_mean for r in pts], "o-", color=colour,
+                   label=label, ms=4)
+        for r in pts:
+            ax_ms.annotate(str(r.samples), (r.ms, r.err_mean), fontsize=7, xytext=(3, 3),
+                           textcoords="offset points", color=colour)
+        ax_ring.plot([r.samples for r in pts], [r.ring_max for r in pts], "o-", color=colour,
+                     label=label, ms=4)
+    for r in (r for r in rows if r.accumulated):
+        ax_ms.plot(r.ms, r.err_mean, "*", ms=14, color="black",
+                   label=f"raytraced accumulated, {r.samples} rays/px, vs formula")
+        ax_ring.axhline(r.ring_max, color="black", ls=":", lw=1,
+                        label=f"raytraced accumulated ({r.samples} rays/px)")
+    ax_ring.axhline(0.02, color="tab:blue", ls="--", lw=1, label="goal: raytraced 0.02")
+    ax_ring.axhline(0.12, color="tab:orange", ls="--", lw=1, label="goal: ssao 0.12")
+    ax_ms.set(xscale="log", yscale="log", xlabel="ms per frame for the AO term (median)",
+              ylabel="mean |AO error| per plane pixel (1.05 R - 3 R)",
+              title=f"AO speed against accuracy, sphere on a plane, {size}; "
+                    "points labelled by samples")
+    ax_ring.set(xscale="log", yscale="log", xlabel="samples per pixel and frame",
+                ylabel="worst ring's |mean AO error| (rings 0.1 R wide)",
+                title="ring means against the reference")
+    counts = sorted({r.samples for r in rows if not r.accumulated})
+    ax_ring.set_xticks(counts, [str(n) for n in counts])
+    ax_ring.minorticks_off()
+    for ax in (ax_ms, ax_ring):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, format="png"))
+    finally:
+        plt.close(fig)
+    return path

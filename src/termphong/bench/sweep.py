@@ -9,9 +9,12 @@ tessellation and every frame size it measures:
 - the temporal stability: the highlight's peak, relative to the true peak, as the sphere turns
   through one slice (360 / sectors degrees about its pole axis); the swing is max - min;
 - where an OpenGL context can be made, our frame against Mesa on the same triangles;
-- the tessellation `segments = "auto"` picks for the model, measured the same way.
+- the tessellation `segments = "auto"` picks for the model, measured the same way;
+- ambient occlusion's trade-off (bench/occlusion.py): ssao against converged raytraced, and
+  raytraced against the sphere-on-plane formula, error against ms for 4 to 64 samples.
 
-It writes results.csv, results.json and chart PNGs into --out, and prints a summary table.
+It writes results.csv, results.json, ao_results.csv and chart PNGs into --out (chart_ao.png for
+AO), and prints summary tables.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from termphong import pipeline, tessellation
+from termphong.bench import occlusion as ao_bench
 from termphong.bench import references
 from termphong.cli import ArgumentParser
 from termphong.image import atomic_write
@@ -63,11 +67,12 @@ class Plan:
     stability_sizes: tuple[tuple[int, int], ...]  # sizes at which stability is measured
     stability_max_rings: int = 256  # popping is a coarse-mesh effect: skip finer meshes
     time_budget_s: float = 10.0  # stop timing a configuration after this long (min 2 frames)
+    ao: ao_bench.AOPlan = ao_bench.AO_FULL  # the ambient occlusion part
 
 
 QUICK = Plan(rings=(8, 16, 32, 64, 128, 256), sizes=((200, 120), (640, 480)), repeats=3,
              stability_steps=6, stability_sizes=((640, 480),), stability_max_rings=64,
-             time_budget_s=0.5)
+             time_budget_s=0.5, ao=ao_bench.AO_QUICK)
 FULL = Plan(rings=(8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256),
             sizes=((200, 120), (320, 240), (640, 480), (1280, 960)), repeats=7,
             stability_steps=12, stability_sizes=((200, 120), (640, 480)))
@@ -246,6 +251,14 @@ def run(plan: Plan, models: list[ShadingModel], progress: bool = True) -> list[R
     return rows
 
 
+def run_occlusion(plan: ao_bench.AOPlan, progress: bool = True) -> list[ao_bench.AORow]:
+    """The AO part of a run (bench/occlusion.py), with its own progress bar."""
+    count = (len(plan.samples) + 1 + len(plan.radii) * len(plan.samples)
+             + (ao_bench.FORMULA_RADIUS in plan.radii))
+    bar = Progress(count) if progress else None
+    return ao_bench.run(plan, None if bar is None else bar.step)
+
+
 def savings(rows: list[Row]) -> list[dict]:
     """Per model and size: auto's pick against the fixed meshes.
 
@@ -274,20 +287,29 @@ def savings(rows: list[Row]) -> list[dict]:
     return out
 
 
-def write_results(rows: list[Row], extra: dict, out: Path) -> list[Path]:
-    """results.csv and results.json, each written atomically."""
-    names = [f.name for f in dataclasses.fields(Row)]
-    csv_path, json_path = out / "results.csv", out / "results.json"
+def _write_csv(path: Path, kind, rows: list) -> Path:
+    names = [f.name for f in dataclasses.fields(kind)]
     text = io.StringIO(newline="")
     writer = csv.writer(text)
     writer.writerow(names)
     for r in rows:
         writer.writerow([_cell(getattr(r, n)) for n in names])
-    atomic_write(csv_path, lambda f: f.write(text.getvalue().encode("utf-8")))
+    return atomic_write(path, lambda f: f.write(text.getvalue().encode("utf-8")))
+
+
+def write_results(rows: list[Row], extra: dict, out: Path,
+                  ao_rows: list[ao_bench.AORow] | None = None) -> list[Path]:
+    """results.csv, results.json (AO rows under "ambient_occlusion") and, with AO rows,
+    ao_results.csv; each written atomically."""
+    written = [_write_csv(out / "results.csv", Row, rows)]
+    json_path = out / "results.json"
     doc = {**extra, "rows": [_jsonable(dataclasses.asdict(r)) for r in rows]}
+    if ao_rows is not None:
+        written.append(_write_csv(out / "ao_results.csv", ao_bench.AORow, ao_rows))
+        doc["ambient_occlusion"] = [dataclasses.asdict(r) for r in ao_rows]
     data = (json.dumps(_jsonable(doc), indent=1) + "\n").encode("utf-8")
     atomic_write(json_path, lambda f: f.write(data))
-    return [csv_path, json_path]
+    return [*written[:1], json_path, *written[1:]]
 
 
 def _cell(v):
@@ -347,6 +369,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--shader", action="append", metavar="NAME",
                         help="only these shading models (repeatable; default: all discovered)")
     parser.add_argument("--no-chart", action="store_true", help="skip the PNG charts")
+    parser.add_argument("--no-ao", action="store_true",
+                        help="skip the ambient occlusion part (ssao, raytraced, formula)")
     return parser.parse_args(argv)
 
 
@@ -388,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     rows = run(plan, models)
     saved = savings(rows)
+    ao_rows = None if args.no_ao else run_occlusion(plan.ao)
     duration = time.perf_counter() - start
     extra = {
         "plan": "quick" if args.quick else "full",
@@ -398,19 +423,27 @@ def main(argv: list[str] | None = None) -> int:
                   "exponent": BENCH_MATERIAL.shininess * 128.0,
                   "sectors_per_ring": SECTORS_PER_RING},
         "auto": saved,
+        "ao_scene": {"sphere_radius": ao_bench.SPHERE, "elevation_deg": ao_bench.ELEVATION,
+                     "camera_distance": ao_bench.DISTANCE, "segments": ao_bench.SEGMENTS,
+                     "formula_radius": ao_bench.FORMULA_RADIUS},
     }
     try:  # a full disk or a device in the way: one line, and no temporary file left
-        written = write_results(rows, extra, out)
+        written = write_results(rows, extra, out, ao_rows)
         if not args.no_chart:
             from termphong.bench import chart  # matplotlib is slow to import: only to chart
 
             written += chart.write_charts(rows, out)
+            if ao_rows:
+                written.append(chart.write_ao_chart(ao_rows, out / "chart_ao.png"))
     except OSError as exc:
         print(f"termphong bench: {safe_text(exc.filename or args.out)}: cannot write: "
               f"{exc.strerror or exc}", file=sys.stderr)
         return 2
     print(summary(rows, saved))
-    print(f"\n{len(rows)} configurations in {duration:.1f} s; wrote "
+    if ao_rows:
+        print("\nambient occlusion, sphere on a plane (bench/occlusion.py):")
+        print(ao_bench.summary(ao_rows))
+    print(f"\n{len(rows) + len(ao_rows or [])} configurations in {duration:.1f} s; wrote "
           + ", ".join(str(p) for p in written))
     return 0
 
