@@ -77,7 +77,7 @@ def test_scenes_lists_name_and_title():
     assert proc.returncode == 0, proc.stderr
     rows = [line.split(None, 1) for line in proc.stdout.splitlines()]
     assert rows == [[name, termphong.load_scene(SCENES / f"{name}.toml").title]
-                    for name in ("lights", "materials", "mix", "seed", "spot")]
+                    for name in ("ao", "lights", "materials", "mix", "seed", "spot")]
 
 
 def test_render_a_bundled_scene_by_name(tmp_path, seed_scene, warm_shaders):

@@ -33,7 +33,7 @@ from termphong.scene import (
 )
 from termphong.scene.validate import normalise
 
-BUNDLED = ["seed", "mix", "materials", "spot", "lights"]
+BUNDLED = ["seed", "mix", "materials", "spot", "lights", "ao"]
 SPOT = bundled_scene_path("spot").parent / "spot.obj"
 
 
@@ -70,10 +70,12 @@ def max_ndc(camera: Camera, spheres: list[tuple[np.ndarray, float]], aspect: flo
 
 
 def bounding_spheres(scene: Scene) -> list[tuple[np.ndarray, float]]:
-    """A sphere around each object at every spin angle, and around each drawn lamp."""
+    """A sphere around each object at every spin angle (not planes), and around each lamp."""
     out = []
     for obj in scene.objects:
         s = max(obj.scale)
+        if obj.mesh == "plane":  # a floor or a wall: a backdrop meant to run past the frame
+            continue
         if obj.mesh == "sphere":
             r = s / 2
         elif obj.mesh in ("cube", "pyramid"):
@@ -133,8 +135,8 @@ def test_existing_path_wins_over_a_bundled_name(tmp_path: Path,
 @pytest.mark.parametrize("name, message", [
     ("mxi", 'no such file or bundled scene "mxi"; did you mean "mix"?'),
     ("spt.toml", 'no such file or bundled scene "spt.toml"; did you mean "spot"?'),
-    ("zzzz", 'no such file or bundled scene "zzzz" (bundled: lights, materials, mix, seed, '
-             'spot)'),
+    ("zzzz", 'no such file or bundled scene "zzzz" (bundled: ao, lights, materials, mix, '
+             'seed, spot)'),
 ])
 def test_unknown_name_suggests_the_closest(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                            name: str, message: str) -> None:

@@ -355,6 +355,26 @@ def summary(rows: list[Row], saved: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _ao_only(plan: ao_bench.AOPlan, out: Path, no_chart: bool, start: float) -> int:
+    """`--ao-only`: the AO part alone, its CSV and chart (results.csv/json left as they are)."""
+    ao_rows = run_occlusion(plan)
+    try:
+        written = [_write_csv(out / "ao_results.csv", ao_bench.AORow, ao_rows)]
+        if not no_chart:
+            from termphong.bench import chart
+
+            written.append(chart.write_ao_chart(ao_rows, out / "chart_ao.png"))
+    except OSError as exc:
+        print(f"termphong bench: {safe_text(exc.filename or out)}: cannot write: "
+              f"{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print("ambient occlusion, sphere on a plane (bench/occlusion.py):")
+    print(ao_bench.summary(ao_rows))
+    print(f"\n{len(ao_rows)} configurations in {time.perf_counter() - start:.1f} s; wrote "
+          + ", ".join(str(p) for p in written))
+    return 0
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="termphong bench",
@@ -369,8 +389,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--shader", action="append", metavar="NAME",
                         help="only these shading models (repeatable; default: all discovered)")
     parser.add_argument("--no-chart", action="store_true", help="skip the PNG charts")
-    parser.add_argument("--no-ao", action="store_true",
-                        help="skip the ambient occlusion part (ssao, raytraced, formula)")
+    ao = parser.add_mutually_exclusive_group()
+    ao.add_argument("--no-ao", action="store_true",
+                    help="skip the ambient occlusion part (ssao, raytraced, formula)")
+    ao.add_argument("--ao-only", action="store_true",
+                    help="only the ambient occlusion part: ao_results.csv and chart_ao.png")
     return parser.parse_args(argv)
 
 
@@ -410,6 +433,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     plan = QUICK if args.quick else FULL
     start = time.perf_counter()
+    if args.ao_only:
+        return _ao_only(plan.ao, out, args.no_chart, start)
     rows = run(plan, models)
     saved = savings(rows)
     ao_rows = None if args.no_ao else run_occlusion(plan.ao)
