@@ -105,7 +105,7 @@ def test_gl_column_where_gl_exists(run):
 
 
 @pytest.mark.parametrize("argv", [["--bogus"], ["--quick", "extra"], ["--shader", "nope"],
-                                  ["--out"]])
+                                  ["--out"], ["--no-ao", "--ao-only"]])
 def test_bad_arguments_exit_2(argv, capsys):
     assert sweep.main(argv) == 2
     assert capsys.readouterr().err.strip()
