@@ -19,7 +19,6 @@ issue 10; noise mostly averages out). Times are the method's call on a frame's s
 
 from __future__ import annotations
 
-import dataclasses
 import statistics
 import time
 from dataclasses import dataclass
@@ -225,10 +224,6 @@ def run(plan: AOPlan, progress=None) -> list[AORow]:
             add(AORow("ssao", "formula", radius, 16, False, w, h, ms,
                       *formula_error(term, r)))
     return rows
-
-
-def row_dict(row: AORow) -> dict:
-    return dataclasses.asdict(row)
 
 
 def summary(rows: list[AORow]) -> str:
