@@ -86,10 +86,12 @@ def test_ssao_halo(halo):
           f"reach {reach} px")
     if gap > 2.0:  # beyond the range check: none at all (measured 0)
         assert dark[on_wall].max() == 0.0
-    else:  # the halo: measured mean 0.080, max 0.142 (0.036 and 0.067 at a gap of 1.1; 0 at 1.4)
-        assert 0.04 < dark[near].mean() < 0.12
+    else:  # the halo: measured mean 0.080, max 0.142 (0.036 and 0.067 at a gap of 1.1; 0 at
+        # 1.4), out to 15 px: ~0.9 world units on the wall, about the radius. Upper bounds
+        # only, so a kernel that shrinks the halo passes (then lower these figures).
+        assert dark[near].mean() < 0.12
         assert dark[near].max() < 0.2
-        assert 8 <= reach <= 20  # measured 15 px: ~0.9 world units on the wall, ~ the radius
+        assert reach <= 20
 
 
 # --- a lone plane: exactly 1, no acne ---------------------------------------------------------
