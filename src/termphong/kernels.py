@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from numba.core.errors import NumbaError
 
-from termphong import raster, threads
+from termphong import raster, texturing, threads
 from termphong.image import atomic_write
 from termphong.plugins import (
     PluginError,
@@ -42,6 +42,9 @@ from termphong.plugins import (
 from termphong.shading import ShadingModel, Stage, expect_model
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
+# What the template calls besides the plugin: part of the generated module's hash, since numba's
+# cache checks only the module's own file (a changed helper would leave stale machine code).
+HELPERS = (Path(__file__).with_name("texturing.py"), Path(__file__).with_name("borrow.py"))
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
 
@@ -89,13 +92,19 @@ class ShadingPass:
     def broken(self) -> PluginError | None:
         return self._broken
 
-    def shade(self, setup, packed, tri_id, bary) -> np.ndarray:
+    def shade(self, setup, packed, tri_id, bary, albedo: np.ndarray | None = None) -> np.ndarray:
         """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
-        buffers): float32 (height, width, 3)."""
+        buffers): float32 (height, width, 3). `albedo`, float32 (height, width, 3) if given,
+        is filled with each pixel's albedo (ones where nothing is textured or coloured)."""
         self._raise_if_broken()
         module = self.module
         try:
-            frame = self._run(module, setup, packed, tri_id, bary)
+            if packed.surface is None:
+                frame = self._run(module, setup, packed, tri_id, bary)
+                if albedo is not None:
+                    albedo.fill(1.0)
+            else:
+                frame = self._run_textured(module, setup, packed, tri_id, bary, albedo)
         except NumbaError as exc:
             text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
             self._broken = report_broken(self.model, f"{type(exc).__name__}: {first_line(text)}",
@@ -215,6 +224,76 @@ class ShadingPass:
         parts = threads.pieces(count, threads.MIN_FACES, n)
         with self._timed():
             threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
+        threads.run(resolve, bands, n)
+        return out
+
+    def _run_textured(self, k: types.ModuleType, setup, packed, tri_id, bary,
+                      albedo: np.ndarray | None) -> np.ndarray:
+        """`_run` for a frame with textures or vertex colours (pipeline.Surface): the albedo
+        multiplies ambient + diffuse and the specular is added after, at every stage."""
+        h, w = setup.height, setup.width
+        out = np.empty((h, w, 3), dtype=np.float32)
+        if albedo is None:
+            albedo = np.empty((h, w, 3), dtype=np.float32)
+        lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
+        sf, atlas = packed.surface, packed.surface.atlas
+        inv = np.empty((len(packed.faces), 9))
+        mvp = np.ascontiguousarray(setup.proj @ setup.view, dtype=np.float64)
+        texturing.face_inverse(packed.positions, mvp, packed.faces, packed.face_obj,
+                               sf.obj_texture, inv)
+        n = threads.count()
+        bands = threads.bands(w, h, n)
+        texture_args = (sf.uvs, sf.colors, sf.obj_texture, atlas.first, atlas.texels,
+                        atlas.levels, inv, w, h)
+        if self.stage is Stage.PIXEL:
+            def args(y0: int, y1: int) -> tuple:
+                return (tri_id[y0:y1], bary[y0:y1], y0, packed.positions, packed.normals,
+                        packed.faces, packed.face_obj, packed.face_normals, setup.eye,
+                        sf.lit_materials, sf.spec_materials, packed.unlit, lights,
+                        setup.background, *texture_args, out[y0:y1], albedo[y0:y1])
+
+            self._compile(k.shade_pixels_textured, *args(0, h))
+            with self._timed():
+                threads.run(lambda b: k.shade_pixels_textured(*args(*threads.bounds(h, bands, b))),
+                            bands, n)
+            return out
+        per_vertex = self.stage is Stage.VERTEX
+        count = len(packed.positions) if per_vertex else len(packed.faces)
+        lit, spec = np.empty((count, 3)), np.empty((count, 3))
+
+        def colour(a: int, b: int, materials, unlit, into) -> None:
+            if per_vertex:
+                k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
+                                 packed.vertex_obj[a:b], setup.eye, materials, unlit, lights,
+                                 into[a:b])
+            else:
+                k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
+                              packed.face_normals[a:b], setup.eye, materials, unlit, lights,
+                              into[a:b])
+
+        if per_vertex:
+            self._compile(k.shade_vertices, packed.positions, packed.normals, packed.vertex_obj,
+                          setup.eye, sf.lit_materials, packed.unlit, lights, lit)
+        else:
+            self._compile(k.shade_faces, packed.positions, packed.faces, packed.face_obj,
+                          packed.face_normals, setup.eye, sf.lit_materials, packed.unlit,
+                          lights, lit)
+        parts = threads.pieces(count, threads.MIN_FACES, n)
+
+        def both(i: int) -> None:
+            a, b = threads.bounds(count, parts, i)
+            colour(a, b, sf.lit_materials, packed.unlit, lit)
+            colour(a, b, sf.spec_materials, sf.spec_unlit, spec)
+
+        with self._timed():
+            threads.run(both, parts, n)
+
+        def resolve(b: int) -> None:
+            y0, y1 = threads.bounds(h, bands, b)
+            texturing.resolve(tri_id[y0:y1], bary[y0:y1], y0, packed.faces, packed.face_obj,
+                              lit, spec, per_vertex, *texture_args, setup.background,
+                              out[y0:y1], albedo[y0:y1])
+
         threads.run(resolve, bands, n)
         return out
 
@@ -352,7 +431,8 @@ def _generate(illuminate: Callable, label: str) -> types.ModuleType:
         return mod
     source = kernel_source(template, f"from {where[0]} import {where[1]} as illuminate")
     digest = hashlib.sha256(
-        "\0".join([source, _plugin_source(illuminate), numba.__version__]).encode()
+        "\0".join([source, _plugin_source(illuminate), numba.__version__,
+                   *(p.read_text(encoding="utf-8") for p in HELPERS)]).encode()
     ).hexdigest()[:16]
     name = f"termphong_shade_{_safe(where[0] + '_' + where[1])}_{digest}"
     path = _write_once(name, source)

@@ -16,6 +16,7 @@ DEFAULTS: dict[str, tuple[int, str]] = {
     "MAX_FACES": (2_000_000, "triangles of a mesh file, and of a scene's fixed-size objects"),
     "MAX_OBJECTS": (1000, "objects in a scene"),
     "MAX_LIGHTS": (64, "lights in a scene"),
+    "MAX_TEXTURE_PIXELS": (16 << 20, "pixels of a texture image (4096 x 4096)"),
 }
 
 

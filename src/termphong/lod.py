@@ -18,6 +18,13 @@ the vertices collapsed into it (so a scan keeps its own shading, not a coarse re
 with `smooth = false` coarse levels get one normal per face, as the file's level does. A
 coarse face takes the material of the file's face it lies on (meshes.Mesh.face_material).
 
+Texture coordinates are carried per corner (`_carry`): the decimator sees positions only, and a
+coarse vertex on a UV seam belongs to two pieces of the texture layout. So each corner of a
+coarse face takes the UV (and vertex colour) of the nearest file vertex in the UV chart (a
+connected piece of the file's layout) of the file face the coarse face lies on; a coarse vertex
+is split where its faces' corners differ, as the file's vertices are at seams. All three corners
+of a face so map into one chart, and a face never stretches across the whole texture.
+
 In the viewer the chain is built in a child process (`chain(..., wait=False)` draws the
 file's own mesh until it is ready; `progress()` tells the status bar how far it is).
 """
@@ -36,7 +43,7 @@ from termphong import meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 6  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 7  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)
@@ -309,6 +316,53 @@ def _gather(values: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
     return np.stack([np.bincount(owner, values[:, k], minlength=n) for k in range(3)], axis=1)
 
 
+class _Charts:
+    """The file's vertices (as a k-d tree) and the UV chart of each vertex and face: the
+    connected pieces of the faces once vertices with equal position and UV are joined."""
+
+    def __init__(self, mesh: meshes.Mesh) -> None:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        uv = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.positions), 2))
+        _, joined = np.unique(np.concatenate([mesh.positions, uv], axis=1), axis=0,
+                              return_inverse=True)
+        joined = joined.reshape(-1)
+        f = joined[mesh.faces]
+        n = int(joined.max()) + 1
+        edges = coo_matrix((np.ones(f.size), (f.ravel(), f[:, [1, 2, 0]].ravel())), shape=(n, n))
+        _, piece = connected_components(edges, directed=False)
+        self.vertex = piece[joined]
+        self.face = piece[f[:, 0]]
+        self.tree = cKDTree(mesh.positions)
+
+
+def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
+    """A coarse level with per-corner UVs and colours (the module docstring's rule): its
+    vertices split where corners take different file vertices; (positions, faces, normals,
+    uvs, colors)."""
+    f = np.asarray(f, dtype=np.int64)
+    corner_vertex = f.ravel()
+    want = np.repeat(charts.face[source], 3)
+    k = min(16, len(mesh.positions))
+    _, near = charts.tree.query(p[corner_vertex], k=k)
+    near = near.reshape(len(corner_vertex), k)
+    match = charts.vertex[near] == want[:, None]
+    pick = near[np.arange(len(near)), match.argmax(axis=1)]
+    lost = ~match.any(axis=1)
+    if lost.any():  # no chart vertex among the nearest: the source face's nearest corner
+        own = mesh.faces[np.repeat(source, 3)[lost]]
+        gap = np.linalg.norm(mesh.positions[own] - p[corner_vertex[lost]][:, None], axis=2)
+        pick[lost] = own[np.arange(len(own)), gap.argmin(axis=1)]
+    pairs, wedge = np.unique(np.stack([corner_vertex, pick], axis=1), axis=0,
+                             return_inverse=True)
+    base, file_vertex = pairs[:, 0], pairs[:, 1]
+    return (p[base], wedge.reshape(-1, 3), normals[base],
+            None if mesh.uvs is None else mesh.uvs[file_vertex],
+            None if mesh.colors is None else mesh.colors[file_vertex])
+
+
 def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     """The chain for `mesh` (the file's own mesh as loaded with `smooth`); `progress(f)` is
     called with the fraction done."""
@@ -321,6 +375,7 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     weld_p, weld_f, weld_n, _ = _weld(mesh)
     weld_n = _unit(weld_n)
     fine = _Fine(weld_p, weld_f, weld_n)
+    carried = _Charts(mesh) if mesh.uvs is not None or mesh.colors is not None else None
     cur_p, cur_f = weld_p, weld_f.astype(np.int32)
     owner = np.arange(len(weld_p), dtype=np.int64)  # welded vertex -> current level's vertex
     total = max(2.0 * len(cur_f), 1.0)  # the halving series sums to twice the first count
@@ -338,9 +393,12 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
         done += len(cur_f)
         normals, dev, source = measure(fine, p, f, owner)
         materials = None if mesh.face_material is None else mesh.face_material[source]
+        lp, lf, ln, uvs, colors = p, f, normals, None, None
+        if carried is not None:
+            lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
         try:
-            coarse = meshes.build("decimated", p, f, normals if smooth else None, smooth,
-                                  materials, mesh.materials)
+            coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
+                                  materials, mesh.materials, uvs=uvs, colors=colors)
         except meshes.MeshError:  # nothing but slivers left: the chain ends here
             break
         if not smooth:  # every model then shades with face normals
@@ -380,6 +438,10 @@ def _save(target: Path, chain: Chain) -> None:
             lv.mesh.positions, lv.mesh.normals, lv.mesh.faces)
         if lv.mesh.face_material is not None:
             arrays[f"m{i}"] = lv.mesh.face_material
+        if lv.mesh.uvs is not None:
+            arrays[f"u{i}"] = lv.mesh.uvs
+        if lv.mesh.colors is not None:
+            arrays[f"c{i}"] = lv.mesh.colors
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     atomic_write(target, lambda f: f.write(buffer.getvalue()))
@@ -394,7 +456,9 @@ def _load(source: Path, mesh: meshes.Mesh) -> Chain | None:
             for i, e in enumerate(errors):
                 fm = data[f"m{i}"] if mesh.face_material is not None else None
                 coarse = meshes.make(data[f"p{i}"], data[f"n{i}"], data[f"f{i}"], fm,
-                                      mesh.materials)
+                                      mesh.materials,
+                                      uvs=data[f"u{i}"] if mesh.uvs is not None else None,
+                                      colors=data[f"c{i}"] if mesh.colors is not None else None)
                 levels.append(Level(coarse, *map(float, e)))
     except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: build it again
         return None

@@ -14,6 +14,7 @@ import io
 import json
 import math
 import stat
+import types
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -28,7 +29,7 @@ from termphong.text import safe_text
 PROCEDURAL = ("cube", "pyramid", "sphere")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
-DISK_FORMAT = 2  # bump when build() changes what it makes of a file
+DISK_FORMAT = 3  # bump when build() changes what it makes of a file
 MAX_MESH_COORD = 1e12  # |x|, |y|, |z| of a mesh file's vertices
 
 
@@ -47,8 +48,10 @@ class FileMaterial:
     """A material a mesh file defines (OBJ's MTL, glTF's PBR), as a Phong material.
 
     `exponent` is the Phong exponent itself (MTL's Ns), not a shininess fraction. `opacity`
-    (MTL's d) and `texture` (map_Kd, a path) are kept for what draws them; today's pipeline
-    draws every face opaque and untextured."""
+    (MTL's d) is kept for what draws it (today every face is opaque). `texture` is the
+    diffuse texture as the file names it (map_Kd, glTF's baseColorTexture) and `texture_path`
+    where it is read from (for a glTF's embedded image, "FILE#material-index"; see
+    textures.py), "" for none."""
 
     name: str
     ambient: tuple[float, float, float]
@@ -57,6 +60,7 @@ class FileMaterial:
     exponent: float
     opacity: float = 1.0
     texture: str = ""
+    texture_path: str = ""
 
     @classmethod
     def from_json(cls, d: dict) -> FileMaterial:
@@ -77,22 +81,28 @@ class Mesh:
     face_material: np.ndarray | None = None  # (m,) int32 index into materials, or None
     materials: tuple[FileMaterial | None, ...] = ()  # None: faces the file gave none
     warnings: tuple[str, ...] = ()  # what the file asked for and did not get (a missing MTL)
+    uvs: np.ndarray | None = None  # (n, 2) float64 texture coordinates (OBJ's v: 0 at the bottom)
+    colors: np.ndarray | None = None  # (n, 3) float64 vertex colours in [0, 1] (PLY)
 
     @property
     def triangles(self) -> int:
         return int(self.faces.shape[0])
 
 
-def make(positions, normals, faces, face_material=None, materials=(), warnings=()) -> Mesh:
+def make(positions, normals, faces, face_material=None, materials=(), warnings=(), uvs=None,
+         colors=None) -> Mesh:
     """A Mesh of contiguous read-only arrays (no checks: `build` checks raw input)."""
     p = np.ascontiguousarray(positions, dtype=np.float64)
     n = np.ascontiguousarray(normals, dtype=np.float64)
     f = np.ascontiguousarray(faces, dtype=np.int32)
     fm = None if face_material is None or not materials \
         else np.ascontiguousarray(face_material, dtype=np.int32)
-    for a in (p, n, f) + ((fm,) if fm is not None else ()):
-        a.setflags(write=False)
-    return Mesh(p, n, f, fm, tuple(materials) if fm is not None else (), tuple(warnings))
+    uv = None if uvs is None else np.ascontiguousarray(uvs, dtype=np.float64).reshape(-1, 2)
+    col = None if colors is None else np.ascontiguousarray(colors, dtype=np.float64).reshape(-1, 3)
+    for a in (p, n, f, fm, uv, col):
+        if a is not None:
+            a.setflags(write=False)
+    return Mesh(p, n, f, fm, tuple(materials) if fm is not None else (), tuple(warnings), uv, col)
 
 
 def _faceted(corners: list[list[tuple[float, float, float]]]) -> Mesh:
@@ -219,18 +229,25 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
                 extra = json.loads(str(data["extra"]))
                 return make(data["positions"], data["normals"], data["faces"],
                              data["face_material"] if extra["materials"] else None,
-                             [FileMaterial.from_json(m) if m else None for m in extra["materials"]],
-                             extra["warnings"])
+                             [_here(FileMaterial.from_json(m), path) if m else None
+                              for m in extra["materials"]],
+                             extra["warnings"], data["uvs"] if extra.get("uvs") else None,
+                             data["colors"] if extra.get("colors") else None)
         except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: read the file
             pass
     mesh = _parse(path, smooth, max_bytes, max_faces)
+    if any(m is not None and "#" in m.texture_path for m in mesh.materials):
+        copy = None  # an embedded image lives in memory only (textures.py): parse it each run
     if copy is not None:
         buffer = io.BytesIO()
         extra = {"materials": [dataclasses.asdict(m) if m else None for m in mesh.materials],
-                 "warnings": list(mesh.warnings)}
+                 "warnings": list(mesh.warnings), "uvs": mesh.uvs is not None,
+                 "colors": mesh.colors is not None}
         np.savez(buffer, positions=mesh.positions, normals=mesh.normals, faces=mesh.faces,
                  face_material=(mesh.face_material if mesh.face_material is not None
                                 else np.zeros(0, np.int32)),
+                 uvs=mesh.uvs if mesh.uvs is not None else np.zeros((0, 2)),
+                 colors=mesh.colors if mesh.colors is not None else np.zeros((0, 3)),
                  extra=np.array(json.dumps(extra)))
         try:
             atomic_write(copy, lambda f: f.write(buffer.getvalue()))
@@ -239,18 +256,29 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
     return mesh
 
 
+def _here(material: FileMaterial, path: Path) -> FileMaterial:
+    """A material from the disk cache (kept by content, so possibly of a copy elsewhere) with
+    its texture looked for beside this file."""
+    if not material.texture or "#" in material.texture_path:
+        return material
+    found = path.parent / material.texture
+    return dataclasses.replace(material,
+                               texture_path=str(found.absolute()) if found.is_file() else "")
+
+
 def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
     import trimesh  # imported here: it is slow to import and only mesh files need it
 
     data = _read_bytes(path, max_bytes)
     suffix = path.suffix.lower()
     file_normals, face_material, materials, warnings = None, None, [], []
+    uvs = colors = None
     try:
         if suffix == ".obj":
-            positions, faces, file_normals, face_material, materials, warnings = _load_obj(
+            positions, faces, file_normals, face_material, materials, warnings, uvs = _load_obj(
                 path, data)
         elif suffix in (".glb", ".gltf"):
-            positions, faces, file_normals, face_material, materials = _load_gltf(path, data)
+            positions, faces, file_normals, face_material, materials, uvs = _load_gltf(path, data)
         else:
             if suffix in _TEXT_HEADED:
                 data = _utf8_text(data, _TEXT_HEADED[suffix])
@@ -262,6 +290,7 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
             pbr = _pbr_material(tm)
             if pbr is not None:
                 materials, face_material = [pbr], np.zeros(len(faces), np.int32)
+            colors = _vertex_colors(tm)
     except MeshError:
         raise
     except Exception as exc:  # trimesh raises many types for corrupt files
@@ -272,7 +301,29 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
         raise MeshError(path, f"{count} faces, over the limit of {max_faces} "
                               + override_hint("MAX_FACES"))
     return build(path, positions, faces, file_normals, smooth, face_material, materials,
-                 warnings)
+                 warnings, uvs, colors)
+
+
+def _vertex_colors(tm) -> np.ndarray | None:
+    """A PLY's (or OFF's) per-vertex colours as [0, 1] RGB, used as stored (like texels: see
+    docs/scene-format.md), or None when the file has none."""
+    visual = getattr(tm, "visual", None)
+    if getattr(visual, "kind", None) != "vertex":
+        return None
+    rgba = np.asarray(visual.vertex_colors)
+    if rgba.ndim != 2 or len(rgba) != len(tm.vertices) or rgba.shape[1] < 3:
+        return None
+    return rgba[:, :3].astype(np.float64) / 255.0
+
+
+def _uvs(g, count: int) -> np.ndarray | None:
+    """trimesh's per-vertex texture coordinates (OBJ's convention: v = 0 at the image's
+    bottom; trimesh turns glTF's around to it), or None."""
+    uv = getattr(getattr(g, "visual", None), "uv", None)
+    if uv is None:
+        return None
+    uv = np.asarray(uv, dtype=np.float64)
+    return uv if uv.shape == (count, 2) and np.isfinite(uv).all() else None
 
 
 def _read_bytes(path: Path, most: int) -> bytes:
@@ -332,13 +383,16 @@ def _mtl_material(name: str, kw: dict, folder: Path, warnings: list[str]) -> Fil
     texture = kw.get("map_kd", "")
     texture = texture[-1] if isinstance(texture, list | tuple) and texture else texture
     texture = str(texture or "")
+    found = ""
     if texture and not (folder / texture).is_file():
         warnings.append(f"texture {texture} (map_Kd of {name}) not found: drawn without it")
+    elif texture:
+        found = str((folder / texture).absolute())
     return FileMaterial(name, _rgb(kw.get("ka", ()), (0.0, 0.0, 0.0)),
                         _rgb(kw.get("kd", ()), (0.8, 0.8, 0.8)),
                         _rgb(kw.get("ks", ()), (0.0, 0.0, 0.0)),
                         min(max(number("ns", 1.0), 0.0), 1e5),
-                        min(max(number("d", 1.0), 0.0), 1.0), texture)
+                        min(max(number("d", 1.0), 0.0), 1.0), texture, found)
 
 
 def _mtl_textures(mtl: Path) -> dict[str, str]:
@@ -353,10 +407,11 @@ def _mtl_textures(mtl: Path) -> dict[str, str]:
     return out
 
 
-def _pbr_material(tm) -> FileMaterial | None:
+def _pbr_material(tm, key: str = "") -> FileMaterial | None:
     """A glTF metallic-roughness material as Phong (docs/scene-format.md states the rule):
     kd = base * (1 - metallic), ks = 0.04 * (1 - metallic) + base * metallic,
-    ka = 0.2 * kd, exponent = 2 / alpha^2 - 2 with alpha = roughness^2 (1 to 10^4)."""
+    ka = 0.2 * kd, exponent = 2 / alpha^2 - 2 with alpha = roughness^2 (1 to 10^4).
+    A baseColorTexture image (trimesh has it decoded) is kept under `key` (textures.py)."""
     material = getattr(getattr(tm, "visual", None), "material", None)
     if material is None or not hasattr(material, "baseColorFactor"):
         return None
@@ -370,9 +425,16 @@ def _pbr_material(tm) -> FileMaterial | None:
     ks = 0.04 * (1.0 - metal) + base[:3] * metal
     alpha = max(rough, 1e-3) ** 2
     exponent = min(max(2.0 / alpha ** 2 - 2.0, 1.0), 1e4)
-    return FileMaterial(str(getattr(material, "name", "") or "material"), _rgb(0.2 * kd, ()),
-                        _rgb(kd, ()), _rgb(ks, ()), exponent,
-                        float(base[3]) if len(base) > 3 else 1.0)
+    name = str(getattr(material, "name", "") or "material")
+    texture = texture_path = ""
+    image = getattr(material, "baseColorTexture", None)
+    if image is not None and key:
+        from termphong import textures
+
+        texture, texture_path = "baseColorTexture", key
+        textures.keep_embedded(key, image)
+    return FileMaterial(name, _rgb(0.2 * kd, ()), _rgb(kd, ()), _rgb(ks, ()), exponent,
+                        float(base[3]) if len(base) > 3 else 1.0, texture, texture_path)
 
 
 def _load_gltf(path: Path, data: bytes):
@@ -386,9 +448,14 @@ def _load_gltf(path: Path, data: bytes):
     parts = [g for g in parts if isinstance(g, trimesh.Trimesh) and len(g.faces)]
     if not parts:
         raise MeshError(path, "the mesh has no faces")
-    positions, faces, normals, face_material, materials = [], [], [], [], []
+    positions, faces, normals, face_material, materials, uvs = [], [], [], [], [], []
     offset = 0
     for g in parts:
+        uv = _uvs(g, len(g.vertices))
+        if uvs is not None and uv is not None:
+            uvs.append(uv)
+        else:
+            uvs = None
         positions.append(np.asarray(g.vertices, dtype=np.float64))
         faces.append(np.asarray(g.faces, dtype=np.int64) + offset)
         offset += len(g.vertices)
@@ -396,7 +463,7 @@ def _load_gltf(path: Path, data: bytes):
             normals.append(np.asarray(g.vertex_normals, dtype=np.float64))
         else:
             normals = None
-        material = _pbr_material(g)
+        material = _pbr_material(g, f"{path}#{len(materials)}")
         index = -1
         if material is not None:
             materials.append(material)
@@ -404,7 +471,8 @@ def _load_gltf(path: Path, data: bytes):
         face_material.append(np.full(len(g.faces), index))
     return (np.concatenate(positions), np.concatenate(faces),
             np.concatenate(normals) if normals else None,
-            np.concatenate(face_material) if materials else None, materials)
+            np.concatenate(face_material) if materials else None, materials,
+            np.concatenate(uvs) if uvs else None)
 
 
 def _load_obj(path: Path, data: bytes):
@@ -425,10 +493,10 @@ def _load_obj(path: Path, data: bytes):
                     textures.update(_mtl_textures(path.parent / name))
     kwargs = load_obj(io.StringIO(text), resolver=trimesh.resolvers.FilePathResolver(path))
     geometries = kwargs.get("geometry", {kwargs.get("metadata", {}).get("name", "obj"): kwargs})
-    positions, faces, normals, face_material = [], [], [], []
+    positions, faces, normals, face_material, uvs = [], [], [], [], []
     materials: dict[str, FileMaterial] = {}
     offset = 0
-    has_normals = True
+    has_normals = has_uvs = True
     for geom in geometries.values():
         v = np.asarray(geom.get("vertices", np.zeros((0, 3))), dtype=np.float64)
         f = np.asarray(geom.get("faces", np.zeros((0, 3))), dtype=np.int64)
@@ -439,6 +507,11 @@ def _load_obj(path: Path, data: bytes):
             has_normals = False
         else:
             normals.append(np.asarray(n, dtype=np.float64))
+        uv = _uvs(types.SimpleNamespace(visual=geom.get("visual")), len(v))
+        if uv is None:
+            has_uvs = False
+        else:
+            uvs.append(uv)
         material = getattr(geom.get("visual"), "material", None)
         index = -1
         if material is not None and getattr(material, "kwargs", None) is not None:
@@ -456,13 +529,14 @@ def _load_obj(path: Path, data: bytes):
     return (np.concatenate(positions), np.concatenate(faces),
             np.concatenate(normals) if has_normals and normals else None,
             np.concatenate(face_material) if materials else None, list(materials.values()),
-            warnings)
+            warnings, np.concatenate(uvs) if has_uvs and uvs else None)
 
 
 def build(source, positions, faces, normals=None, smooth: bool = True, face_material=None,
-          materials=(), warnings=()) -> Mesh:
+          materials=(), warnings=(), uvs=None, colors=None) -> Mesh:
     """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals.
-    `face_material` (an index into `materials` per face, -1 for none) follows the faces."""
+    `face_material` (an index into `materials` per face, -1 for none) follows the faces;
+    per-vertex `uvs` and `colors` follow the vertices."""
     import trimesh
 
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
@@ -495,9 +569,13 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
     extra = (fm, materials, warnings)
     face_normals = np.cross(tri[keep, 1] - tri[keep, 0], tri[keep, 2] - tri[keep, 0])
     face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
+    uvs = None if uvs is None else np.asarray(uvs, dtype=np.float64).reshape(-1, 2)
+    colors = None if colors is None else np.asarray(colors, dtype=np.float64).reshape(-1, 3)
     if not smooth:  # unshare vertices: three per face, each with the face normal
         return make(positions[faces].reshape(-1, 3), np.repeat(face_normals, 3, axis=0),
-                     np.arange(faces.size).reshape(-1, 3), *extra)
+                     np.arange(faces.size).reshape(-1, 3), *extra,
+                     None if uvs is None else uvs[faces].reshape(-1, 2),
+                     None if colors is None else colors[faces].reshape(-1, 3))
     if normals is None or not np.isfinite(normals).all():
         tm = trimesh.Trimesh(positions, faces, face_normals=face_normals, process=False)
         normals = np.asarray(tm.vertex_normals, dtype=np.float64)
@@ -509,4 +587,4 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
         owner[faces.ravel()] = np.repeat(face_normals, 3, axis=0)
         normals[zero] = owner[zero]
         length = np.linalg.norm(normals, axis=1)
-    return make(positions, normals / length[:, None], faces, *extra)
+    return make(positions, normals / length[:, None], faces, *extra, uvs, colors)

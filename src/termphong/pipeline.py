@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from termphong import camera, kernels, lod, meshes, raster, threads
+from termphong import camera, kernels, lod, meshes, raster, textures, threads
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
 from termphong.shading import ShadingModel, expect_model
@@ -35,6 +35,9 @@ class DrawItem:
     material: np.ndarray  # (10,) float64
     unlit: tuple[float, float, float] | None = None
     name: str = ""
+    uvs: np.ndarray | None = None  # (n, 2) float64, with `texture`
+    colors: np.ndarray | None = None  # (n, 3) float64 vertex colours
+    texture: textures.Texture | None = None  # multiplies ambient and diffuse (texturing.py)
 
 
 @dataclass
@@ -105,7 +108,10 @@ def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMateria
             continue
         used, local = np.unique(faces, return_inverse=True)
         parts.append((meshes.make(mesh.positions[used], mesh.normals[used],
-                                  local.reshape(-1, 3)), material))
+                                  local.reshape(-1, 3),
+                                  uvs=None if mesh.uvs is None else mesh.uvs[used],
+                                  colors=None if mesh.colors is None else mesh.colors[used]),
+                      material))
     if len(_parts) > 64:
         _parts.clear()
     _parts[key] = (mesh, parts)
@@ -164,7 +170,17 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
                 p, n = _place(part, placed)
                 array = scene.material_array(obj) if material is None else material.as_array()
                 label = obj.name if material is None else f"{obj.name}: {material.name}"
-                items.append(DrawItem(p, n, part.faces, array, None, label))
+                texture = None
+                if material is not None and material.texture_path and part.uvs is not None:
+                    texture = textures.load(material.texture_path, material.texture)
+                items.append(DrawItem(p, n, part.faces, array, None, label,
+                                      part.uvs if texture is not None else None, part.colors,
+                                      texture))
+            continue
+        if obj.material.kind == "file" and mesh.colors is not None:
+            p, n = _place(mesh, placed)
+            items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name,
+                                  colors=mesh.colors))
             continue
         p, n = _place(mesh, placed)
         items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
@@ -189,6 +205,41 @@ class Packed:
     face_normals: np.ndarray
     materials: np.ndarray
     unlit: np.ndarray  # (k, 4): flag, r, g, b
+    surface: Surface | None = None  # textures and vertex colours; None for a plain frame
+
+
+@dataclass
+class Surface:
+    """What a frame with textures or vertex colours adds (texturing.py reads it)."""
+
+    uvs: np.ndarray  # (n, 2) per packed vertex (zeros where untextured)
+    colors: np.ndarray  # (n, 3) per packed vertex (ones where none)
+    obj_texture: np.ndarray  # (k,) int32 index into the atlas, -1 for none
+    atlas: textures.Atlas
+    lit_materials: np.ndarray  # (k, 10) the materials with ks zeroed: ambient + diffuse
+    spec_materials: np.ndarray  # (k, 10) with ka and kd zeroed: specular alone
+    spec_unlit: np.ndarray  # (k, 4) unlit flags with black colours (a lamp has no specular)
+
+
+def _surface(items: list[DrawItem], materials: np.ndarray, unlit: np.ndarray) -> Surface:
+    uvs = np.concatenate([i.uvs if i.uvs is not None and i.texture is not None
+                          else np.zeros((len(i.positions), 2)) for i in items])
+    colors = np.concatenate([i.colors if i.colors is not None
+                             else np.ones((len(i.positions), 3)) for i in items])
+    found: list[textures.Texture] = []
+    obj_texture = np.full(len(items), -1, np.int32)
+    for j, i in enumerate(items):
+        if i.texture is not None and i.uvs is not None:
+            if not any(t is i.texture for t in found):
+                found.append(i.texture)
+            obj_texture[j] = next(k for k, t in enumerate(found) if t is i.texture)
+    lit, spec = materials.copy(), materials.copy()
+    lit[:, 6:9] = 0.0
+    spec[:, 0:6] = 0.0
+    spec_unlit = unlit.copy()
+    spec_unlit[:, 1:] = 0.0
+    return Surface(np.ascontiguousarray(uvs, np.float64), np.ascontiguousarray(colors, np.float64),
+                   obj_texture, textures.atlas(found), lit, spec, spec_unlit)
 
 
 def pack(items: list[DrawItem]) -> Packed:
@@ -208,8 +259,11 @@ def pack(items: list[DrawItem]) -> Packed:
     for j, i in enumerate(items):
         if i.unlit is not None:
             unlit[j] = (1.0, *i.unlit)
+    surface = None
+    if any(i.texture is not None or i.colors is not None for i in items):
+        surface = _surface(items, materials, unlit)
     return Packed(positions, normals, faces, face_obj, vertex_obj,
-                  face_normals(positions, normals, faces), materials, unlit)
+                  face_normals(positions, normals, faces), materials, unlit, surface)
 
 
 def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -288,9 +342,12 @@ def rasterize(setup: FrameSetup, packed: Packed):
     return depth, tri_id, bary
 
 
-def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) -> np.ndarray:
-    """Colour the visibility buffer with `model`'s shading pass (at the stage it asks for)."""
-    return kernels.pass_for(model).shade(setup, packed, tri_id, bary)
+def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel,
+          albedo: np.ndarray | None = None) -> np.ndarray:
+    """Colour the visibility buffer with `model`'s shading pass (at the stage it asks for).
+    A float32 (height, width, 3) `albedo` is filled with each pixel's albedo: texture x vertex
+    colour, ones where there is neither (what ambient occlusion scales the ambient term by)."""
+    return kernels.pass_for(model).shade(setup, packed, tri_id, bary, albedo)
 
 
 def render_setup(setup: FrameSetup, model: ShadingModel) -> np.ndarray:

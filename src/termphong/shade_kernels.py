@@ -15,6 +15,7 @@ from termphong.borrow import borrowed
 
 # placeholder: kernels.py replaces this exact line with the plugin's import
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
+from termphong.texturing import albedo
 
 EPS = 1e-12
 
@@ -91,6 +92,61 @@ def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals
                 n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
             v = _unit_towards(eye, p)
             out[y, x, 0], out[y, x, 1], out[y, x, 2] = illuminate(p, n, v, materials[o], lights)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shade_pixels_textured(tri_id, bary, y0, positions, normals, faces, face_obj, face_normals,
+                          eye, lit_materials, spec_materials, unlit, lights, background, uvs,
+                          colors, obj_texture, tex_first, texels, levels, inv, width, height,
+                          out, albedo_out):
+    """Stage.PIXEL for a frame with textures or vertex colours: `illuminate` twice per pixel,
+    with the material's specular zeroed (ambient + diffuse, times the albedo) and with its
+    ambient and diffuse zeroed (specular, added after). `albedo_out` gets the albedo."""
+    eye, lights = borrowed(eye), borrowed(lights)
+    lit_materials, spec_materials = borrowed(lit_materials), borrowed(spec_materials)
+    faces, face_obj = borrowed(faces), borrowed(face_obj)
+    uvs, colors = borrowed(uvs), borrowed(colors)
+    obj_texture, tex_first, texels = borrowed(obj_texture), borrowed(tex_first), borrowed(texels)
+    levels, inv = borrowed(levels), borrowed(inv)
+    h, w = tri_id.shape
+    for y in range(h):
+        for x in range(w):
+            t = tri_id[y, x]
+            for k in range(3):
+                albedo_out[y, x, k] = 1.0
+            if t < 0:
+                for k in range(3):
+                    out[y, x, k] = background[k]
+                continue
+            o = face_obj[t]
+            if unlit[o, 0] > 0.0:
+                out[y, x, 0], out[y, x, 1], out[y, x, 2] = unlit[o, 1], unlit[o, 2], unlit[o, 3]
+                continue
+            b1 = bary[y, x, 0]
+            b2 = bary[y, x, 1]
+            b0 = 1.0 - b1 - b2
+            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            p = (
+                b0 * positions[i0, 0] + b1 * positions[i1, 0] + b2 * positions[i2, 0],
+                b0 * positions[i0, 1] + b1 * positions[i1, 1] + b2 * positions[i2, 1],
+                b0 * positions[i0, 2] + b1 * positions[i1, 2] + b2 * positions[i2, 2],
+            )
+            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
+            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
+            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
+            length = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if length > EPS:
+                n = (nx / length, ny / length, nz / length)
+            else:
+                n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
+            v = _unit_towards(eye, p)
+            a = albedo(t, x, y0 + y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture,
+                       tex_first, texels, levels, inv, width, height)
+            d = illuminate(p, n, v, lit_materials[o], lights)
+            s = illuminate(p, n, v, spec_materials[o], lights)
+            for k in range(3):
+                out[y, x, k] = a[k] * d[k] + s[k]
+                albedo_out[y, x, k] = a[k]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -1,0 +1,155 @@
+"""Diffuse textures: images read with Pillow, each with its mip pyramid, built once.
+
+Why a pyramid: a terminal view minifies a texture heavily (spot's 1024x1024 image covers a few
+thousand half-block pixels), and sampling only the full image then picks texels that change
+from frame to frame as the object turns (shimmer). Level k + 1 is the box filter (2x2 mean) of
+level k, down to 1x1, as glGenerateMipmap does for power-of-two sizes; an odd size drops its
+last row or column. `texturing.py` samples the pyramid (wrap repeat, bilinear, trilinear).
+
+Texels are used as stored, divided by 255: a texture's colours are in the same space as a
+material's colours (no sRGB decoding), so with the default `gamma = "linear"` a texture shows
+as its image. Row 0 of every level is the image's BOTTOM row (OBJ's v = 0; trimesh turns
+glTF's v around to that).
+
+A texture that is missing, broken or over MAX_TEXTURE_PIXELS gives a warning naming it and
+`load` returns None: the mesh draws untextured.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from termphong.limits import limit, override_hint
+from termphong.text import safe_text
+
+_embedded: dict[str, object] = {}  # "FILE#index" -> a glTF's decoded PIL image
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """An image and its mip levels: float32 (h, w, 3) arrays, level 0 the full image."""
+
+    name: str
+    levels: tuple[np.ndarray, ...]
+
+    def without_mipmaps(self) -> Texture:
+        """Level 0 alone: sampling is then bilinear at every size (for comparisons)."""
+        return Texture(self.name, self.levels[:1])
+
+
+class TextureError(ValueError):
+    """A texture that cannot be used; str() is the one line the warning shows."""
+
+
+def keep_embedded(key: str, image) -> None:
+    """Remember a glTF's decoded texture image under `key` (meshes.FileMaterial.texture_path)."""
+    _embedded[key] = image
+
+
+def pyramid(rgb: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Mip levels of a float32 (h, w, 3) image by the 2x2 box filter, down to 1x1."""
+    levels = [np.ascontiguousarray(rgb, dtype=np.float32)]
+    while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+        a = levels[-1].astype(np.float64)
+        h, w = a.shape[:2]
+        if h > 1:
+            a = 0.5 * (a[0:h - h % 2:2] + a[1:h:2])
+        if w > 1:
+            a = 0.5 * (a[:, 0:w - w % 2:2] + a[:, 1:w:2])
+        levels.append(np.ascontiguousarray(a, dtype=np.float32))
+    for level in levels:
+        level.setflags(write=False)
+    return tuple(levels)
+
+
+def from_image(name: str, image) -> Texture:
+    """A Texture of a PIL image (checked against MAX_TEXTURE_PIXELS before it is decoded)."""
+    most = limit("MAX_TEXTURE_PIXELS")
+    w, h = image.size
+    if w * h > most:
+        raise TextureError(f"{w}x{h} pixels, over the limit of {most} "
+                           + override_hint("MAX_TEXTURE_PIXELS"))
+    if w < 1 or h < 1:
+        raise TextureError("the image is empty")
+    rgb = np.asarray(image.convert("RGB"), dtype=np.float32)[::-1] / np.float32(255.0)
+    return Texture(name, pyramid(rgb))
+
+
+def load(path: str, shown: str = "") -> Texture | None:
+    """The texture at `path` (or a glTF's embedded image), or None after a warning naming it
+    (`shown`, the name the file gave). Cached by path, modification time and size."""
+    shown = shown or path
+    try:
+        if path in _embedded:
+            return _from_embedded(path)
+        info = os.stat(path)
+        return _load_cached(path, info.st_mtime_ns, info.st_size)
+    except (OSError, TextureError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        _warn(shown, reason)
+        return None
+
+
+_warned: set[tuple[str, str]] = set()
+
+
+def _warn(shown: str, reason: str) -> None:
+    """One warning line per texture and reason (load is called for every frame's setup)."""
+    if (shown, reason) in _warned:
+        return
+    _warned.add((shown, reason))
+    logging.getLogger("termphong").warning(
+        "warning: texture %s: %s: drawn without it", safe_text(shown),
+        safe_text(reason.splitlines()[0] if reason else "cannot read"))
+
+
+@lru_cache(maxsize=16)
+def _from_embedded(key: str) -> Texture:
+    return from_image(key, _embedded[key])
+
+
+@lru_cache(maxsize=16)
+def _load_cached(path: str, mtime_ns: int, size: int) -> Texture:
+    from PIL import Image, UnidentifiedImageError
+
+    if size > limit("MAX_MESH_BYTES"):
+        raise TextureError(f"the file is {size} bytes, over the limit of "
+                           f"{limit('MAX_MESH_BYTES')} " + override_hint("MAX_MESH_BYTES"))
+    try:
+        with Image.open(path) as image:  # opens lazily: the size is known before decoding
+            return from_image(path, image)
+    except (UnidentifiedImageError, Image.DecompressionBombError, SyntaxError) as exc:
+        raise TextureError(f"not an image Pillow can read ({type(exc).__name__})") from None
+
+
+@dataclass
+class Atlas:
+    """Every texture of a frame, flattened for the kernels: `texels` (N, 3) float32 holds all
+    levels row by row; `levels` (L, 3) int64 rows [offset, width, height]; `first` (T, 2)
+    int64 rows [first level, level count] per texture."""
+
+    texels: np.ndarray
+    levels: np.ndarray
+    first: np.ndarray
+
+
+def atlas(textures: list[Texture]) -> Atlas:
+    blocks, rows, first = [], [], []
+    offset = 0
+    for tex in textures:
+        first.append((len(rows), len(tex.levels)))
+        for level in tex.levels:
+            h, w = level.shape[:2]
+            rows.append((offset, w, h))
+            blocks.append(level.reshape(-1, 3))
+            offset += w * h
+    if not blocks:
+        return Atlas(np.ones((1, 3), np.float32), np.array([[0, 1, 1]], np.int64),
+                     np.zeros((0, 2), np.int64))
+    return Atlas(np.ascontiguousarray(np.concatenate(blocks)), np.array(rows, np.int64),
+                 np.array(first, np.int64).reshape(-1, 2))

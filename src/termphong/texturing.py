@@ -1,0 +1,192 @@
+"""Per-pixel albedo: texture sampling (wrap repeat, bilinear, trilinear) and vertex colours.
+
+The albedo of a pixel is (texture colour) x (interpolated vertex colour), ones where an object
+has neither. It multiplies the ambient and diffuse light; specular is added after it (GL's
+separate specular colour). Every function here is called only for textured frames, so an
+untextured frame runs none of it.
+
+Sampling follows OpenGL's rules (so the GL oracle can check it): texel centres at
+(i + 0.5) / size, wrap repeat, GL_LINEAR within a level, and GL_LINEAR_MIPMAP_LINEAR between
+levels with the level of detail lambda = log2(rho), rho the larger of the lengths of the
+texel-space UV derivatives along x and along y (GL 4.5, 8.14.1). lambda <= 0 is magnification:
+bilinear on level 0 alone.
+
+The derivatives are exact, not finite differences between pixels: the pixel's perspective-
+correct barycentrics come from the rasterizer, and for their derivatives each triangle's
+clip-space corners (x, y, w) form a matrix M whose inverse maps a pixel's NDC (X, Y, 1) to
+barycentrics up to scale (homogeneous rasterization, Olano and Greer 1997), so a triangle
+clipped by the near plane needs nothing special. `face_inverse` makes M^-1 once per frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def face_inverse(positions, mvp, faces, face_obj, obj_texture, out):
+    """Row t of `out` (9 floats) is M^-1 of face t (row-major), zeros for untextured faces
+    and for triangles seen edge-on through the eye (singular M: level 0 is then sampled)."""
+    for t in range(faces.shape[0]):
+        for k in range(9):
+            out[t, k] = 0.0
+        if obj_texture[face_obj[t]] < 0:
+            continue
+        m = np.empty((3, 3))
+        for c in range(3):
+            i = faces[t, c]
+            px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
+            m[0, c] = mvp[0, 0] * px + mvp[0, 1] * py + mvp[0, 2] * pz + mvp[0, 3]
+            m[1, c] = mvp[1, 0] * px + mvp[1, 1] * py + mvp[1, 2] * pz + mvp[1, 3]
+            m[2, c] = mvp[3, 0] * px + mvp[3, 1] * py + mvp[3, 2] * pz + mvp[3, 3]
+        a, b, c_, d, e, f, g, h, i_ = (m[0, 0], m[0, 1], m[0, 2], m[1, 0], m[1, 1], m[1, 2],
+                                       m[2, 0], m[2, 1], m[2, 2])
+        co0, co1, co2 = e * i_ - f * h, f * g - d * i_, d * h - e * g
+        det = a * co0 + b * co1 + c_ * co2
+        if det == 0.0 or not math.isfinite(det):
+            continue
+        inv = 1.0 / det
+        out[t, 0], out[t, 1], out[t, 2] = co0 * inv, (c_ * h - b * i_) * inv, (b * f - c_ * e) * inv
+        out[t, 3], out[t, 4], out[t, 5] = co1 * inv, (a * i_ - c_ * g) * inv, (c_ * d - a * f) * inv
+        out[t, 6], out[t, 7], out[t, 8] = co2 * inv, (b * g - a * h) * inv, (a * e - b * d) * inv
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _uv_of(k0, k1, k2, u0, v0, u1, v1, u2, v2):
+    s = k0 + k1 + k2
+    if s == 0.0:
+        return u0, v0
+    return (k0 * u0 + k1 * u1 + k2 * u2) / s, (k0 * v0 + k1 * v1 + k2 * v2) / s
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lod(inv, t, x, y, width, height, u0, v0, u1, v1, u2, v2, tw, th):
+    """lambda = log2(rho) at pixel (x, y) of face t, for a texture of tw x th texels."""
+    X = 2.0 * (x + 0.5) / width - 1.0
+    Y = 1.0 - 2.0 * (y + 0.5) / height
+    dX = 2.0 / width
+    dY = -2.0 / height  # one pixel down is -2/height in NDC
+    k0 = inv[t, 0] * X + inv[t, 1] * Y + inv[t, 2]
+    k1 = inv[t, 3] * X + inv[t, 4] * Y + inv[t, 5]
+    k2 = inv[t, 6] * X + inv[t, 7] * Y + inv[t, 8]
+    uc, vc = _uv_of(k0, k1, k2, u0, v0, u1, v1, u2, v2)
+    ux, vx = _uv_of(k0 + inv[t, 0] * dX, k1 + inv[t, 3] * dX, k2 + inv[t, 6] * dX,
+                    u0, v0, u1, v1, u2, v2)
+    uy, vy = _uv_of(k0 + inv[t, 1] * dY, k1 + inv[t, 4] * dY, k2 + inv[t, 7] * dY,
+                    u0, v0, u1, v1, u2, v2)
+    ax, bx = (ux - uc) * tw, (vx - vc) * th
+    ay, by = (uy - uc) * tw, (vy - vc) * th
+    rho2 = max(ax * ax + bx * bx, ay * ay + by * by)
+    if not rho2 > 0.0 or not math.isfinite(rho2):
+        return 0.0
+    return 0.5 * math.log2(rho2)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bilinear(texels, levels, level, u, v):
+    """GL_LINEAR on one level with wrap repeat."""
+    offset, w, h = levels[level, 0], levels[level, 1], levels[level, 2]
+    fx = u * w - 0.5
+    fy = v * h - 0.5
+    x0f = math.floor(fx)
+    y0f = math.floor(fy)
+    ax = fx - x0f
+    ay = fy - y0f
+    x0 = int(x0f) % w
+    y0 = int(y0f) % h
+    x1 = (x0 + 1) % w
+    y1 = (y0 + 1) % h
+    r0 = offset + y0 * w
+    r1 = offset + y1 * w
+    out0 = 0.0
+    out1 = 0.0
+    out2 = 0.0
+    for k in range(3):
+        top = (1.0 - ax) * texels[r0 + x0, k] + ax * texels[r0 + x1, k]
+        bottom = (1.0 - ax) * texels[r1 + x0, k] + ax * texels[r1 + x1, k]
+        c = (1.0 - ay) * top + ay * bottom
+        if k == 0:
+            out0 = c
+        elif k == 1:
+            out1 = c
+        else:
+            out2 = c
+    return out0, out1, out2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def sample(texels, levels, first, count, u, v, lam):
+    """GL_LINEAR_MIPMAP_LINEAR (GL_LINEAR when lam <= 0 or there is one level)."""
+    if not (math.isfinite(u) and math.isfinite(v)):
+        u = 0.0
+        v = 0.0
+    if lam <= 0.0 or count == 1:
+        return bilinear(texels, levels, first, u, v)
+    top = count - 1
+    if lam >= top:
+        return bilinear(texels, levels, first + top, u, v)
+    d = int(math.floor(lam))
+    f = lam - d
+    a = bilinear(texels, levels, first + d, u, v)
+    b = bilinear(texels, levels, first + d + 1, u, v)
+    return ((1.0 - f) * a[0] + f * b[0], (1.0 - f) * a[1] + f * b[1],
+            (1.0 - f) * a[2] + f * b[2])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def albedo(t, x, y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture, tex_first, texels,
+           levels, inv, width, height):
+    """The albedo of pixel (x, y) of face t with barycentrics b0, b1, b2."""
+    i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+    r = b0 * colors[i0, 0] + b1 * colors[i1, 0] + b2 * colors[i2, 0]
+    g = b0 * colors[i0, 1] + b1 * colors[i1, 1] + b2 * colors[i2, 1]
+    b = b0 * colors[i0, 2] + b1 * colors[i1, 2] + b2 * colors[i2, 2]
+    tex = obj_texture[face_obj[t]]
+    if tex < 0:
+        return r, g, b
+    u0, v0, u1, v1, u2, v2 = (uvs[i0, 0], uvs[i0, 1], uvs[i1, 0], uvs[i1, 1], uvs[i2, 0],
+                              uvs[i2, 1])
+    u = b0 * u0 + b1 * u1 + b2 * u2
+    v = b0 * v0 + b1 * v1 + b2 * v2
+    first, count = tex_first[tex, 0], tex_first[tex, 1]
+    lam = 0.0
+    if count > 1:
+        lam = lod(inv, t, x, y, width, height, u0, v0, u1, v1, u2, v2, levels[first, 1],
+                  levels[first, 2])
+    c = sample(texels, levels, first, count, u, v, lam)
+    return r * c[0], g * c[1], b * c[2]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def resolve(tri_id, bary, y0, faces, face_obj, lit, spec, per_vertex, uvs, colors, obj_texture,
+            tex_first, texels, levels, inv, width, height, background, out, albedo_out):
+    """Flat and vertex stages, textured: albedo x (ambient + diffuse) + specular per pixel,
+    the lit colours per face (`per_vertex` False) or interpolated from the vertices. Rows
+    y0.. of the frame (a band); `albedo_out` gets each pixel's albedo (ones off the mesh)."""
+    h, w = tri_id.shape
+    for y in range(h):
+        for x in range(w):
+            t = tri_id[y, x]
+            if t < 0:
+                for k in range(3):
+                    out[y, x, k] = background[k]
+                    albedo_out[y, x, k] = 1.0
+                continue
+            b1 = bary[y, x, 0]
+            b2 = bary[y, x, 1]
+            b0 = 1.0 - b1 - b2
+            a = albedo(t, x, y0 + y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture,
+                       tex_first, texels, levels, inv, width, height)
+            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            for k in range(3):
+                if per_vertex:
+                    d = b0 * lit[i0, k] + b1 * lit[i1, k] + b2 * lit[i2, k]
+                    s = b0 * spec[i0, k] + b1 * spec[i1, k] + b2 * spec[i2, k]
+                else:
+                    d = lit[t, k]
+                    s = spec[t, k]
+                out[y, x, k] = a[k] * d + s
+                albedo_out[y, x, k] = a[k]
