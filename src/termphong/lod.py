@@ -20,10 +20,11 @@ coarse face takes the material of the file's face it lies on (meshes.Mesh.face_m
 
 Texture coordinates are carried per corner (`_carry`): the decimator sees positions only, and a
 coarse vertex on a UV seam belongs to two pieces of the texture layout. So each corner of a
-coarse face takes the UV (and vertex colour) of the nearest file vertex in the UV chart (a
-connected piece of the file's layout) of the file face the coarse face lies on; a coarse vertex
-is split where its faces' corners differ, as the file's vertices are at seams. All three corners
-of a face so map into one chart, and a face never stretches across the whole texture.
+coarse face takes the UV (and vertex colour), interpolated at the closest point, of the file's
+triangles around the nearest file vertices in the UV chart (a connected piece of the file's
+layout) of the file face the coarse face lies on; a coarse vertex is split once per chart its
+faces use, as the file's vertices are at seams. All three corners of a face so map into one
+chart, and a face never stretches across the whole texture.
 
 In the viewer the chain is built in a child process (`chain(..., wait=False)` draws the
 file's own mesh until it is ready; `progress()` tells the status bar how far it is).
@@ -340,27 +341,41 @@ class _Charts:
 
 def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
     """A coarse level with per-corner UVs and colours (the module docstring's rule): its
-    vertices split where corners take different file vertices; (positions, faces, normals,
-    uvs, colors)."""
+    vertices split by (coarse vertex, chart); (positions, faces, normals, uvs, colors)."""
     f = np.asarray(f, dtype=np.int64)
     corner_vertex = f.ravel()
-    want = np.repeat(charts.face[source], 3)
+    corner_chart = np.repeat(charts.face[source], 3)
+    pairs, first, wedge = np.unique(np.stack([corner_vertex, corner_chart], axis=1), axis=0,
+                                    return_index=True, return_inverse=True)
+    base, chart = pairs[:, 0], pairs[:, 1]
+    points = np.ascontiguousarray(p[base], dtype=np.float64)
     k = min(16, len(mesh.positions))
-    _, near = charts.tree.query(p[corner_vertex], k=k)
-    near = near.reshape(len(corner_vertex), k)
-    match = charts.vertex[near] == want[:, None]
-    pick = near[np.arange(len(near)), match.argmax(axis=1)]
-    lost = ~match.any(axis=1)
-    if lost.any():  # no chart vertex among the nearest: the source face's nearest corner
-        own = mesh.faces[np.repeat(source, 3)[lost]]
-        gap = np.linalg.norm(mesh.positions[own] - p[corner_vertex[lost]][:, None], axis=2)
-        pick[lost] = own[np.arange(len(own)), gap.argmin(axis=1)]
-    pairs, wedge = np.unique(np.stack([corner_vertex, pick], axis=1), axis=0,
-                             return_inverse=True)
-    base, file_vertex = pairs[:, 0], pairs[:, 1]
-    return (p[base], wedge.reshape(-1, 3), normals[base],
-            None if mesh.uvs is None else mesh.uvs[file_vertex],
-            None if mesh.colors is None else mesh.colors[file_vertex])
+    _, near = charts.tree.query(points, k=k)
+    near = near.reshape(len(points), k)
+    match = charts.vertex[near] == chart[:, None]
+    # no vertex of the chart among the nearest: the corners of the face it came from
+    lost = np.flatnonzero(~match.any(axis=1))
+    r, c = np.nonzero(match)
+    rows = np.concatenate([r, np.repeat(lost, 3)])
+    candidates = np.concatenate([near[r, c], mesh.faces[np.repeat(source, 3)[first[lost]]].ravel()])
+    order = np.argsort(rows, kind="stable")
+    groups = np.ascontiguousarray(candidates[order], dtype=np.int64)
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=len(points)))])
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    ring_ptr, ring = _rings(faces, len(mesh.positions))
+    _, face, bary = _closest_of(points, ptr, groups, mesh.positions, faces, ring_ptr, ring)
+    nearest = groups[ptr[:-1]]  # where no triangle was found: the first candidate's values
+
+    def carried(values: np.ndarray | None) -> np.ndarray | None:
+        if values is None:
+            return None
+        out = values[nearest].astype(np.float64)
+        hit = face >= 0
+        out[hit] = np.einsum("ij,ijk->ik", bary[hit], values[faces[face[hit]]])
+        return out
+
+    return (p[base], wedge.reshape(-1, 3), normals[base], carried(mesh.uvs),
+            carried(mesh.colors))
 
 
 def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
