@@ -144,9 +144,10 @@ def shade_pixels_textured(tri_id, bary, y0, positions, normals, faces, face_obj,
                        tex_first, texels, levels, inv, width, height)
             d = illuminate(p, n, v, lit_materials[o], lights)
             s = illuminate(p, n, v, spec_materials[o], lights)
-            for k in range(3):
-                out[y, x, k] = a[k] * d[k] + s[k]
-                albedo_out[y, x, k] = a[k]
+            out[y, x, 0] = a[0] * d[0] + s[0]
+            out[y, x, 1] = a[1] * d[1] + s[1]
+            out[y, x, 2] = a[2] * d[2] + s[2]
+            albedo_out[y, x, 0], albedo_out[y, x, 1], albedo_out[y, x, 2] = a[0], a[1], a[2]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

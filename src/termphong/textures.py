@@ -138,7 +138,24 @@ class Atlas:
     first: np.ndarray
 
 
+_atlases: dict[tuple[int, ...], tuple[tuple[Texture, ...], Atlas]] = {}
+
+
 def atlas(textures: list[Texture]) -> Atlas:
+    """The Atlas of these textures, made once per set (a frame must not copy megabytes of
+    texels: the pipeline asks for it every frame)."""
+    key = tuple(id(t) for t in textures)
+    found = _atlases.get(key)
+    if found is not None and all(a is b for a, b in zip(found[0], textures, strict=True)):
+        return found[1]
+    made = _flatten(textures)
+    if len(_atlases) > 16:
+        _atlases.clear()
+    _atlases[key] = (tuple(textures), made)
+    return made
+
+
+def _flatten(textures: list[Texture]) -> Atlas:
     blocks, rows, first = [], [], []
     offset = 0
     for tex in textures:

@@ -22,8 +22,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _clip_xyw(positions, mvp, i):
+    px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
+    return (mvp[0, 0] * px + mvp[0, 1] * py + mvp[0, 2] * pz + mvp[0, 3],
+            mvp[1, 0] * px + mvp[1, 1] * py + mvp[1, 2] * pz + mvp[1, 3],
+            mvp[3, 0] * px + mvp[3, 1] * py + mvp[3, 2] * pz + mvp[3, 3])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -35,15 +42,13 @@ def face_inverse(positions, mvp, faces, face_obj, obj_texture, out):
             out[t, k] = 0.0
         if obj_texture[face_obj[t]] < 0:
             continue
-        m = np.empty((3, 3))
-        for c in range(3):
-            i = faces[t, c]
-            px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
-            m[0, c] = mvp[0, 0] * px + mvp[0, 1] * py + mvp[0, 2] * pz + mvp[0, 3]
-            m[1, c] = mvp[1, 0] * px + mvp[1, 1] * py + mvp[1, 2] * pz + mvp[1, 3]
-            m[2, c] = mvp[3, 0] * px + mvp[3, 1] * py + mvp[3, 2] * pz + mvp[3, 3]
-        a, b, c_, d, e, f, g, h, i_ = (m[0, 0], m[0, 1], m[0, 2], m[1, 0], m[1, 1], m[1, 2],
-                                       m[2, 0], m[2, 1], m[2, 2])
+        i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+        x0, y0, w0 = _clip_xyw(positions, mvp, i0)
+        x1, y1, w1 = _clip_xyw(positions, mvp, i1)
+        x2, y2, w2 = _clip_xyw(positions, mvp, i2)
+        a, b, c_ = x0, x1, x2  # M, row by row: its columns are the corners (x, y, w)
+        d, e, f = y0, y1, y2
+        g, h, i_ = w0, w1, w2
         co0, co1, co2 = e * i_ - f * h, f * g - d * i_, d * h - e * g
         det = a * co0 + b * co1 + c_ * co2
         if det == 0.0 or not math.isfinite(det):
@@ -62,7 +67,7 @@ def _uv_of(k0, k1, k2, u0, v0, u1, v1, u2, v2):
     return (k0 * u0 + k1 * u1 + k2 * u2) / s, (k0 * v0 + k1 * v1 + k2 * v2) / s
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def lod(inv, t, x, y, width, height, u0, v0, u1, v1, u2, v2, tw, th):
     """lambda = log2(rho) at pixel (x, y) of face t, for a texture of tw x th texels."""
     X = 2.0 * (x + 0.5) / width - 1.0
@@ -85,7 +90,7 @@ def lod(inv, t, x, y, width, height, u0, v0, u1, v1, u2, v2, tw, th):
     return 0.5 * math.log2(rho2)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def bilinear(texels, levels, level, u, v):
     """GL_LINEAR on one level with wrap repeat."""
     offset, w, h = levels[level, 0], levels[level, 1], levels[level, 2]
@@ -101,23 +106,15 @@ def bilinear(texels, levels, level, u, v):
     y1 = (y0 + 1) % h
     r0 = offset + y0 * w
     r1 = offset + y1 * w
-    out0 = 0.0
-    out1 = 0.0
-    out2 = 0.0
-    for k in range(3):
-        top = (1.0 - ax) * texels[r0 + x0, k] + ax * texels[r0 + x1, k]
-        bottom = (1.0 - ax) * texels[r1 + x0, k] + ax * texels[r1 + x1, k]
-        c = (1.0 - ay) * top + ay * bottom
-        if k == 0:
-            out0 = c
-        elif k == 1:
-            out1 = c
-        else:
-            out2 = c
-    return out0, out1, out2
+    wa, wb = (1.0 - ax) * (1.0 - ay), ax * (1.0 - ay)
+    wc, wd = (1.0 - ax) * ay, ax * ay
+    p, q, r, s = r0 + x0, r0 + x1, r1 + x0, r1 + x1
+    return (wa * texels[p, 0] + wb * texels[q, 0] + wc * texels[r, 0] + wd * texels[s, 0],
+            wa * texels[p, 1] + wb * texels[q, 1] + wc * texels[r, 1] + wd * texels[s, 1],
+            wa * texels[p, 2] + wb * texels[q, 2] + wc * texels[r, 2] + wd * texels[s, 2])
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def sample(texels, levels, first, count, u, v, lam):
     """GL_LINEAR_MIPMAP_LINEAR (GL_LINEAR when lam <= 0 or there is one level)."""
     if not (math.isfinite(u) and math.isfinite(v)):
@@ -136,7 +133,7 @@ def sample(texels, levels, first, count, u, v, lam):
             (1.0 - f) * a[2] + f * b[2])
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def albedo(t, x, y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture, tex_first, texels,
            levels, inv, width, height):
     """The albedo of pixel (x, y) of face t with barycentrics b0, b1, b2."""
@@ -180,13 +177,18 @@ def resolve(tri_id, bary, y0, faces, face_obj, lit, spec, per_vertex, uvs, color
             b0 = 1.0 - b1 - b2
             a = albedo(t, x, y0 + y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture,
                        tex_first, texels, levels, inv, width, height)
-            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
-            for k in range(3):
-                if per_vertex:
-                    d = b0 * lit[i0, k] + b1 * lit[i1, k] + b2 * lit[i2, k]
-                    s = b0 * spec[i0, k] + b1 * spec[i1, k] + b2 * spec[i2, k]
-                else:
-                    d = lit[t, k]
-                    s = spec[t, k]
-                out[y, x, k] = a[k] * d + s
-                albedo_out[y, x, k] = a[k]
+            if per_vertex:
+                i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+                d0 = b0 * lit[i0, 0] + b1 * lit[i1, 0] + b2 * lit[i2, 0]
+                d1 = b0 * lit[i0, 1] + b1 * lit[i1, 1] + b2 * lit[i2, 1]
+                d2 = b0 * lit[i0, 2] + b1 * lit[i1, 2] + b2 * lit[i2, 2]
+                s0 = b0 * spec[i0, 0] + b1 * spec[i1, 0] + b2 * spec[i2, 0]
+                s1 = b0 * spec[i0, 1] + b1 * spec[i1, 1] + b2 * spec[i2, 1]
+                s2 = b0 * spec[i0, 2] + b1 * spec[i1, 2] + b2 * spec[i2, 2]
+            else:
+                d0, d1, d2 = lit[t, 0], lit[t, 1], lit[t, 2]
+                s0, s1, s2 = spec[t, 0], spec[t, 1], spec[t, 2]
+            out[y, x, 0] = a[0] * d0 + s0
+            out[y, x, 1] = a[1] * d1 + s1
+            out[y, x, 2] = a[2] * d2 + s2
+            albedo_out[y, x, 0], albedo_out[y, x, 1], albedo_out[y, x, 2] = a[0], a[1], a[2]
