@@ -145,6 +145,29 @@ def test_uvs_and_colours_survive_the_disk_copy(tmp_path, monkeypatch):
     assert again.materials[0].texture_path == str((tmp_path / "spot_texture.png").absolute())
 
 
+def test_an_obj_vertex_with_two_uvs_is_split_at_the_seam(tmp_path):
+    (tmp_path / "seam.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0\nvt 0.25 0.25\n"
+        "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 2/5 5/6 3/3\n")
+    mesh = meshes.load_file(tmp_path / "seam.obj")
+    assert len(mesh.positions) == 6 and mesh.uvs.shape == (6, 2)  # vertex 2 twice
+    corners = {tuple(p) + tuple(uv) for p, uv in zip(mesh.positions, mesh.uvs, strict=True)}
+    assert (1.0, 0.0, 0.0, 1.0, 0.0) in corners and (1.0, 0.0, 0.0, 0.5, 0.0) in corners
+
+
+def test_a_texture_without_texture_coordinates_is_a_warning(tmp_path, caplog):
+    shutil.copy(SCENES / "spot_texture.png", tmp_path / "spot_texture.png")
+    (tmp_path / "flat.mtl").write_text("newmtl paint\nKd 1 1 1\nmap_Kd spot_texture.png\n")
+    (tmp_path / "flat.obj").write_text(
+        "mtllib flat.mtl\nusemtl paint\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with caplog.at_level(logging.WARNING, logger="termphong"):
+        scene = termphong.load_scene(tmp_path / "flat.obj")
+    assert "texture spot_texture.png of paint: the mesh has no texture coordinates" in caplog.text
+    setup = pipeline.prepare(scene, 32, 24, get_shader("phong"))
+    assert all(item.texture is None for item in setup.items)
+
+
 def test_faceted_and_split_meshes_keep_their_uvs(tmp_path):
     spot_copy(tmp_path)
     smooth = meshes.load_file(tmp_path / "spot.obj")

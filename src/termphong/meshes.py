@@ -296,6 +296,11 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
+    if uvs is None:
+        for m in materials:
+            if m is not None and m.texture_path:
+                warnings.append(f"texture {m.texture} of {m.name}: the mesh has no texture "
+                                "coordinates: drawn without it")
     count = len(faces)
     if count > max_faces:
         raise MeshError(path, f"{count} faces, over the limit of {max_faces} "

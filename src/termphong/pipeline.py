@@ -350,10 +350,12 @@ def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel,
     return kernels.pass_for(model).shade(setup, packed, tri_id, bary, albedo)
 
 
-def render_setup(setup: FrameSetup, model: ShadingModel) -> np.ndarray:
+def render_setup(setup: FrameSetup, model: ShadingModel,
+                 albedo: np.ndarray | None = None) -> np.ndarray:
+    """The frame of `setup`; `albedo`, if given, gets each pixel's albedo (see `shade`)."""
     packed = pack(setup.items)
     _, tri_id, bary = rasterize(setup, packed)
-    return shade(setup, packed, tri_id, bary, model)
+    return shade(setup, packed, tri_id, bary, model, albedo)
 
 
 def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | None = None,
