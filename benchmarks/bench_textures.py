@@ -8,7 +8,7 @@ trust the ratio more than the milliseconds on a shared machine.
 Shimmer: spot turns 1 degree per frame; per frame triple the mean over covered pixels of
 |f(t+1) - 2 f(t) + f(t-1)| (the largest channel), averaged. Smooth motion has a small second
 difference; texels popping in and out as the object turns (a minified texture sampled without
-mipmaps) a large one. Figures are in 1/255.
+mipmaps) a large one. Figures are in 1/255; a white texture gives the shading's own share.
 
 Run: python benchmarks/bench_textures.py [--runs 9]
 """
@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 import termphong
-from termphong import pipeline
+from termphong import pipeline, textures
 from termphong.plugins import get_shader
 
 SIZES = ((200, 120), (640, 480))
@@ -49,7 +49,7 @@ def render_ms(scene, w, h, model, textured: bool, runs: int) -> float:
     return 1000.0 * statistics.median(times)
 
 
-def shimmer(scene, w, h, mipmaps: bool, frames: int = 24) -> float:
+def shimmer(scene, w, h, mipmaps: bool, frames: int = 24, white: bool = False) -> float:
     shader = get_shader("phong")
     out = []
     for i in range(frames):
@@ -57,6 +57,9 @@ def shimmer(scene, w, h, mipmaps: bool, frames: int = 24) -> float:
         for item in setup.items:
             if item.texture is not None and not mipmaps:
                 item.texture = item.texture.without_mipmaps()
+            if item.texture is not None and white:  # the shading's own change: a baseline
+                item.texture = textures.Texture("white", textures.pyramid(
+                    np.ones((1, 1, 3), np.float32)))
         out.append(pipeline.render_setup(setup, shader))
     bg = np.asarray(scene.background)
     seconds = []
@@ -81,7 +84,8 @@ def main() -> None:
     print("shimmer (mean |second difference| per frame, 1/255), phong, 1 degree per frame")
     for w, h in SIZES:
         print(f"  {w}x{h}: trilinear {shimmer(scene, w, h, True):5.2f}  "
-              f"bilinear, no mipmaps {shimmer(scene, w, h, False):5.2f}")
+              f"bilinear, no mipmaps {shimmer(scene, w, h, False):5.2f}  "
+              f"white texture (the shading alone) {shimmer(scene, w, h, True, white=True):5.2f}")
 
 
 if __name__ == "__main__":

@@ -55,13 +55,13 @@ def pyramid(rgb: np.ndarray) -> tuple[np.ndarray, ...]:
     """Mip levels of a float32 (h, w, 3) image by the 2x2 box filter, down to 1x1."""
     levels = [np.ascontiguousarray(rgb, dtype=np.float32)]
     while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
-        a = levels[-1].astype(np.float64)
+        a = levels[-1]
         h, w = a.shape[:2]
         if h > 1:
-            a = 0.5 * (a[0:h - h % 2:2] + a[1:h:2])
+            a = np.float32(0.5) * (a[0:h - h % 2:2] + a[1:h:2])
         if w > 1:
-            a = 0.5 * (a[:, 0:w - w % 2:2] + a[:, 1:w:2])
-        levels.append(np.ascontiguousarray(a, dtype=np.float32))
+            a = np.float32(0.5) * (a[:, 0:w - w % 2:2] + a[:, 1:w:2])
+        levels.append(np.ascontiguousarray(a))
     for level in levels:
         level.setflags(write=False)
     return tuple(levels)
@@ -76,7 +76,7 @@ def from_image(name: str, image) -> Texture:
                            + override_hint("MAX_TEXTURE_PIXELS"))
     if w < 1 or h < 1:
         raise TextureError("the image is empty")
-    rgb = np.asarray(image.convert("RGB"), dtype=np.float32)[::-1] / np.float32(255.0)
+    rgb = np.asarray(image.convert("RGB"))[::-1].astype(np.float32) / np.float32(255.0)
     return Texture(name, pyramid(rgb))
 
 
