@@ -2,8 +2,8 @@
 
 The scene is the bundled spot (scenes/spot.toml, its own 512x512 texture), drawn by each model.
 Time: the same frame setup rendered with its texture and with the texture taken off (so the
-untextured frame takes the plain kernels), median of --runs after a warm-up, in one process:
-trust the ratio more than the milliseconds on a shared machine.
+untextured frame takes the plain kernels), interleaved, median of --runs after a warm-up, in
+one process: trust the ratio more than the milliseconds on a shared machine.
 
 Shimmer: spot turns 1 degree per frame; per frame triple the mean over covered pixels of
 |f(t+1) - 2 f(t) + f(t-1)| (the largest channel), averaged. Smooth motion has a small second
@@ -34,19 +34,23 @@ def spot():
     return scene
 
 
-def render_ms(scene, w, h, model, textured: bool, runs: int) -> float:
+def render_ms(scene, w, h, model, runs: int) -> tuple[float, float]:
+    """(textured, untextured) median ms, the two interleaved run by run (a shared machine's
+    load then weighs on both alike)."""
     shader = get_shader(model)
-    setup = pipeline.prepare(scene, w, h, shader)
-    if not textured:
-        for item in setup.items:
-            item.texture, item.uvs = None, None
-    pipeline.render_setup(setup, shader)  # compile or load the kernels
-    times = []
+    textured = pipeline.prepare(scene, w, h, shader)
+    plain = pipeline.prepare(scene, w, h, shader)
+    for item in plain.items:
+        item.texture, item.uvs = None, None
+    times: dict[int, list[float]] = {0: [], 1: []}
+    for setup in (textured, plain):
+        pipeline.render_setup(setup, shader)  # compile or load the kernels
     for _ in range(runs):
-        t0 = time.perf_counter()
-        pipeline.render_setup(setup, shader)
-        times.append(time.perf_counter() - t0)
-    return 1000.0 * statistics.median(times)
+        for k, setup in enumerate((textured, plain)):
+            t0 = time.perf_counter()
+            pipeline.render_setup(setup, shader)
+            times[k].append(time.perf_counter() - t0)
+    return 1000.0 * statistics.median(times[0]), 1000.0 * statistics.median(times[1])
 
 
 def shimmer(scene, w, h, mipmaps: bool, frames: int = 24, white: bool = False) -> float:
@@ -77,8 +81,7 @@ def main() -> None:
     print("render ms (median), spot, textured vs untextured")
     for model in ("flat", "gouraud", "phong", "blinn"):
         for w, h in SIZES:
-            tex = render_ms(scene, w, h, model, True, args.runs)
-            plain = render_ms(scene, w, h, model, False, args.runs)
+            tex, plain = render_ms(scene, w, h, model, args.runs)
             print(f"  {model:8s} {w}x{h}: textured {tex:6.2f}  untextured {plain:6.2f}  "
                   f"ratio {tex / plain:4.2f}")
     print("shimmer (mean |second difference| per frame, 1/255), phong, 1 degree per frame")
