@@ -240,3 +240,21 @@ def test_mipmaps_cut_the_shimmer_of_a_minified_texture(tmp_path):
     scene = spot_copy(tmp_path)
     with_mips, without = shimmer(scene, True, frames=8), shimmer(scene, False, frames=8)
     assert with_mips < 0.75 * without  # benchmarks/bench_textures.py prints the figures
+
+
+@pytest.mark.parametrize("model", BUILTIN)
+def test_a_textured_frame_is_bit_identical_on_any_thread_count(tmp_path, monkeypatch, model):
+    from termphong import threads
+
+    monkeypatch.setattr(threads, "MIN_BAND_PIXELS", 64)  # many bands and vertex pieces
+    monkeypatch.setattr(threads, "MIN_BAND_ROWS", 1)
+    monkeypatch.setattr(threads, "MIN_FACES", 8)
+    scene = spot_copy(tmp_path)
+    frames = []
+    try:
+        for n in (1, 2, 4):
+            threads.use(n)
+            frames.append(termphong.render(scene, 120, 90, model).tobytes())
+    finally:
+        threads.use(None)
+    assert frames[0] == frames[1] == frames[2]
