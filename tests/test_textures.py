@@ -126,10 +126,14 @@ def test_a_broken_or_oversized_texture_warns_and_the_mesh_draws_untextured(
         monkeypatch.setenv("TERMPHONG_MAX_TEXTURE_PIXELS", "1000")
     textures._warned.clear()
     with caplog.at_level(logging.WARNING, logger="termphong"):
-        scene = spot_copy(tmp_path, texture=bad)
-        setup, frame = render_with(scene, 64, 48, "phong")
-    assert "spot_texture.png" in caplog.text and "drawn without it" in caplog.text
+        scene = spot_copy(tmp_path, texture=bad)  # said when the scene loads, not mid-frame
+    assert "texture spot_texture.png of spot: " in caplog.text
+    assert "drawn without it" in caplog.text
     assert ("over the limit" if bad is None else "not an image") in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="termphong"):
+        setup, frame = render_with(scene, 64, 48, "phong")
+    assert caplog.text == ""
     assert all(item.texture is None for item in setup.items)
     assert (np.abs(frame - np.asarray(scene.background)).max(axis=2) > 1e-3).any()
 
@@ -166,6 +170,16 @@ def test_a_texture_without_texture_coordinates_is_a_warning(tmp_path, caplog):
     assert "texture spot_texture.png of paint: the mesh has no texture coordinates" in caplog.text
     setup = pipeline.prepare(scene, 32, 24, get_shader("phong"))
     assert all(item.texture is None for item in setup.items)
+
+
+def test_a_disk_copy_says_a_broken_texture_once(tmp_path, monkeypatch):
+    monkeypatch.setattr(meshes, "DISK_CACHE_BYTES", 0)
+    spot_copy(tmp_path, texture=b"broken")
+    first = meshes.load_file(tmp_path / "spot.obj")
+    meshes._load_cached.cache_clear()
+    again = meshes.load_file(tmp_path / "spot.obj")
+    assert again.warnings == first.warnings and len(first.warnings) == 1
+    assert again.materials[0].texture_path == ""
 
 
 def test_faceted_and_split_meshes_keep_their_uvs(tmp_path):

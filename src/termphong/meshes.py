@@ -227,11 +227,15 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
         try:
             with np.load(copy) as data:
                 extra = json.loads(str(data["extra"]))
+                checked = tuple(f"texture {m['texture']} of {m['name']}:"
+                                for m in extra["materials"] if m and m["texture"])
+                warnings = [w for w in extra["warnings"] if not w.startswith(checked or ("\0",))]
+                materials = _usable_textures(
+                    [_here(FileMaterial.from_json(m), path) if m else None
+                     for m in extra["materials"]], warnings, bool(extra.get("uvs")))
                 return make(data["positions"], data["normals"], data["faces"],
                              data["face_material"] if extra["materials"] else None,
-                             [_here(FileMaterial.from_json(m), path) if m else None
-                              for m in extra["materials"]],
-                             extra["warnings"], data["uvs"] if extra.get("uvs") else None,
+                             materials, warnings, data["uvs"] if extra.get("uvs") else None,
                              data["colors"] if extra.get("colors") else None)
         except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: read the file
             pass
@@ -254,6 +258,23 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
         except OSError:  # a read-only cache: this run still has the mesh
             pass
     return mesh
+
+
+def _usable_textures(materials, warnings: list[str], has_uvs: bool) -> list:
+    """`materials` with each texture checked (read and decoded now, so that its warning comes
+    with the file's other warnings); one that cannot be drawn is dropped with a warning."""
+    from termphong import textures
+
+    out = []
+    for m in materials:
+        if m is not None and m.texture_path:
+            reason = "the mesh has no texture coordinates" if not has_uvs \
+                else textures.problem(m.texture_path)
+            if reason:
+                warnings.append(f"texture {m.texture} of {m.name}: {reason}: drawn without it")
+                m = dataclasses.replace(m, texture_path="")
+        out.append(m)
+    return out
 
 
 def _here(material: FileMaterial, path: Path) -> FileMaterial:
@@ -296,11 +317,7 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
-    if uvs is None:
-        for m in materials:
-            if m is not None and m.texture_path:
-                warnings.append(f"texture {m.texture} of {m.name}: the mesh has no texture "
-                                "coordinates: drawn without it")
+    materials = _usable_textures(materials, warnings, uvs is not None)
     count = len(faces)
     if count > max_faces:
         raise MeshError(path, f"{count} faces, over the limit of {max_faces} "

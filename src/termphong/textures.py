@@ -82,17 +82,35 @@ def from_image(name: str, image) -> Texture:
 
 def load(path: str, shown: str = "") -> Texture | None:
     """The texture at `path` (or a glTF's embedded image), or None after a warning naming it
-    (`shown`, the name the file gave). Cached by path, modification time and size."""
-    shown = shown or path
+    (`shown`, the name the file gave). Cached by path, modification time, size and limit.
+    meshes.load_file checks a file's textures with `problem` when it reads the file, so the
+    warning comes with the mesh's own, before a viewer owns the terminal."""
     try:
-        if path in _embedded:
-            return _from_embedded(path)
-        info = os.stat(path)
-        return _load_cached(path, info.st_mtime_ns, info.st_size)
+        return _open(path)
     except (OSError, TextureError, ValueError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        _warn(shown, reason)
+        _warn(shown or path, _reason(exc))
         return None
+
+
+def problem(path: str) -> str:
+    """Why the texture at `path` cannot be used, or "" (and it is then decoded and cached)."""
+    try:
+        _open(path)
+    except (OSError, TextureError, ValueError) as exc:
+        return _reason(exc)
+    return ""
+
+
+def _open(path: str) -> Texture:
+    if path in _embedded:
+        return _from_embedded(path, limit("MAX_TEXTURE_PIXELS"))
+    info = os.stat(path)
+    return _load_cached(path, info.st_mtime_ns, info.st_size, limit("MAX_TEXTURE_PIXELS"))
+
+
+def _reason(exc: Exception) -> str:
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return (text.splitlines() or ["cannot read"])[0]
 
 
 _warned: set[tuple[str, str]] = set()
@@ -105,16 +123,17 @@ def _warn(shown: str, reason: str) -> None:
     _warned.add((shown, reason))
     logging.getLogger("termphong").warning(
         "warning: texture %s: %s: drawn without it", safe_text(shown),
-        safe_text(reason.splitlines()[0] if reason else "cannot read"))
+        safe_text(reason or "cannot read"))
 
 
 @lru_cache(maxsize=16)
-def _from_embedded(key: str) -> Texture:
+def _from_embedded(key: str, most: int) -> Texture:
     return from_image(key, _embedded[key])
 
 
 @lru_cache(maxsize=16)
-def _load_cached(path: str, mtime_ns: int, size: int) -> Texture:
+def _load_cached(path: str, mtime_ns: int, size: int, most: int) -> Texture:
+    """`_open`'s work; the arguments after `path` only key the cache."""
     from PIL import Image, UnidentifiedImageError
 
     if size > limit("MAX_MESH_BYTES"):
