@@ -18,6 +18,14 @@ the vertices collapsed into it (so a scan keeps its own shading, not a coarse re
 with `smooth = false` coarse levels get one normal per face, as the file's level does. A
 coarse face takes the material of the file's face it lies on (meshes.Mesh.face_material).
 
+Texture coordinates are carried per corner (`_carry`): the decimator sees positions only, and a
+coarse vertex on a UV seam belongs to two pieces of the texture layout. So each corner of a
+coarse face takes the UV (and vertex colour), interpolated at the closest point, of the file's
+triangles around the nearest file vertices in the UV chart (a connected piece of the file's
+layout) of the file face the coarse face lies on; a coarse vertex is split once per chart its
+faces use, as the file's vertices are at seams. All three corners of a face so map into one
+chart, and a face never stretches across the whole texture.
+
 In the viewer the chain is built in a child process (`chain(..., wait=False)` draws the
 file's own mesh until it is ready; `progress()` tells the status bar how far it is).
 """
@@ -36,7 +44,7 @@ from termphong import meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 6  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 7  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)
@@ -309,6 +317,67 @@ def _gather(values: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
     return np.stack([np.bincount(owner, values[:, k], minlength=n) for k in range(3)], axis=1)
 
 
+class _Charts:
+    """The file's vertices (as a k-d tree) and the UV chart of each vertex and face: the
+    connected pieces of the faces once vertices with equal position and UV are joined."""
+
+    def __init__(self, mesh: meshes.Mesh) -> None:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        uv = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.positions), 2))
+        _, joined = np.unique(np.concatenate([mesh.positions, uv], axis=1), axis=0,
+                              return_inverse=True)
+        joined = joined.reshape(-1)
+        f = joined[mesh.faces]
+        n = int(joined.max()) + 1
+        edges = coo_matrix((np.ones(f.size), (f.ravel(), f[:, [1, 2, 0]].ravel())), shape=(n, n))
+        _, piece = connected_components(edges, directed=False)
+        self.vertex = piece[joined]
+        self.face = piece[f[:, 0]]
+        self.tree = cKDTree(mesh.positions)
+
+
+def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
+    """A coarse level with per-corner UVs and colours (the module docstring's rule): its
+    vertices split by (coarse vertex, chart); (positions, faces, normals, uvs, colors)."""
+    f = np.asarray(f, dtype=np.int64)
+    corner_vertex = f.ravel()
+    corner_chart = np.repeat(charts.face[source], 3)
+    pairs, first, wedge = np.unique(np.stack([corner_vertex, corner_chart], axis=1), axis=0,
+                                    return_index=True, return_inverse=True)
+    base, chart = pairs[:, 0], pairs[:, 1]
+    points = np.ascontiguousarray(p[base], dtype=np.float64)
+    k = min(16, len(mesh.positions))
+    _, near = charts.tree.query(points, k=k)
+    near = near.reshape(len(points), k)
+    match = charts.vertex[near] == chart[:, None]
+    # no vertex of the chart among the nearest: the corners of the face it came from
+    lost = np.flatnonzero(~match.any(axis=1))
+    r, c = np.nonzero(match)
+    rows = np.concatenate([r, np.repeat(lost, 3)])
+    candidates = np.concatenate([near[r, c], mesh.faces[np.repeat(source, 3)[first[lost]]].ravel()])
+    order = np.argsort(rows, kind="stable")
+    groups = np.ascontiguousarray(candidates[order], dtype=np.int64)
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=len(points)))])
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    ring_ptr, ring = _rings(faces, len(mesh.positions))
+    _, face, bary = _closest_of(points, ptr, groups, mesh.positions, faces, ring_ptr, ring)
+    nearest = groups[ptr[:-1]]  # where no triangle was found: the first candidate's values
+
+    def carried(values: np.ndarray | None) -> np.ndarray | None:
+        if values is None:
+            return None
+        out = values[nearest].astype(np.float64)
+        hit = face >= 0
+        out[hit] = np.einsum("ij,ijk->ik", bary[hit], values[faces[face[hit]]])
+        return out
+
+    return (p[base], wedge.reshape(-1, 3), normals[base], carried(mesh.uvs),
+            carried(mesh.colors))
+
+
 def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     """The chain for `mesh` (the file's own mesh as loaded with `smooth`); `progress(f)` is
     called with the fraction done."""
@@ -321,6 +390,7 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     weld_p, weld_f, weld_n, _ = _weld(mesh)
     weld_n = _unit(weld_n)
     fine = _Fine(weld_p, weld_f, weld_n)
+    carried = _Charts(mesh) if mesh.uvs is not None or mesh.colors is not None else None
     cur_p, cur_f = weld_p, weld_f.astype(np.int32)
     owner = np.arange(len(weld_p), dtype=np.int64)  # welded vertex -> current level's vertex
     total = max(2.0 * len(cur_f), 1.0)  # the halving series sums to twice the first count
@@ -338,9 +408,12 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
         done += len(cur_f)
         normals, dev, source = measure(fine, p, f, owner)
         materials = None if mesh.face_material is None else mesh.face_material[source]
+        lp, lf, ln, uvs, colors = p, f, normals, None, None
+        if carried is not None:
+            lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
         try:
-            coarse = meshes.build("decimated", p, f, normals if smooth else None, smooth,
-                                  materials, mesh.materials)
+            coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
+                                  materials, mesh.materials, uvs=uvs, colors=colors)
         except meshes.MeshError:  # nothing but slivers left: the chain ends here
             break
         if not smooth:  # every model then shades with face normals
@@ -380,6 +453,10 @@ def _save(target: Path, chain: Chain) -> None:
             lv.mesh.positions, lv.mesh.normals, lv.mesh.faces)
         if lv.mesh.face_material is not None:
             arrays[f"m{i}"] = lv.mesh.face_material
+        if lv.mesh.uvs is not None:
+            arrays[f"u{i}"] = lv.mesh.uvs
+        if lv.mesh.colors is not None:
+            arrays[f"c{i}"] = lv.mesh.colors
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
     atomic_write(target, lambda f: f.write(buffer.getvalue()))
@@ -394,7 +471,9 @@ def _load(source: Path, mesh: meshes.Mesh) -> Chain | None:
             for i, e in enumerate(errors):
                 fm = data[f"m{i}"] if mesh.face_material is not None else None
                 coarse = meshes.make(data[f"p{i}"], data[f"n{i}"], data[f"f{i}"], fm,
-                                      mesh.materials)
+                                      mesh.materials,
+                                      uvs=data[f"u{i}"] if mesh.uvs is not None else None,
+                                      colors=data[f"c{i}"] if mesh.colors is not None else None)
                 levels.append(Level(coarse, *map(float, e)))
     except (OSError, KeyError, ValueError, TypeError):  # absent or damaged: build it again
         return None
