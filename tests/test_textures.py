@@ -272,3 +272,32 @@ def test_a_textured_frame_is_bit_identical_on_any_thread_count(tmp_path, monkeyp
     finally:
         threads.use(None)
     assert frames[0] == frames[1] == frames[2]
+
+
+def test_ambient_occlusion_scales_the_textured_ambient_term():
+    """With AO on, a grey texture c still equals the material with ka and kd times c: the
+    ambient term AO takes away is the textured one (pipeline.ambient_term x albedo)."""
+    scene = termphong.load_scene("ao")
+    scene.ambient_occlusion.method = "raytraced"
+    shader = get_shader("phong")
+    method = termphong.occlusion.get_method("raytraced")
+
+    def frame(setup):
+        ao = termphong.occlusion.Occlusion(method, scene.ambient_occlusion)
+        return pipeline.render_setup(setup, shader, ao), ao.term
+
+    setup = pipeline.prepare(scene, 48, 32, shader)
+    plain, term = frame(setup)
+    assert term.min() < 0.9  # something is occluded
+    surface = np.zeros((0, 2))
+    for item in setup.items:
+        if item.unlit is None:
+            item.texture, item.uvs = flat_texture([0.5] * 3), np.zeros((len(item.positions), 2))
+    grey, _ = frame(setup)
+    for item in setup.items:
+        item.texture, item.uvs = None, None
+        if item.unlit is None:
+            item.material = item.material * np.r_[[0.5] * 6, [1.0] * 4]
+    scaled, _ = frame(setup)
+    np.testing.assert_allclose(grey, scaled, atol=1e-5)
+    assert not np.allclose(grey, plain, atol=1e-3) and surface.size == 0
