@@ -219,3 +219,59 @@ def test_a_gltf_scene_keeps_each_mesh_its_material(tmp_path):
     assert (names[centre_x > 1.0] == "blue").all() and (names[centre_x < 1.0] == "red").all()
     blue = next(m for m in mesh.materials if m.name == "blue")
     assert blue.diffuse == (0.0, 0.0, 0.0) and blue.specular == (0.0, 0.0, 1.0)  # a metal
+
+
+EDITED = """[[objects]]
+mesh = "two.obj"
+
+[objects.file_materials.red]
+diffuse = [0.0, 1.0, 0.0]
+exponent = 20.0
+
+[objects.file_materials.blue]
+specular = [0.0, 0.0, 0.0]
+"""
+
+
+def test_file_material_edits_draw_and_round_trip(tmp_path):
+    """[objects.file_materials.NAME] overrides fields of that file material only; saved back
+    as written (an inline table), and a scene's preset still overrides all."""
+    two(tmp_path)
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(EDITED)
+    scene = termphong.load_scene(scene_file)
+    setup = pipeline.prepare(scene, 40, 30, get_shader("blinn"))
+    arrays = {i.name: i.material.tolist() for i in setup.items}
+    assert arrays["two: red"] == [0.1, 0, 0, 0, 1, 0, 0.5, 0.5, 0.5, 20]
+    assert arrays["two: blue"] == [0, 0, 0.1, 0.1, 0.1, 0.8, 0, 0, 0, 8]
+    out = tmp_path / "out.toml"
+    termphong.save_scene(scene, out)
+    assert ('file_materials = { red = { diffuse = [0.0, 1.0, 0.0], exponent = 20.0 }, '
+            'blue = { specular = [0.0, 0.0, 0.0] } }') in out.read_text()
+    assert termphong.load_scene(out) == scene
+    scene.objects[0].material = termphong.scene.MaterialSpec("preset", preset="gold")
+    termphong.save_scene(scene, out)  # the edits belong to "file": not written beside gold
+    assert "file_materials" not in out.read_text()
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[objects.file_materials.rde]\ndiffuse = [0, 1, 0]',
+     'file_materials.rde: the mesh file defines no material "rde"; did you mean "red"? '
+     '(it defines: "blue", "red")'),
+    ('material = "gold"\n[objects.file_materials.red]\ndiffuse = [0, 1, 0]',
+     'file_materials: only with material = "file"'),
+    ('[objects.file_materials.red]\ndifuse = [0, 1, 0]',
+     'file_materials.red: unknown key "difuse"; did you mean "diffuse"?'),
+    ('[objects.file_materials.red]\nexponent = -1', "file_materials.red.exponent: expected a "
+     "number in [0, 1e5], found -1"),
+    ('[objects.file_materials."a b"]\nambient = [2, 0, 0]', 'file_materials."a b".ambient: '
+     "expected a colour"),
+    ("file_materials = 3", "file_materials: expected a table of the file's materials"),
+])
+def test_bad_file_material_edits(tmp_path, text, message):
+    two(tmp_path)
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(f'[[objects]]\nmesh = "two.obj"\n{text}\n')
+    with pytest.raises(SceneError) as info:
+        termphong.load_scene(scene_file)
+    assert f"objects[0].{message}" in str(info.value)

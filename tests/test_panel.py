@@ -573,3 +573,129 @@ async def test_a_message_from_before_a_sync_writes_nothing_back() -> None:
         assert new.camera.fov == 30.0
         assert app.get("#fov", Slider).value == 30.0
         assert app.edits == []
+
+
+# --------------------------------------------------------------------------------------------
+# A mesh file's own materials.
+
+MARKUP_NAME = "[b]blue"  # read as Textual markup it would show as a bold "blue"
+TWO_OBJ = """mtllib two.mtl
+v -1 -0.5 0
+v 0 -0.5 0
+v 0 0.5 0
+v -1 0.5 0
+v 1 -0.5 0
+v 1 0.5 0
+usemtl red
+f 1 2 3
+f 1 3 4
+usemtl [b]blue
+f 2 5 6
+f 2 6 3
+"""
+TWO_MTL = """newmtl red
+Ka 0.1 0 0
+Kd 0.8 0.1 0.1
+Ks 0.5 0.5 0.5
+Ns 64
+newmtl [b]blue
+Ka 0 0 0.1
+Kd 0.1 0.1 0.8
+Ks 0.2 0.2 0.2
+Ns 8
+"""
+
+
+@pytest.fixture
+def two_materials(tmp_path, monkeypatch) -> Scene:
+    """A hand-written OBJ+MTL with two materials, one named like markup, as a scene."""
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "two.obj").write_text(TWO_OBJ)
+    (tmp_path / "two.mtl").write_text(TWO_MTL)
+    return termphong.load_scene(tmp_path / "two.obj")
+
+
+def drawn_materials(scene: Scene) -> dict[str, list[float]]:
+    """What the next frame draws each part with: [ka, kd, ks, exponent] by item name."""
+    from termphong import pipeline
+    from termphong.plugins import get_shader
+
+    setup = pipeline.prepare(scene, 40, 30, get_shader("blinn"))
+    return {item.name: item.material.tolist() for item in setup.items
+            if not item.name.startswith("lamp")}
+
+
+@run_async
+async def test_the_file_materials_are_listed_by_name_and_each_edited(two_materials,
+                                                                      tmp_path) -> None:
+    app = PanelApp(two_materials)
+    async with app.run_test(size=(PANEL_WIDTH, 80)) as pilot:
+        await settle(pilot)
+        assert app.get("#kind", Choice).choice == "file"
+        picker = app.get("#file-material", Select)
+        names = ["[b]blue", "red"]  # the file's order (trimesh's)
+        assert [str(prompt) for prompt, _ in picker._options] == names  # noqa: SLF001
+        shown = picker.value
+        lines = screen_lines(app)
+        assert any(f" {names[shown]} " in line for line in lines)  # literally, not as markup
+        assert app.edits == [] and app.leaked == []
+
+        picker.value = names.index("red")  # what the Select does for a user's pick
+        await settle(pilot)
+        assert app.edits == []  # picking what to edit edits nothing
+        assert app.get("#file-diffuse", ColorEditor).rgb == (0.8, 0.1, 0.1)
+        assert app.get("#file-exponent", Slider).value == 64.0
+        assert "exponent 64 (the file's own: unscaled)" in str(app.get("#exponent").render())
+
+        green = app.get("#file-diffuse", ColorEditor).query_one("#green", Slider)
+        await press_on(pilot, green, "end")
+        await press_on(pilot, app.get("#file-exponent", Slider), "right")
+        assert app.edits == ["two: red diffuse", "two: red exponent"]
+        assert "exponent 64.1 (the file's own: unscaled)" in str(app.get("#exponent").render())
+        drawn = drawn_materials(app.scene)
+        assert drawn["two: red"] == pytest.approx([0.1, 0, 0, 0.8, 1.0, 0.1, 0.5, 0.5, 0.5,
+                                                   64.1])
+        assert drawn[f"two: {MARKUP_NAME}"] == [0, 0, 0.1, 0.1, 0.1, 0.8, 0.2, 0.2, 0.2, 8]
+
+        picker.value = names.index(MARKUP_NAME)
+        await settle(pilot)
+        blue = app.get("#file-specular", ColorEditor).query_one("#red", Slider)
+        await press_on(pilot, blue, "home")
+        assert app.edits[2:] == [f"two: {MARKUP_NAME} specular"]
+        assert drawn_materials(app.scene)[f"two: {MARKUP_NAME}"][6:9] == [0.0, 0.2, 0.2]
+
+        # Saving keeps every edit; the file loads back equal.
+        out = tmp_path / "saved.toml"
+        termphong.save_scene(app.scene, out)
+        assert termphong.load_scene(out) == app.scene
+        assert drawn_materials(termphong.load_scene(out)) == drawn_materials(app.scene)
+
+        # A preset overrides all of the file's materials; back to "file", the edits are back.
+        edited = drawn_materials(app.scene)
+        await pick_kind(pilot, app, "preset")
+        assert app.scene.objects[0].material == MaterialSpec("preset", preset="pearl")
+        assert list(drawn_materials(app.scene)) == ["two"]
+        await pick_kind(pilot, app, "file")
+        assert drawn_materials(app.scene) == edited
+        assert app.edits[3:] == ["two: material preset", "two: material file"]
+        assert app.leaked == []
+
+
+@run_async
+async def test_file_mode_is_offered_for_mesh_files_only(two_materials) -> None:
+    scene = two_materials
+    scene.objects.append(SceneObject(name="cube", mesh="cube"))
+    app = PanelApp(scene)
+    async with app.run_test(size=(100, 80)) as pilot:
+        await settle(pilot)
+        file_button = next(b for b in app.get("#kind", Choice).query(RadioButton)
+                           if b.name == "file")
+        assert file_button.display
+        panel, inner = app.panel, app.panel.scrollable_content_region.width
+        for widget in panel.query("*"):  # four modes still fit in the panel
+            if widget.display and widget.is_mounted:
+                assert widget.outer_size.width <= inner, widget
+        app.get("#object", Select).value = 1
+        await settle(pilot)
+        assert not file_button.display and file_button.disabled
+        assert app.edits == []

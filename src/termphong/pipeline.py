@@ -162,7 +162,8 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
         if obj.material.kind == "file" and mesh.face_material is not None:
             for part, material in by_material(mesh):
                 p, n = _place(part, placed)
-                array = scene.material_array(obj) if material is None else material.as_array()
+                array = scene.material_array(obj) if material is None \
+                    else obj.material.edited(material).as_array()  # the scene's edits
                 label = obj.name if material is None else f"{obj.name}: {material.name}"
                 items.append(DrawItem(p, n, part.faces, array, None, label))
             continue

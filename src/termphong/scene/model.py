@@ -6,6 +6,7 @@ from these defaults), the docs and the side panel all read them from the datacla
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from termphong.materials import PRESETS, Material, mix
-from termphong.meshes import MESH_SUFFIXES, PROCEDURAL
+from termphong.meshes import MESH_SUFFIXES, PROCEDURAL, FileMaterial
 from termphong.text import safe_text
 
 RGB = tuple[float, float, float]
@@ -45,6 +46,29 @@ class SceneError(Exception):
         super().__init__(safe_text(message))
 
 
+FILE_EDIT_FIELDS: tuple[str, ...] = ("ambient", "diffuse", "specular", "exponent")
+"""What a scene may change of a file's material (`[objects.file_materials.NAME]`)."""
+
+
+@dataclass(frozen=True)
+class FileEdit:
+    """The fields of one of a mesh file's materials that the scene overrides; None keeps the
+    file's value. `exponent` is the Phong exponent itself, as the file's (MTL's Ns) is."""
+
+    ambient: RGB | None = None
+    diffuse: RGB | None = None
+    specular: RGB | None = None
+    exponent: float | None = None
+
+    def apply(self, material: FileMaterial) -> FileMaterial:
+        return dataclasses.replace(material, **{k: getattr(self, k) for k in FILE_EDIT_FIELDS
+                                                if getattr(self, k) is not None})
+
+    @property
+    def empty(self) -> bool:
+        return all(getattr(self, k) is None for k in FILE_EDIT_FIELDS)
+
+
 @dataclass
 class MaterialSpec:
     """A material as the scene file gave it, so saving writes it back the same way."""
@@ -55,6 +79,14 @@ class MaterialSpec:
     mix_b: str = ""
     t: float = 0.5
     custom: Material | None = None
+    # kind "file": edits of the file's materials, by material name. Replaced, never mutated
+    # (a render thread may be reading the old dict).
+    file_edits: dict[str, FileEdit] = field(default_factory=dict)
+
+    def edited(self, material: FileMaterial) -> FileMaterial:
+        """One of the file's materials as this spec draws it: with the scene's edits of it."""
+        edit = self.file_edits.get(material.name)
+        return material if edit is None else edit.apply(material)
 
     def resolve(self) -> Material:
         """The effective Material (mix follows materials.mix: a*t + b*(1-t)); for "file", what

@@ -19,12 +19,14 @@ from termphong.limits import limit, override_hint
 from termphong.meshes import MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
+    FILE_EDIT_FIELDS,
     GAMMAS,
     MAX_COORD,
     MAX_DEPTH_RATIO,
     MAX_EXPONENT,
     MAX_LIGHT,
     Camera,
+    FileEdit,
     Light,
     MaterialSpec,
     Scene,
@@ -48,6 +50,10 @@ class _Key:
     parse: Callable[[Any, str, Context], Any]
     dump: Callable[[Any, Context], Any] = lambda value, ctx: _plain(value)
     always: bool = False  # written on save even when it equals the default
+    # A key that is no field of the section's dataclass: `read` gets its value (written on
+    # save when not empty), `apply(obj, value, where)` sets it once the rest is parsed.
+    read: Callable[[Any], Any] | None = None
+    apply: Callable[[Any, Any, str], None] | None = None
 
 
 def _simple(parse: Callable[[Any, str], Any], **kw: Any) -> _Key:
@@ -78,9 +84,12 @@ def parse_table(raw: Any, where: str, section: _Section, ctx: Context) -> Any:
         raise v.expected(where, "a table", raw)
     v.check_keys(raw, where, section.keys, _elsewhere(section))
     values = {k: section.keys[k].parse(v, _join(where, k), ctx) for k, v in raw.items()}
+    later = {k: values.pop(k) for k in list(values) if section.keys[k].apply is not None}
     obj = section.cls(**values)
     if section.finish is not None:
         section.finish(obj, raw, where, ctx)
+    for k, value in later.items():
+        section.keys[k].apply(obj, value, _join(where, k))  # type: ignore[misc]
     return obj
 
 
@@ -98,6 +107,11 @@ def dump_table(obj: Any, section: _Section, ctx: Context) -> dict[str, Any]:
     defaults = _defaults(section.cls)
     out: dict[str, Any] = {}
     for key, spec in section.keys.items():
+        if spec.read is not None:
+            value = spec.read(obj)
+            if value:
+                out[key] = spec.dump(value, ctx)
+            continue
         value = getattr(obj, key)
         if spec.always or value != defaults.get(key, MISSING):
             out[key] = spec.dump(value, ctx)
@@ -181,6 +195,29 @@ def _finish_dump_object(obj: SceneObject, out: dict[str, Any], ctx: Context) -> 
             out["mesh"] = obj.mesh_path.as_posix()
 
 
+def _apply_file_materials(obj: SceneObject, edits: dict[str, FileEdit], where: str) -> None:
+    """Edits of the file's own materials: only with material = "file", and only of materials
+    the file defines (a misspelt name would otherwise be an edit silently dropped)."""
+    if obj.material.kind != "file":
+        raise v.Invalid(where, 'only with material = "file" (a preset, mix or custom '
+                               "material overrides all of the file's materials)")
+    assert obj.mesh_path is not None  # "file" is refused for anything but a mesh file
+    names = [m.name for m in load_file(obj.mesh_path, obj.smooth).materials if m is not None]
+    for name in edits:
+        if name not in names:
+            listing = ", ".join(f'"{n}"' for n in dict.fromkeys(names)) or "none"
+            raise v.Invalid(v.key_path(where, name),
+                            f'the mesh file defines no material "{name}"'
+                            f"{v.suggest(name, names)} (it defines: {listing})")
+    obj.material.file_edits = edits
+
+
+def _dump_file_materials(edits: dict[str, FileEdit]) -> dict[str, Any]:
+    return {name: {k: _plain(getattr(edit, k)) for k in FILE_EDIT_FIELDS
+                   if getattr(edit, k) is not None}
+            for name, edit in edits.items() if not edit.empty}
+
+
 def _dump_material(spec: MaterialSpec) -> Any:
     if spec.kind == "file":
         return "file"
@@ -224,6 +261,11 @@ _OBJECT = _Section(SceneObject, {
     "segments": _simple(v.segments),
     "smooth": _simple(v.boolean),
     "lod": _simple(v.lod),
+    "file_materials": _Key(lambda value, where, ctx: v.file_materials(value, where),
+                           lambda value, ctx: _dump_file_materials(value),
+                           read=lambda obj: obj.material.file_edits
+                           if obj.material.kind == "file" else {},
+                           apply=_apply_file_materials),
 }, finish=_finish_object, finish_dump=_finish_dump_object, label="[[objects]]")
 
 

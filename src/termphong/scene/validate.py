@@ -9,6 +9,7 @@ from __future__ import annotations
 import datetime
 import difflib
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import Any
 
 from termphong.materials import PRESETS, Material
 from termphong.scene.model import (
+    FILE_EDIT_FIELDS,
     MAX_COORD,
     MAX_EXPONENT,
     MAX_SEGMENTS,
@@ -24,6 +26,7 @@ from termphong.scene.model import (
     MIN_SCALE,
     PRIMITIVES,
     RGB,
+    FileEdit,
     MaterialSpec,
     Vec3,
 )
@@ -256,6 +259,7 @@ _CUSTOM_PLACE = ("a custom material { ambient, diffuse, specular, shininess }, n
 _MATERIAL_COLOUR = colour(1.0)
 _SHININESS = number(Range(0.0, MAX_EXPONENT))
 _MIX_T = number(Range(0.0, 1.0))
+_FILE_EXPONENT = number(Range(0.0, MAX_EXPONENT))
 
 
 def material(value: Any, where: str) -> MaterialSpec:
@@ -289,6 +293,30 @@ def material(value: Any, where: str) -> MaterialSpec:
         _SHININESS(value["shininess"], f"{where}.shininess"),
     )
     return MaterialSpec("custom", custom=custom)
+
+
+def key_path(where: str, key: str) -> str:
+    """`where.key`, the key quoted as TOML quotes it where it is not a bare key."""
+    return f"{where}.{key}" if re.fullmatch(r"[A-Za-z0-9_-]+", key) else \
+        f"{where}.{toml_value(key)}"
+
+
+def file_materials(value: Any, where: str) -> dict[str, FileEdit]:
+    """{ NAME = { ambient, diffuse, specular, exponent } }: any of the four per material."""
+    if not isinstance(value, dict):
+        raise expected(where, "a table of the file's materials by name "
+                              "([objects.file_materials.NAME])", value)
+    edits = {}
+    for name, fields in value.items():
+        at = key_path(where, name)
+        if not isinstance(fields, dict):
+            raise expected(at, "a table of " + ", ".join(FILE_EDIT_FIELDS), fields)
+        check_keys(fields, at, FILE_EDIT_FIELDS)
+        edit = FileEdit(**{k: (_FILE_EXPONENT if k == "exponent" else _MATERIAL_COLOUR)(
+            fields[k], f"{at}.{k}") for k in fields})
+        if not edit.empty:
+            edits[name] = edit
+    return edits
 
 
 def check_keys(raw: dict[str, Any], where: str, allowed: Iterable[str],

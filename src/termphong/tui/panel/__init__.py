@@ -78,6 +78,13 @@ class Panel(VerticalScroll, can_focus=False):
             layout: horizontal;
             & > RadioButton { width: auto; margin-right: 1; }
         }
+        & RadioSet#kind {  /* a mesh file's fourth mode, "file", goes on a second row */
+            layout: grid;
+            grid-size: 3;
+            grid-columns: 12 9 12;  /* as the one row of preset, mix and custom was */
+            grid-rows: 1;
+            height: auto;
+        }
         & ColorEditor { margin-top: 1; }
         & ContentSwitcher { height: auto; }
         & #lamp { width: auto; }

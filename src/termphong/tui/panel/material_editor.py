@@ -13,6 +13,11 @@ A mode switch replaces the object's MaterialSpec with a fresh one holding only t
 mode's fields (so a saved scene loads back equal, and a render thread never reads a spec half
 converted); what the other modes held is remembered per object for as long as the editor
 shows that scene.
+
+A mesh file has a fourth mode, "file": its own materials, listed by name and each edited
+(ka, kd, ks and the Phong exponent itself, as the file gives it). The edits live in the
+spec (`MaterialSpec.file_edits`, saved as `[objects.file_materials.NAME]`); any other mode
+overrides all of the file's materials, and switching back to "file" brings the edits back.
 """
 
 from __future__ import annotations
@@ -26,15 +31,20 @@ from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.widgets import ContentSwitcher, RadioButton, RadioSet, Select, Static
 
+from termphong import meshes
 from termphong.materials import PRESETS, Material
 from termphong.scene import MaterialSpec, Scene, SceneObject
+from termphong.scene.model import FileEdit
 from termphong.text import safe_text
 from termphong.tui.color_editor import ColorEditor, to_hex
-from termphong.tui.panel.editor import NO_ITEM, Choice, Editor, merge_colour
+from termphong.tui.panel.editor import LABEL_WIDTH, NO_ITEM, Choice, Editor, merge_colour
 from termphong.tui.panel.scalars import OBJECT_SCALARS
+from termphong.tui.slider import Slider
 
-KINDS: tuple[str, ...] = ("preset", "mix", "custom")
-"""The material modes, as `MaterialSpec.kind` spells them."""
+KINDS: tuple[str, ...] = ("preset", "mix", "custom", "file")
+"""The material modes, as `MaterialSpec.kind` spells them ("file": mesh files only)."""
+
+EXPONENT_SPAN = 1000.0  # the file exponent slider's range, widened to show a larger exponent
 
 PARTS = ("ambient", "diffuse", "specular")
 _PRESET_FIELDS = {"preset": "preset", "mix-a": "mix_a", "mix-b": "mix_b"}  # Select id: field
@@ -53,6 +63,14 @@ def _preset_options() -> list[tuple[Text, str]]:
             for name in PRESETS]
 
 
+def file_materials(obj: SceneObject) -> list[meshes.FileMaterial]:
+    """The materials of the object's mesh file, one per name, in the file's order."""
+    if obj.mesh_path is None:
+        return []
+    found = meshes.load_file(obj.mesh_path, obj.smooth).materials  # cached: already loaded
+    return list({m.name: m for m in reversed(found) if m is not None}.values())[::-1]
+
+
 def converted(spec: MaterialSpec, kind: str, memo: dict[str, MaterialSpec]) -> MaterialSpec:
     """`spec` in mode `kind`, keeping its look where possible (module doc); `memo` holds the
     specs this object had in other modes, and gets `spec`."""
@@ -63,6 +81,8 @@ def converted(spec: MaterialSpec, kind: str, memo: dict[str, MaterialSpec]) -> M
         return MaterialSpec("custom", custom=material)
     if kind in memo:
         return dataclasses.replace(memo[kind])
+    if kind == "file":
+        return MaterialSpec("file")
     if spec.kind == "preset":
         base = spec.preset
     elif spec.kind == "mix":
@@ -80,6 +100,7 @@ class MaterialEditor(Editor):
     def __init__(self, scene: Scene, *, id: str | None = "object-editors") -> None:
         super().__init__(scene, id=id)
         self.index = 0 if scene.objects else NO_ITEM
+        self.file_name = ""  # the file material picked in "file" mode
 
     @property
     def subject(self) -> SceneObject | None:
@@ -119,6 +140,13 @@ class MaterialEditor(Editor):
                 with Vertical(id="file-editor"):  # material = "file": a mesh file's own
                     yield Static("the mesh file's own materials: a mode above overrides them",
                                  classes="note")
+                    yield Select([("", NO_ITEM)], allow_blank=False, compact=True,  # set when shown
+                                 id="file-material")
+                    with Vertical(id="file-fields"):
+                        for part in PARTS:
+                            yield ColorEditor(label=part, id=f"file-{part}")
+                        yield Slider(label="exp", format="{:.1f}", label_width=LABEL_WIDTH,
+                                     id="file-exponent")
             yield Static(id="exponent")
             yield Static("position", classes="field")
             for id in ("object-x", "object-y", "object-z", "size", "spin"):
@@ -148,6 +176,10 @@ class MaterialEditor(Editor):
 
     def _show_material(self, obj: SceneObject) -> None:
         spec = obj.material
+        file_button = next(b for b in self.query_one("#kind", Choice).query(RadioButton)
+                           if b.name == "file")
+        file_button.display = obj.is_mesh_file
+        file_button.disabled = not obj.is_mesh_file
         self.query_one("#kind", Choice).show(spec.kind)
         self.query_one("#material", ContentSwitcher).current = f"{spec.kind}-editor"
         if spec.kind == "preset":
@@ -159,9 +191,48 @@ class MaterialEditor(Editor):
             material = spec.resolve()
             for part in PARTS:
                 self.query_one(f"#{part}", ColorEditor).rgb = getattr(material, part)
+        elif spec.kind == "file":
+            self._show_file_materials(obj)
         self._show_exponent(obj)
 
+    def _show_file_materials(self, obj: SceneObject) -> None:
+        found = file_materials(obj)
+        names = [m.name for m in found]
+        if self.file_name not in names:
+            self.file_name = names[0] if names else ""
+        select = self.query_one("#file-material", Select)
+        select.display = bool(names)
+        self.query_one("#file-fields").display = bool(names)
+        if names:  # Text: a name is shown as it is, never read as markup
+            options = [(Text(safe_text(name)), i) for i, name in enumerate(names)]
+            self.set_options(select, options, names.index(self.file_name))  # type: ignore[arg-type]
+            self._show_file_fields(obj)
+
+    def _picked_file_material(self, obj: SceneObject) -> meshes.FileMaterial | None:
+        """The picked file material as the scene draws it (with its edits)."""
+        for material in file_materials(obj):
+            if material.name == self.file_name:
+                return obj.material.edited(material)
+        return None
+
+    def _show_file_fields(self, obj: SceneObject) -> None:
+        material = self._picked_file_material(obj)
+        if material is None:
+            return
+        for part in PARTS:
+            self.query_one(f"#file-{part}", ColorEditor).rgb = getattr(material, part)
+        slider = self.query_one("#file-exponent", Slider)
+        slider.min, slider.max, slider.step = 0.0, max(EXPONENT_SPAN, material.exponent), 0.1
+        slider.value = material.exponent
+        slider.refresh()
+
     def _show_exponent(self, obj: SceneObject) -> None:
+        if obj.material.kind == "file":
+            material = self._picked_file_material(obj)
+            self.query_one("#exponent", Static).update(
+                f"exponent {material.exponent:.4g} (the file's own: unscaled)"
+                if material is not None else "")
+            return
         shininess = obj.material.resolve().shininess
         scale = self.scene.shininess_scale
         self.query_one("#exponent", Static).update(
@@ -183,6 +254,51 @@ class MaterialEditor(Editor):
             self.index = index
             with self.syncing():
                 self._show_object()
+
+    @on(Select.Changed, "#file-material")
+    def _file_material_picked(self, event: Select.Changed) -> None:
+        event.stop()
+        obj, index = self.subject, event.select.value
+        names = [m.name for m in file_materials(obj)] if obj is not None else []
+        if obj is None or not isinstance(index, int) or not 0 <= index < len(names):
+            return
+        if names[index] != self.file_name:  # picking what to edit edits nothing
+            self.file_name = names[index]
+            with self.syncing():
+                self._show_file_fields(obj)
+                self._show_exponent(obj)
+
+    def _edit_file_material(self, obj: SceneObject, field: str, value: object) -> None:
+        """Set one field of the picked file material's edit: a new dict, never mutated."""
+        edits = dict(obj.material.file_edits)
+        edits[self.file_name] = dataclasses.replace(edits.get(self.file_name, FileEdit()),
+                                                    **{field: value})
+        obj.material.file_edits = edits
+        self.edited(self.describe(f"{safe_text(self.file_name)} {field}"))
+
+    @on(ColorEditor.Changed, "#file-ambient, #file-diffuse, #file-specular")
+    def _file_colour_changed(self, event: ColorEditor.Changed) -> None:
+        event.stop()
+        obj, editor = self.subject, event.editor
+        part = (editor.id or "").removeprefix("file-")
+        material = self._picked_file_material(obj) if obj is not None else None
+        if obj is None or obj.material.kind != "file" or material is None:
+            return
+        old = getattr(material, part)
+        new = merge_colour(editor.rgb, old)
+        if new != old:
+            self._edit_file_material(obj, part, new)
+
+    @on(Slider.Changed, "#file-exponent")
+    def _file_exponent_changed(self, event: Slider.Changed) -> None:
+        event.stop()
+        obj = self.subject
+        material = self._picked_file_material(obj) if obj is not None else None
+        if obj is None or obj.material.kind != "file" or material is None:
+            return
+        if event.slider.value != event.slider.validate_value(material.exponent):
+            self._edit_file_material(obj, "exponent", float(event.slider.value))
+            self._show_exponent(obj)
 
     @on(RadioSet.Changed, "#kind")
     def _kind_picked(self, event: RadioSet.Changed) -> None:
