@@ -77,6 +77,43 @@ def test_a_far_bunny_draws_fewer_triangles():
     assert far < near == 69451
 
 
+def test_a_spinning_bunny_is_drawn_coarser_while_playing():
+    """Spinning and playing: about one front-facing triangle per covered pixel, the outline
+    within the silhouette bound; paused (or still), the accurate level of the still rule."""
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    obj = scene.objects[0]
+    obj.spin = 30.0
+    model = get_shader("blinn")
+    for w, h in SIZES:
+        still = pipeline.prepare(scene, w, h, model)
+        assert still.triangles == 69451  # its bumps keep it whole (the still rule)
+        playing = pipeline.prepare(scene, w, h, model, playing=True)
+        _, full_cover, _ = draw(scene, "auto", w, h, "blinn")
+        packed = pipeline.pack(playing.items)
+        _, tri_id, _ = pipeline.rasterize(playing, packed)
+        covered = np.count_nonzero(tri_id >= 0)
+        assert np.count_nonzero((tri_id >= 0) ^ full_cover) <= 0.01 * covered
+        seen = len(np.unique(tri_id[tri_id >= 0]))
+        if (w, h) == (200, 120):  # nearly every pixel shows a triangle of its own
+            assert playing.triangles <= 69451 // 4 and seen >= 0.6 * covered
+        else:  # at 640x480 the file's triangles are no finer than the pixels
+            assert playing.triangles == 69451
+    obj.spin = 0.0
+    assert pipeline.prepare(scene, 200, 120, model, playing=True).triangles == 69451
+
+
+def test_the_viewer_draws_the_spinning_level_only_while_playing():
+    from termphong.tui.view import Clock, ViewState, render_state
+
+    scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    scene.objects[0].spin = 30.0
+    lod.chain(scene.objects[0].mesh_path)  # ready, as the viewer's background build makes it
+    shaders = (get_shader("blinn"),)
+    _, playing = render_state(ViewState(scene, shaders, Clock(), (200, 60)), 0.0)
+    _, paused = render_state(ViewState(scene, shaders, Clock(playing=False), (200, 60)), 0.0)
+    assert playing < paused == 69451
+
+
 def test_the_chain_halves_and_its_errors_grow():
     mesh = meshes.load_file(mesh_file("stanford-bunny.obj"))
     chain = lod.chain(mesh_file("stanford-bunny.obj"))

@@ -27,6 +27,7 @@ from __future__ import annotations
 import io
 import threading
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +66,13 @@ class Chain:
     @property
     def file_triangles(self) -> int:
         return self.levels[0].mesh.triangles
+
+    @cached_property
+    def area(self) -> float:
+        """The surface area of the file's mesh (object space): how many pixels it covers."""
+        mesh = self.levels[0].mesh
+        _, areas = _face_normals(mesh.positions, mesh.faces)
+        return float(areas.sum())
 
 
 # ------------------------------------------------------------------------------------------

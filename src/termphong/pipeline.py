@@ -68,10 +68,12 @@ def animated(scene: Scene) -> bool:
 
 def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
                 model: ShadingModel, pixel_aspect: float = 1.0,
-                lod_wait: bool = True) -> meshes.Mesh:
+                lod_wait: bool = True, playing: bool = False) -> meshes.Mesh:
     """`obj`'s mesh; an auto-tessellated sphere is as fine as `model` needs at this size, a
-    mesh file's level of detail as fine as this size and zoom can show. With `lod_wait=False`
-    a detail chain still being built is not waited for: the file's own mesh is drawn."""
+    mesh file's level of detail as fine as this size and zoom can show (`playing`: scene time
+    runs, a spinning object may be drawn coarser; tessellation.lod_level). With
+    `lod_wait=False` a detail chain still being built is not waited for: the file's own mesh
+    is drawn."""
     if obj.mesh == "cube":
         return meshes.cube()
     if obj.mesh == "pyramid":
@@ -86,7 +88,7 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
     chain = lod.chain(obj.mesh_path, obj.smooth, wait=lod_wait)
     if chain is None:
         return meshes.load_file(obj.mesh_path, obj.smooth)
-    return lod_level(scene, obj, chain, width, height, model, pixel_aspect)
+    return lod_level(scene, obj, chain, width, height, model, pixel_aspect, playing)
 
 
 _parts: dict[int, tuple[meshes.Mesh, list]] = {}
@@ -150,14 +152,15 @@ def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, floa
 
 
 def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: float = 0.0,
-            pixel_aspect: float = 1.0, lod_wait: bool = True) -> FrameSetup:
+            pixel_aspect: float = 1.0, lod_wait: bool = True,
+            playing: bool = False) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
     `segments = "auto"` are tessellated for this view size and the `model` that draws them,
     mesh files drawn at the level of detail this size can show (object_mesh)."""
     expect_model(model)
     items = []
     for obj in scene.objects:
-        mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait)
+        mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait, playing)
         placed = object_model(obj, time)
         if obj.material.kind == "file" and mesh.face_material is not None:
             for part, material in by_material(mesh):

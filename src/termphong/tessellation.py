@@ -120,6 +120,15 @@ def auto_segments(scene, obj, width: int, height: int,
 # Mesh files: which level of their detail chain (termphong.lod) to draw.
 
 LOD_PX = 0.5  # a level may move the surface by at most this many pixels on screen
+# A spinning object may be drawn as coarse as about one front-facing triangle per pixel it
+# covers: its triangles, seen face on, this many pixels in area (a front-facing triangle is
+# foreshortened by 1/2 on average). Finer, most triangles hold no pixel centre at all.
+SPINNING_TRIANGLE_PX = 2.0
+# ... and its surface may move this far: the error is the 99% quantile over the whole
+# surface, bumps included, a bound the outline does not reach (1.1M-triangle bunny at
+# 200x120: the level at 2.6x the 0.5-px level's error changes 0.08% of the covered pixels'
+# coverage, against the 1% allowed).
+SPINNING_LOD_PX = 1.5
 # Mean colour error on interior pixels per unit of a level's normal error (lod.Deviation),
 # per unit of intensity (as _intensity): measured 0.21-0.27 on the bunny's levels with flat
 # (facet error), Gouraud, Phong and Blinn (normal error), pearl, 200x120 and 640x480; the top.
@@ -139,7 +148,7 @@ def _nearest_and_focal(scene, obj, centre: np.ndarray, radius: float, height: in
 
 
 def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
-              pixel_aspect: float = 1.0):
+              pixel_aspect: float = 1.0, playing: bool = False):
     """The level of `chain` to draw `obj` with: `lod = "full"` the file's own mesh; a triangle
     count the coarsest level with at least that many; "auto" the coarsest level that
 
@@ -149,8 +158,18 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
        at the object's projected radius): predicted as NORMAL_GAIN * intensity * the level's
        normal error (its facet error for flat shading).
 
-    The second is what keeps a scan's bumps: their normals change the colour of pixels at
-    any size, so a bumpy mesh is simplified far less than its outline alone would allow."""
+    While the object spins (`playing` and a spin), the shading criterion is replaced by a
+    floor of about one front-facing triangle per pixel the object covers (a mean triangle
+    area on screen of at most SPINNING_TRIANGLE_PX), and the surface may move by
+    SPINNING_LOD_PX.
+
+    The shading criterion is what keeps a scan's bumps: their normals change the colour of
+    pixels at any size, so a still bumpy mesh is simplified far less than its outline alone
+    would allow; a 1.1M-triangle scan in a 200x120 view keeps all of it (~50 triangles per
+    pixel: most hold no pixel centre, and the frame changes by 1.4/255 under a 0.05 degree
+    turn). Spinning, such a frame changes far more from one frame to the next than the
+    coarser level changes it (docs/scene-format.md gives the figures), so the view keeps
+    its frame rate; paused or still, the next frame is drawn from the accurate level."""
     levels = chain.levels
     if obj.lod == "full" or len(levels) == 1:
         return levels[0].mesh
@@ -164,10 +183,17 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
     radius_px = focal * world_radius / (nearest + world_radius)  # at the centre's depth
     allowed = shading_threshold(radius_px) / (NORMAL_GAIN * max(_intensity(scene, obj), 1e-9))
     face = expect_model(model).stage == Stage.FACE
+    spinning = playing and obj.spin != 0.0
+    # the surface's area in square pixels, at the centre's depth
+    area_px = chain.area * (radius_px / max(chain.radius, 1e-300)) ** 2
     chosen = levels[0]
     for level in levels[1:]:
-        if (level.error * px_per_unit > LOD_PX
-                or (level.facet_error if face else level.normal_error) > allowed):
+        if spinning:
+            if (level.error * px_per_unit > SPINNING_LOD_PX
+                    or area_px / level.mesh.triangles > SPINNING_TRIANGLE_PX):
+                break
+        elif (level.error * px_per_unit > LOD_PX
+              or (level.facet_error if face else level.normal_error) > allowed):
             break
         chosen = level
     return chosen.mesh

@@ -146,10 +146,12 @@ def export_size(state: ViewState) -> tuple[int, int]:
 
 
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
-                pixel_aspect: float = 1.0, lod_wait: bool = True) -> tuple[np.ndarray, int]:
+                pixel_aspect: float = 1.0, lod_wait: bool = True,
+                playing: bool = False) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square
-    (and, with `lod_wait=False`, once the mesh files' detail chains are built)."""
-    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait)
+    (and, with `lod_wait=False`, once the mesh files' detail chains are built) and still
+    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level)."""
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing)
     return pipeline.render_setup(setup, model), setup.triangles
 
 
@@ -167,7 +169,8 @@ def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
     for index, (model, width) in enumerate(state.halves()):
         try:
             frame, count = render_part(state.scene, max(width, 1), height, model, t,
-                                       state.pixel_aspect, lod_wait=False)
+                                       state.pixel_aspect, lod_wait=False,
+                                       playing=state.clock.playing)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
