@@ -336,3 +336,31 @@ def test_animated_is_what_moves_with_time():
     assert animated(scene)  # the lamp cube still spins
     scene.lights[0].lamp = 0.0
     assert not animated(scene)
+
+
+@run_async
+async def test_a_file_material_edited_in_the_panel_is_saved(tmp_path, monkeypatch):
+    """The panel's edit of one of the mesh file's materials reaches the frame and the saved
+    scene (as [objects.file_materials.NAME]), not only the panel."""
+    from termphong.tui.slider import Slider
+
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "two.obj").write_text("mtllib two.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\n"
+                                      "v -1 1 0\nusemtl red\nf 1 2 3\nf 1 3 4\n")
+    (tmp_path / "two.mtl").write_text("newmtl red\nKa 0.1 0 0\nKd 0.8 0.1 0.1\n"
+                                      "Ks 0.5 0.5 0.5\nNs 64\n")
+    app = make_app(termphong.load_scene(tmp_path / "two.obj"), show_panel=True)
+    async with app.run_test(size=(120, 80)) as pilot:
+        await settle(pilot, app)
+        green = app.panel.query_one("#file-diffuse").query_one("#green", Slider)
+        green.focus()
+        await pilot.pause()
+        await pilot.press("end")
+        await settle(pilot, app)
+        assert app.dirty
+        await pilot.press("ctrl+s")
+        await pilot.pause(0.1)
+        assert not app.dirty
+    saved = termphong.load_scene(tmp_path / "two.toml")
+    assert saved == app.scene
+    assert saved.objects[0].material.file_edits["red"].diffuse == (0.8, 1.0, 0.1)

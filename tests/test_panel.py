@@ -699,3 +699,19 @@ async def test_file_mode_is_offered_for_mesh_files_only(two_materials) -> None:
         await settle(pilot)
         assert not file_button.display and file_button.disabled
         assert app.edits == []
+
+
+@run_async
+async def test_a_mesh_file_without_materials_says_so(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "plain.obj").write_text(TWO_OBJ.replace("mtllib two.mtl\n", "")
+                                        .replace("usemtl red\n", "")
+                                        .replace("usemtl [b]blue\n", ""))
+    app = PanelApp(termphong.load_scene(tmp_path / "plain.obj"))
+    async with app.run_test(size=(PANEL_WIDTH, 80)) as pilot:
+        await settle(pilot)
+        assert app.get("#kind", Choice).choice == "file"
+        assert app.get("#file-none").display and not app.get("#file-material").display
+        assert not app.get("#file-fields").display
+        assert any("the file defines none: drawn pearl" in line for line in screen_lines(app))
+        assert app.edits == [] and app.leaked == []

@@ -34,7 +34,7 @@ from textual.widgets import ContentSwitcher, RadioButton, RadioSet, Select, Stat
 from termphong import meshes
 from termphong.materials import PRESETS, Material
 from termphong.scene import MaterialSpec, Scene, SceneObject
-from termphong.scene.model import FileEdit
+from termphong.scene.model import DEFAULT_PRESET, FileEdit
 from termphong.text import safe_text
 from termphong.tui.color_editor import ColorEditor, to_hex
 from termphong.tui.panel.editor import LABEL_WIDTH, NO_ITEM, Choice, Editor, merge_colour
@@ -67,8 +67,11 @@ def file_materials(obj: SceneObject) -> list[meshes.FileMaterial]:
     """The materials of the object's mesh file, one per name, in the file's order."""
     if obj.mesh_path is None:
         return []
-    found = meshes.load_file(obj.mesh_path, obj.smooth).materials  # cached: already loaded
-    return list({m.name: m for m in reversed(found) if m is not None}.values())[::-1]
+    first: dict[str, meshes.FileMaterial] = {}  # glTF materials may share a name
+    for material in meshes.load_file(obj.mesh_path, obj.smooth).materials:  # cached
+        if material is not None:
+            first.setdefault(material.name, material)
+    return list(first.values())
 
 
 def converted(spec: MaterialSpec, kind: str, memo: dict[str, MaterialSpec]) -> MaterialSpec:
@@ -140,6 +143,8 @@ class MaterialEditor(Editor):
                 with Vertical(id="file-editor"):  # material = "file": a mesh file's own
                     yield Static("the mesh file's own materials: a mode above overrides them",
                                  classes="note")
+                    yield Static(f"the file defines none: drawn {DEFAULT_PRESET}",
+                                 classes="note", id="file-none")
                     yield Select([("", NO_ITEM)], allow_blank=False, compact=True,  # set when shown
                                  id="file-material")
                     with Vertical(id="file-fields"):
@@ -203,6 +208,7 @@ class MaterialEditor(Editor):
         select = self.query_one("#file-material", Select)
         select.display = bool(names)
         self.query_one("#file-fields").display = bool(names)
+        self.query_one("#file-none").display = not names
         if names:  # Text: a name is shown as it is, never read as markup
             options = [(Text(safe_text(name)), i) for i, name in enumerate(names)]
             self.set_options(select, options, names.index(self.file_name))  # type: ignore[arg-type]
