@@ -102,6 +102,16 @@ def test_a_spinning_bunny_is_drawn_coarser_while_playing():
     assert pipeline.prepare(scene, 200, 120, model, playing=True).triangles == 69451
 
 
+def test_spinning_never_draws_more_than_still(sphere_file):
+    """A smooth mesh is already coarser than one triangle per pixel when still."""
+    scene = termphong.load_scene(sphere_file)
+    scene.objects[0].spin = 30.0
+    model = get_shader("blinn")
+    for w, h in SIZES:
+        still = pipeline.prepare(scene, w, h, model).triangles
+        assert pipeline.prepare(scene, w, h, model, playing=True).triangles == still < 81920
+
+
 def test_the_viewer_draws_the_spinning_level_only_while_playing():
     from termphong.tui.view import Clock, ViewState, render_state
 

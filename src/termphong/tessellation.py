@@ -158,10 +158,10 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
        at the object's projected radius): predicted as NORMAL_GAIN * intensity * the level's
        normal error (its facet error for flat shading).
 
-    While the object spins (`playing` and a spin), the shading criterion is replaced by a
-    floor of about one front-facing triangle per pixel the object covers (a mean triangle
-    area on screen of at most SPINNING_TRIANGLE_PX), and the surface may move by
-    SPINNING_LOD_PX.
+    While the object spins (`playing` and a spin), a level also passes with about one
+    front-facing triangle per pixel the object covers (a mean triangle area on screen of at
+    most SPINNING_TRIANGLE_PX) and its surface within SPINNING_LOD_PX, whatever its shading
+    (so spinning never draws more than still).
 
     The shading criterion is what keeps a scan's bumps: their normals change the colour of
     pixels at any size, so a still bumpy mesh is simplified far less than its outline alone
@@ -188,12 +188,10 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
     area_px = chain.area * (radius_px / max(chain.radius, 1e-300)) ** 2
     chosen = levels[0]
     for level in levels[1:]:
-        if spinning:
-            if (level.error * px_per_unit > SPINNING_LOD_PX
-                    or area_px / level.mesh.triangles > SPINNING_TRIANGLE_PX):
-                break
-        elif (level.error * px_per_unit > LOD_PX
-              or (level.facet_error if face else level.normal_error) > allowed):
+        moved = level.error * px_per_unit
+        still = moved <= LOD_PX and (level.facet_error if face else level.normal_error) <= allowed
+        if not (still or (spinning and moved <= SPINNING_LOD_PX
+                          and area_px / level.mesh.triangles <= SPINNING_TRIANGLE_PX)):
             break
         chosen = level
     return chosen.mesh
