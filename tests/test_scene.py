@@ -612,8 +612,10 @@ def scene_objects(draw: st.DrawFn) -> SceneObject:
     else:
         obj.mesh = mesh
     if mesh == "sphere":
-        obj.segments = draw(st.one_of(st.just("auto"),
-                                      st.tuples(st.integers(2, 1024), st.integers(3, 1024))))
+        # up to four objects, each under a quarter of MAX_FACES (2M): a valid scene's spheres
+        fine = st.tuples(st.integers(2, 1024), st.integers(3, 1024)).filter(
+            lambda rs: 2 * rs[0] * rs[1] <= 400_000)
+        obj.segments = draw(st.one_of(st.just("auto"), fine))
     return obj
 
 
