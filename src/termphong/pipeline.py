@@ -398,6 +398,13 @@ def occlusion_term(scene: Scene, width: int, height: int,
     if ao is None:
         return np.ones((height, width), dtype=np.float32)
     setup = prepare(scene, width, height, _model(scene, shader), time)  # tessellated for it
+    return occlusion_setup(setup, ao, converged, progress)
+
+
+def occlusion_setup(setup: FrameSetup, ao: Occlusion, converged: bool = False,
+                    progress: Progress | None = None) -> np.ndarray:
+    """The AO term alone of a prepared frame (what `occlusion_term` returns; the viewer
+    prepares its own frames, at its pixel aspect), kept in `ao.term` too."""
     packed = pack(setup.items)
     depth, tri_id, bary = rasterize(setup, packed)
     frame = occlusion_input(setup, packed, depth, tri_id, bary)

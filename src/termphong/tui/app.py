@@ -30,7 +30,7 @@ from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
-from termphong import lod, pipeline
+from termphong import lod, occlusion, pipeline
 from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.meshes import MeshError, load_file
@@ -53,8 +53,10 @@ from termphong.tui.view import (
     Frame,
     ShadedView,
     Stats,
+    ViewState,
     export_size,
     render_part,
+    shown_gamma,
 )
 
 MIN_SIZE = (30, 10)  # terminal columns, rows below which the view gives way to a message
@@ -168,6 +170,15 @@ def _tty_attrs(fd: int | None) -> list[Any] | None:
         return None
 
 
+def _export_occlusion(scene: Scene) -> occlusion.Occlusion | None:
+    """The scene's AO for an export, fresh (None when off, or its method is unknown: the
+    view drew it without, and said so)."""
+    try:
+        return pipeline.scene_occlusion(scene)
+    except SceneError:
+        return None
+
+
 def _check(check, failed: list[BaseException]) -> None:
     """A warm-up compile check, its failure kept for the warm-up to report."""
     try:
@@ -232,6 +243,9 @@ class TermphongApp(App[int]):
         Binding("ctrl+s", "save", "Save"),
         Binding("f2,backslash", "toggle_panel", "Panel"),
         Binding("g", "graphics", "Pixels or half-blocks", show=False),
+        Binding("o", "occlusion_method", "Ambient occlusion: next method", show=False),
+        Binding("O,shift+o", "occlusion_only", "Ambient occlusion term alone (grey)",
+                show=False, key_display="O"),
         Binding("escape", "focus_view", "Focus the view", show=False),
     ]
     EXTRA_HELP = [  # bindings that live on the view, and the mouse
@@ -326,6 +340,7 @@ class TermphongApp(App[int]):
         if self.exit_after is not None:  # counted from the first frame (see _frame_shown)
             self._exit_timer = self.set_timer(self.exit_after + FIRST_FRAME_GRACE, self._stop)
         self._warm_kernels()
+        self._check_occlusion()
         if self.recovery is not None and self.recovery.exists():
             self.push_screen(RecoverScreen(self.recovery.describe()), self._recover)
 
@@ -360,6 +375,18 @@ class TermphongApp(App[int]):
             for exc in failed:  # notify is thread-safe and never waits on a closing app
                 self.notify(safe_text(exc), title="shading plugin", severity="warning",
                             timeout=8, markup=False)
+
+    def _check_occlusion(self) -> None:
+        """Say once why the scene's AO method is not drawn (unknown, or a broken plugin);
+        the scene keeps its value, so saving does not drop it."""
+        for error in occlusion.discover()[1]:
+            self.notify(safe_text(error), title="occlusion plugin", severity="warning",
+                        timeout=8, markup=False)
+        try:
+            occlusion.get_method(self.scene.ambient_occlusion.method)
+        except SceneError as exc:
+            self.notify(f"{safe_text(exc)}; drawn without it", title="ambient occlusion",
+                        severity="warning", timeout=8, markup=False)
 
     def _pixel_aspect(self) -> float:
         if self.is_headless or self._tty_fd is None:
@@ -520,6 +547,25 @@ class TermphongApp(App[int]):
     def action_focus_view(self) -> None:
         self.view.focus()
 
+    # ambient occlusion ---------------------------------------------------------------------
+
+    def action_occlusion_method(self) -> None:
+        """o: the next ambient occlusion method ("off", then the plugins'), as the panel's
+        AO section picks it (an edit: ctrl+s saves it)."""
+        names = occlusion.names()
+        method = self.scene.ambient_occlusion.method
+        i = names.index(method) if method in names else -1
+        self.scene.ambient_occlusion.method = names[(i + 1) % len(names)]
+        self.panel.sync_from_scene(self.scene)
+        self.scene_edited()
+
+    def action_occlusion_only(self) -> None:
+        """O: the ambient occlusion term alone, as grey (white: open), or the picture again."""
+        self.view.ao_only = not self.view.ao_only
+        if self.view.ao_only and self.scene.ambient_occlusion.method == "off":
+            self.notify("ambient occlusion is off: o picks a method", title="AO term")
+        self._update_status()
+
     # the side panel ------------------------------------------------------------------------
 
     def action_toggle_panel(self) -> None:
@@ -559,16 +605,17 @@ class TermphongApp(App[int]):
 
     @work(thread=True, exclusive=False, group="export")
     def _export(self, frame: Frame) -> None:
-        """Render the shown state again (left shader), at view size and at --export-size."""
+        """Render the shown state again (left shader), at view size and at --export-size,
+        with the scene's ambient occlusion refined to its goal (raytraced: the reference)."""
         state = frame.state
         with claimed(lambda taken: export_names(self.export_dir, self.export_size,
                                                 taken=taken)) as (small, large):
             written: list[Path] = []
             try:  # both rendered before either is written: a failure leaves neither file
-                images = [render_part(state.scene, w, h, state.shaders[0], frame.time)[0]
+                images = [self._export_image(state, frame.time, w, h)
                           for w, h in (export_size(state), self.export_size)]
                 for path, image in zip((small, large), images, strict=True):
-                    save_image(image, path, state.scene.gamma)
+                    save_image(image, path, shown_gamma(state))
                     written.append(path)
             except Exception as exc:  # a full disk or a bad folder must not end the session
                 for path in written:
@@ -577,6 +624,22 @@ class TermphongApp(App[int]):
                             severity="error", markup=False)
                 return
         self.notify(f"{safe_text(small)}\n{safe_text(large)}", title="exported", markup=False)
+
+    def _export_image(self, state: ViewState, t: float, width: int, height: int):
+        """One exported image of `state`, its AO converged; a converging method's progress
+        is shown (notify is thread-safe) every quarter of its goal."""
+        ao = _export_occlusion(state.scene)
+        said = [0]
+
+        def progress(done: int, goal: int) -> None:
+            quarter = 4 * done // max(goal, 1)
+            if quarter > said[0] and done < goal:
+                said[0] = quarter
+                self.notify(f"{width}x{height}: AO {done}/{goal} spp", title="exporting",
+                            timeout=2)
+
+        return render_part(state.scene, width, height, state.shaders[0], t, ao=ao,
+                           ao_only=state.ao_only, converged=True, progress=progress)[0]
 
     def action_turntable(self) -> None:
         frame = self.view.frame
@@ -606,14 +669,17 @@ class TermphongApp(App[int]):
         self.notify(f"{n} frames at {size[0]}x{size[1]}: {safe_text(path.name)}",
                     title="turntable", markup=False)
 
+        ao = _export_occlusion(state.scene)  # one for every frame: a BVH is built once
+
         def frames():
             for i in range(n):
                 if worker.is_cancelled:  # the app is closing: stop, leave no file
                     raise WorkerCancelled()
                 scene = dataclasses.replace(state.scene,
                                             camera=turntable(state.scene.camera, i / n))
-                image, _ = render_part(scene, *size, state.shaders[0], frame.time + i * step)
-                yield to_rgb8(image, scene.gamma)
+                image, _ = render_part(scene, *size, state.shaders[0], frame.time + i * step,
+                                       ao=ao, ao_only=state.ao_only, converged=True)
+                yield to_rgb8(image, shown_gamma(state))
                 if (i + 1) % max(1, n // 4) == 0 and i + 1 < n:
                     self.notify(f"frame {i + 1}/{n}", title="turntable", timeout=2)
 
@@ -788,6 +854,8 @@ class TermphongApp(App[int]):
             fps = f"{self.stats.fps():.0f}/{self.fps_cap:g} fps"
             fps += f": {self.fps_reason}" if self.fps_reason else ""
         parts = [names, fps, self._link_text(), self.color_reason]
+        if frame is not None and frame.ao_status:
+            parts.append(frame.ao_status + (" (term alone)" if frame.state.ao_only else ""))
         if self.dirty:
             parts.append("edited")
         if frame is not None:  # last: the first to be cut off in a narrow terminal

@@ -44,6 +44,7 @@ from textual.widget import Widget
 
 from termphong import kernels, pipeline
 from termphong.image import to_rgb8
+from termphong.occlusion import Occlusion
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import should_send
@@ -53,6 +54,7 @@ from termphong.terminal.presenters import (
     Presenter,
     make_presenter,
 )
+from termphong.tui.live_occlusion import LiveOcclusion, status
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.002  # seconds between looks at a link that is behind
@@ -105,6 +107,12 @@ class ViewState:
     version: int = 0
     resolution: tuple[int, int] | None = None  # pixel presenters: the render size
     presenter: str = HALFBLOCKS
+    ao_only: bool = False  # show the ambient occlusion term alone, as grey
+
+    @property
+    def still(self) -> bool:
+        """Nothing changes with time: a converging AO method may accumulate samples."""
+        return not (self.clock.playing and self.moving)
 
     @property
     def pixels(self) -> tuple[int, int]:
@@ -137,6 +145,8 @@ class Frame:
     triangles: int = 0
     failure: tuple[int, str] | None = None  # (index of the failing shader, message)
     graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
+    ao_status: str = ""  # the status bar's AO entry: "AO raytraced 128/256 spp"
+    ao_progress: tuple[int, int] | None = None  # (samples done, goal) of a converging method
 
 
 def export_size(state: ViewState) -> tuple[int, int]:
@@ -146,11 +156,28 @@ def export_size(state: ViewState) -> tuple[int, int]:
 
 
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
-                pixel_aspect: float = 1.0, lod_wait: bool = True) -> tuple[np.ndarray, int]:
+                pixel_aspect: float = 1.0, lod_wait: bool = True, *,
+                ao: Occlusion | None = None, ao_only: bool = False,
+                converged: bool = False, progress: pipeline.Progress | None = None
+                ) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square
-    (and, with `lod_wait=False`, once the mesh files' detail chains are built)."""
+    (and, with `lod_wait=False`, once the mesh files' detail chains are built). With `ao`
+    the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
+    gives the AO term itself as a grey frame (all white without `ao`), to be shown linear."""
     setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait)
-    return pipeline.render_setup(setup, model), setup.triangles
+    if not ao_only:
+        return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
+    if ao is None:
+        term = np.ones((height, width), np.float32)
+    else:
+        term = pipeline.occlusion_setup(setup, ao, converged, progress)
+    return np.repeat(term[..., None], 3, axis=2), setup.triangles
+
+
+def shown_gamma(state: ViewState) -> str:
+    """How the frame is encoded: the scene's gamma, or linear for the AO term (a grey level
+    of round(255 * AO), the number itself)."""
+    return "linear" if state.ao_only else state.scene.gamma
 
 
 class ShaderFailed(Exception):
@@ -159,22 +186,30 @@ class ShaderFailed(Exception):
         self.index = index
 
 
-def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
-    """The whole view as 8-bit RGB; raises ShaderFailed naming the part that broke."""
+def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | None = None
+                 ) -> tuple[np.ndarray, int]:
+    """The whole view as 8-bit RGB; raises ShaderFailed naming the part that broke.
+    `occlusions` keeps each part's ambient occlusion across calls (grown as needed);
+    without it each call starts afresh."""
     _, height = state.pixels
     parts: list[np.ndarray] = []
     triangles = 0
+    occlusions = [] if occlusions is None else occlusions
     for index, (model, width) in enumerate(state.halves()):
+        if len(occlusions) <= index:
+            occlusions.append(LiveOcclusion())
+        ao = occlusions[index].pick(state.scene.ambient_occlusion, state.still)
         try:
             frame, count = render_part(state.scene, max(width, 1), height, model, t,
-                                       state.pixel_aspect, lod_wait=False)
+                                       state.pixel_aspect, lod_wait=False, ao=ao,
+                                       ao_only=state.ao_only)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
             raise ShaderFailed(index, "it returned NaN or infinite colours")
         if index:
             parts.append(np.broadcast_to(DIVIDER, (height, 1, 3)))
-        parts.append(to_rgb8(frame, state.scene.gamma)[:, :width])
+        parts.append(to_rgb8(frame, shown_gamma(state))[:, :width])
         triangles = max(triangles, count)
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles
 
@@ -211,6 +246,8 @@ class RenderThread(threading.Thread):
         self._taken = True
         self._stopping = False
         self._busy: ViewState | None = None
+        self._occlusions: list[LiveOcclusion] = []  # per part, kept across frames
+        self.waiting = False  # asleep until an edit: nothing to render (tests wait on it)
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -256,8 +293,11 @@ class RenderThread(threading.Thread):
                 self._wake.wait()
                 continue
             fresh = state.version != done
-            if not fresh and (failed or not state.clock.playing or not state.moving):
-                self._wake.wait()  # nothing moves: sleep until an edit arrives
+            if not fresh and (failed or state.still) and not (self._refining(state)
+                                                              and not failed):
+                self.waiting = True  # nothing moves, AO converged: sleep until an edit
+                self._wake.wait()
+                self.waiting = False
                 continue
             now = time.monotonic()
             if not fresh and now < due:
@@ -287,6 +327,11 @@ class RenderThread(threading.Thread):
                     _carry(self._slot, frame)
                 self._slot, self._taken = frame, False
             self._deliver()
+
+    def _refining(self, state: ViewState) -> bool:
+        """Whether a converging AO method has yet to meet its goal on the last frame: a
+        still view is rendered again (samples accumulate) until it has."""
+        return any(o.refining for o in self._occlusions[:len(state.shaders)])
 
     def _link_caught_up(self, state: ViewState) -> bool:
         """Hold a finished frame until the link has taken the earlier ones' bytes.
@@ -332,16 +377,21 @@ class RenderThread(threading.Thread):
         t = state.clock.now()
         t0 = time.perf_counter()
         try:
-            rgb8, triangles = render_state(state, t)
+            rgb8, triangles = render_state(state, t, self._occlusions)
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
+        parts = self._occlusions[:len(state.shaders)]
+        progress = [o.progress for o in parts if o.progress is not None]
+        ao_progress = (min(d for d, _ in progress), max(g for _, g in progress)
+                       ) if progress else None
         t1 = time.perf_counter()
         with self._lock:
             presenter = self._presenter
         out = presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     triangles, graphics=out.graphics)
+                     triangles, graphics=out.graphics, ao_status=status(parts),
+                     ao_progress=ao_progress)
 
 
 # ------------------------------------------------------------------------------------------
@@ -417,6 +467,7 @@ class ShadedView(Widget, can_focus=True):
         self._aspect = aspect or (lambda: 1.0)
         self._scene: Scene | None = None
         self._shaders: tuple[ShadingModel, ...] = ()
+        self._ao_only = False
         self._version = 0
         self._strips: list[Strip] = []
         self._repaint = True  # the screen shows no frame: the next one is sent whole
@@ -464,6 +515,22 @@ class ShadedView(Widget, can_focus=True):
         self._clock = self._clock.set_playing(not value)
         self._submit()
 
+    @property
+    def ao_only(self) -> bool:
+        """Whether the view shows the ambient occlusion term alone, as grey (O in the app)."""
+        return self._ao_only
+
+    @ao_only.setter
+    def ao_only(self, value: bool) -> None:
+        self._ao_only = value
+        self._submit()
+
+    @property
+    def idle(self) -> bool:
+        """True while the render thread sleeps until an edit: the frame shown is final (a
+        converging AO method has met its goal). Tests wait on it."""
+        return self._thread.waiting and self.up_to_date
+
     def _submit(self) -> None:
         if self._scene is None or not self._shaders:
             return
@@ -473,10 +540,10 @@ class ShadedView(Widget, can_focus=True):
             resolution = self._presenter.resolution(cells, self._cell_pixels()
                                                     or self.graphics.cell_pixels)
             state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
-                              self._version, resolution, self._presenter.name)
+                              self._version, resolution, self._presenter.name, self._ao_only)
         else:
             state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
-                              self._version)
+                              self._version, ao_only=self._ao_only)
         self._thread.submit(state)
 
     @property

@@ -1,4 +1,5 @@
-"""The side panel: pick the shader and edit materials, lights and the view, live.
+"""The side panel: pick the shader and edit materials, lights, the view and ambient
+occlusion, live.
 
 The panel's editors change the `Scene` it was given IN PLACE (data flows one way: panel ->
 scene -> next frame) and post `SceneEdited` after every edit, so the app can render again.
@@ -28,6 +29,7 @@ from termphong.tui.panel.editor import (
 )
 from termphong.tui.panel.light_editor import LightEditor
 from termphong.tui.panel.material_editor import MaterialEditor, nearest_preset
+from termphong.tui.panel.occlusion_settings import OcclusionSettings
 from termphong.tui.panel.scalars import SCALARS, position_limit
 from termphong.tui.panel.shader_list import ShaderList
 from termphong.tui.panel.view_settings import ViewSettings
@@ -37,6 +39,7 @@ __all__ = [
     "Choice",
     "LightEditor",
     "MaterialEditor",
+    "OcclusionSettings",
     "Panel",
     "PresenterPicked",
     "SceneEdited",
@@ -50,7 +53,8 @@ __all__ = [
 
 
 class Panel(VerticalScroll, can_focus=False):
-    """A vertically scrolling column of editors for a Scene: shader, object, lights, scene."""
+    """A vertically scrolling column of editors for a Scene: shader, object, lights, scene,
+    ambient occlusion."""
 
     DEFAULT_CSS = """
     Panel {
@@ -116,6 +120,7 @@ class Panel(VerticalScroll, can_focus=False):
         self.material_editor = MaterialEditor(scene)
         self.light_editor = LightEditor(scene)
         self.view_settings = ViewSettings(scene, pixels=pixels)
+        self.occlusion_settings = OcclusionSettings(scene)
 
     @property
     def shader(self) -> str:
@@ -138,7 +143,8 @@ class Panel(VerticalScroll, can_focus=False):
         The picked object and light stay picked where they still exist.
         """
         self.scene = scene
-        for editor in (self.material_editor, self.light_editor, self.view_settings):
+        for editor in (self.material_editor, self.light_editor, self.view_settings,
+                       self.occlusion_settings):
             editor.sync_from_scene(scene)
         self._show_lights_title()
 
@@ -159,6 +165,8 @@ class Panel(VerticalScroll, can_focus=False):
             yield self.light_editor
         with Collapsible(title="Scene", collapsed=False, id="scene-section"):
             yield self.view_settings
+        with Collapsible(title="Ambient occlusion", collapsed=False, id="occlusion-section"):
+            yield self.occlusion_settings
 
     def _lights_title(self) -> str:
         return f"Lights ({len(self.scene.lights)})"

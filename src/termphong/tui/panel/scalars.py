@@ -148,6 +148,27 @@ VIEW_SCALARS: tuple[Scalar, ...] = (
 )
 """Subject: the Scene."""
 
+def _set_ao_radius(scene: Scene, value: float) -> None:
+    scene.ambient_occlusion.radius = value
+
+
+def _set_ao_samples(scene: Scene, value: float) -> None:
+    scene.ambient_occlusion.samples = int(round(value))
+
+
+AO_RADIUS_RANGE = (0.05, 10.0)  # world units (widened to show a scene's own value)
+AO_SAMPLES_RANGE = (1, 128)  # per pixel and frame; the scene format allows up to 1024
+
+OCCLUSION_SCALARS: tuple[Scalar, ...] = (
+    Scalar("ao-radius", "r", _widened(*AO_RADIUS_RANGE, 0.05),
+           lambda scene: scene.ambient_occlusion.radius, _set_ao_radius, "AO radius"),
+    Scalar("ao-samples", "spp", _widened(*AO_SAMPLES_RANGE, 1.0),
+           lambda scene: scene.ambient_occlusion.samples, _set_ao_samples, "AO samples",
+           "{:.0f}"),
+)
+"""Subject: the Scene (its [ambient_occlusion])."""
+
 SCALARS: dict[str, Scalar] = {row.id: row for row in
-                              (*OBJECT_SCALARS, *LIGHT_SCALARS, *VIEW_SCALARS)}
+                              (*OBJECT_SCALARS, *LIGHT_SCALARS, *VIEW_SCALARS,
+                               *OCCLUSION_SCALARS)}
 """Every scalar slider of the panel, by widget id."""

@@ -1,0 +1,88 @@
+"""Ambient occlusion in the live view: which `Occlusion` a part of the view uses for a frame.
+
+A method's state must live across frames (a converging method accumulates samples in it, and
+keeps its BVH while the geometry is unchanged), so each part of the view (one, or two in
+compare mode) keeps one `LiveOcclusion` in the render thread, rebuilt only when the scene's
+method, radius or samples change.
+
+A converging method (raytraced) is the reference, and too slow to start afresh every frame:
+while the view moves (playing, and something spins) a frame gets the screen-space method
+`STAND_IN` with the same radius and samples instead, which costs a few milliseconds and keeps
+no state. Once the view is still, the method itself runs and its samples accumulate frame
+after frame until its goal (`Occlusion.samples_goal`); the render thread then stops.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from termphong.occlusion import Occlusion, get_method
+from termphong.scene import SceneError
+from termphong.scene.model import AmbientOcclusion
+
+STAND_IN = "ssao"  # what a moving view shows for a converging method
+
+
+@dataclass
+class LiveOcclusion:
+    """One view part's ambient occlusion, kept from frame to frame (render thread only)."""
+
+    settings: AmbientOcclusion | None = None  # what `own` was made for
+    own: Occlusion | None = None  # the scene's method; None when "off" (or unknown)
+    stand_in: Occlusion | None = None  # made on first need
+    last: Occlusion | None = None  # the one the last frame used
+
+    def pick(self, settings: AmbientOcclusion, still: bool) -> Occlusion | None:
+        """The Occlusion for the next frame; the kept one while `settings` are unchanged."""
+        if settings != self.settings:
+            self.settings = dataclasses.replace(settings)  # the scene copy may be edited later
+            try:
+                method = get_method(settings.method)
+            except SceneError:  # an unknown method draws nothing (the app says so, once)
+                method = None
+            self.own = None if method is None else Occlusion(method, self.settings)
+            self.stand_in = None
+        self.last = self.own
+        if self.own is not None and self.own.method.converges and not still:
+            self.last = self._stand_in() or self.own
+        return self.last
+
+    def _stand_in(self) -> Occlusion | None:
+        if self.stand_in is None and self.settings is not None:
+            try:
+                method = get_method(STAND_IN)
+            except SceneError:  # no ssao plugin here: the method itself, a batch a frame
+                return None
+            if method is not None:
+                self.stand_in = Occlusion(method, self.settings)
+        return self.stand_in
+
+    @property
+    def refining(self) -> bool:
+        """Whether the last frame's method converges and has not met its goal yet."""
+        done, goal = self.progress or (0, 0)
+        return self.progress is not None and done < goal
+
+    @property
+    def progress(self) -> tuple[int, int] | None:
+        """(samples done, goal) per pixel of the last frame, for a converging method."""
+        ao = self.last
+        if ao is None or ao.samples_done is None or ao.samples_goal is None:
+            return None
+        return ao.samples_done, ao.samples_goal
+
+
+def status(parts: list[LiveOcclusion]) -> str:
+    """The status bar's AO entry for a frame: "" when off, else "AO ssao",
+    "AO raytraced 128/256 spp" or "AO raytraced: ssao while moving"."""
+    if not parts or parts[0].own is None:
+        return ""
+    name = parts[0].own.method.name
+    if parts[0].last is not parts[0].own:
+        return f"AO {name}: {parts[0].last.method.name if parts[0].last else '?'} while moving"
+    shown = [p.progress for p in parts if p.progress is not None]
+    if not shown:
+        return f"AO {name}"
+    done, goal = min(d for d, _ in shown), max(g for _, g in shown)
+    return f"AO {name} {min(done, goal)}/{goal} spp"

@@ -1,0 +1,249 @@
+"""Ambient occlusion in the viewer, headless: the panel's method switch, the AO-only key, the
+raytraced accumulation while paused, and the saved settings.
+
+A box on a floor (no spin, no lamp cube: a still scene): the floor beside the box is darker
+with AO than without. What reaches the screen is compared with termphong.render /
+occlusion_term of the same scene at the view's size.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import time
+
+import numpy as np
+import pytest
+from textual.widgets import RadioButton
+
+import termphong
+from screen import cell_colors, read_screen_cell
+from termphong import pipeline
+from termphong.tui.app import TermphongApp
+from termphong.tui.options import ViewerOptions
+from termphong.tui.panel import Choice
+from termphong.tui.slider import Slider
+
+SIZE = (110, 24)  # with the 40-column panel: a 70x21-cell view (70x42 pixels)
+BOX_ON_FLOOR = """
+title = "box on a floor"
+background = [0.1, 0.1, 0.1]
+shader = "phong"
+
+[camera]
+position = [0.0, 2.5, 4.0]
+target = [0.0, 0.3, 0.0]
+fov = 45.0
+
+[[lights]]
+position = [2.0, 4.0, 3.0]
+ambient = [0.6, 0.6, 0.6]
+diffuse = [0.5, 0.5, 0.5]
+specular = [0.0, 0.0, 0.0]
+lamp = 0.0
+
+[[objects]]
+name = "floor"
+mesh = "plane"
+material = "pearl"
+scale = [8.0, 1.0, 8.0]
+
+[[objects]]
+name = "box"
+mesh = "cube"
+material = "pearl"
+position = [0.0, 0.5, 0.0]
+"""
+BESIDE_THE_BOX = (0.62, 0.0, 0.3)  # a floor point 0.12 from the box's side
+
+
+def run_async(test):
+    @functools.wraps(test)
+    def wrapper(*args, **kwargs):
+        asyncio.run(test(*args, **kwargs))
+
+    return wrapper
+
+
+@pytest.fixture(autouse=True)
+def _warm(warm_shaders):
+    return warm_shaders
+
+
+@pytest.fixture
+def box_scene(tmp_path) -> termphong.Scene:
+    path = tmp_path / "box.toml"
+    path.write_text(BOX_ON_FLOOR)
+    return termphong.load_scene(path)
+
+
+def make_app(scene: termphong.Scene, **kw) -> TermphongApp:
+    kw.setdefault("paused", True)
+    kw.setdefault("color_reason", "truecolor: test")
+    kw.setdefault("show_panel", True)
+    return TermphongApp(scene, ViewerOptions(**kw))
+
+
+async def wait_for(pilot, condition, what: str, timeout: float = 120.0) -> None:
+    end = time.monotonic() + timeout
+    while not condition() and time.monotonic() < end:
+        await pilot.pause(0.02)
+    assert condition(), what
+
+
+async def settle(pilot, app: TermphongApp) -> None:
+    """Until the frame on screen is final: the latest state's, its AO converged."""
+    await wait_for(pilot, lambda: app.view.idle, "no final frame arrived")
+    await pilot.pause(0.05)
+
+
+def screen_pixels(app: TermphongApp) -> np.ndarray:
+    """The view's cells as read back from the screen: (2 * rows, columns, 3) uint8."""
+    region = app.view.region
+    out = np.zeros((2 * region.height, region.width, 3), np.uint8)
+    for y in range(region.height):
+        for x in range(region.width):
+            char, style = read_screen_cell(app.screen, region.x + x, region.y + y)
+            out[2 * y, x], out[2 * y + 1, x] = cell_colors(char, style)
+    return out
+
+
+def view_size(app: TermphongApp) -> tuple[int, int]:
+    w, rows = app.view.size
+    return w, 2 * rows
+
+
+def pixel_of(scene: termphong.Scene, point, width: int, height: int) -> tuple[int, int]:
+    """(row, column) where a world point shows."""
+    view, proj = pipeline.camera_matrices(scene, width, height)
+    clip = proj @ view @ np.array([*point, 1.0])
+    x, y = clip[:2] / clip[3]
+    return int((1.0 - y) / 2.0 * height), int((x + 1.0) / 2.0 * width)
+
+
+def status(app: TermphongApp) -> str:
+    return str(app.status.render())
+
+
+async def pick_method(pilot, app: TermphongApp, name: str) -> None:
+    """Click the method's radio button in the panel's AO section, as a user would."""
+    button = next(b for b in app.panel.query_one("#ao-method", Choice).query(RadioButton)
+                  if b.name == name)
+    button.scroll_visible(animate=False, immediate=True)
+    await pilot.pause()
+    assert await pilot.click(button)
+    await pilot.pause()
+
+
+@run_async
+async def test_panel_method_switch_darkens_the_floor_beside_the_box(box_scene):
+    app = make_app(box_scene)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        w, h = view_size(app)
+        off = screen_pixels(app)
+        want = termphong.to_rgb8(termphong.render(app.scene, w, h))
+        np.testing.assert_array_equal(off, want)
+        labels = [str(b.label) for b in app.panel.query_one("#ao-method").query(RadioButton)]
+        assert labels[:3] == ["Off", "Screen-space · ssao", "Ray-traced · raytraced"]
+
+        await pick_method(pilot, app, "ssao")
+        assert app.scene.ambient_occlusion.method == "ssao" and app.dirty
+        await settle(pilot, app)
+        ssao = screen_pixels(app)
+        np.testing.assert_array_equal(ssao, termphong.to_rgb8(termphong.render(app.scene, w, h)))
+        y, x = pixel_of(app.scene, BESIDE_THE_BOX, w, h)
+        assert ssao[y, x].sum() < off[y, x].sum() - 10  # the floor by the box is darker
+        assert "AO ssao" in status(app)
+
+        slider = app.panel.query_one("#ao-radius", Slider)  # the radius applies live too
+        slider.focus()
+        await pilot.press("shift+right")
+        assert app.scene.ambient_occlusion.radius == pytest.approx(1.5)
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      termphong.to_rgb8(termphong.render(app.scene, w, h)))
+
+
+@run_async
+async def test_the_ao_key_shows_the_term_alone_as_grey(box_scene):
+    box_scene.ambient_occlusion.method = "ssao"
+    app = make_app(box_scene, show_panel=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        await pilot.press("O")
+        assert app.view.ao_only
+        await settle(pilot, app)
+        w, h = view_size(app)
+        shown = screen_pixels(app)
+        term = termphong.occlusion_term(app.scene, w, h, shader="phong")
+        assert (shown[..., 0] == shown[..., 1]).all() and (shown[..., 1] == shown[..., 2]).all()
+        np.testing.assert_array_equal(shown[..., 0], np.rint(term * 255.0).astype(np.uint8))
+        assert term.min() < 0.9  # some occlusion shows
+        await pilot.press("O")  # and back to the picture
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      termphong.to_rgb8(termphong.render(app.scene, w, h)))
+
+
+@run_async
+async def test_the_o_key_cycles_the_methods(box_scene):
+    app = make_app(box_scene, show_panel=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        seen = []
+        for _ in termphong.occlusion.names():
+            await pilot.press("o")
+            seen.append(app.scene.ambient_occlusion.method)
+        assert seen == [*termphong.occlusion.names()[1:], "off"]
+        assert app.panel.query_one("#ao-method", Choice).choice == "off"
+        assert app.dirty
+
+
+@run_async
+async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_scene):
+    box_scene.ambient_occlusion.method = "raytraced"
+    box_scene.ambient_occlusion.samples = 32
+    app = make_app(box_scene, show_panel=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        goal = 16 * 32  # raytrace.samples_goal(32)
+        await wait_for(pilot, lambda: app.view.frame is not None, "no frame")
+        await settle(pilot, app)  # idle: the goal is met and the thread sleeps
+        frame = app.view.frame
+        assert frame.ao_progress == (goal, goal)
+        app._update_status()
+        assert f"AO raytraced {goal}/{goal} spp" in status(app)
+        assert app.stats.frames >= goal // 32  # one frame per batch, the last one on screen
+        w, h = view_size(app)
+        want = termphong.render(app.scene, w, h, converged=True)
+        np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
+        frames = app.stats.frames
+        await pilot.press("left")  # the camera moves: the sums start again
+        await settle(pilot, app)
+        assert app.view.frame.ao_progress == (goal, goal)
+        assert app.stats.frames >= frames + goal // 32
+        frames = app.stats.frames
+        app.view._thread._wake.set()  # a wake without an edit renders nothing  # noqa: SLF001
+        await settle(pilot, app)
+        assert app.stats.frames == frames
+
+
+@run_async
+async def test_ctrl_s_saves_the_edited_ao_settings(box_scene, tmp_path):
+    source = tmp_path / "box.toml"
+    app = make_app(box_scene)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        await pick_method(pilot, app, "raytraced")
+        for id in ("#ao-radius", "#ao-samples"):
+            app.panel.query_one(id, Slider).focus()
+            await pilot.press("right")
+        assert app.dirty
+        await pilot.press("ctrl+s")
+        await wait_for(pilot, lambda: not app.dirty, "not saved")
+    loaded = termphong.load_scene(source)
+    assert loaded.ambient_occlusion.method == "raytraced"
+    assert loaded.ambient_occlusion.radius == pytest.approx(1.05)
+    assert loaded.ambient_occlusion.samples == 17
+    assert loaded == app.scene
+    assert "[ambient_occlusion]" in source.read_text()
