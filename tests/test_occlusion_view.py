@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from PIL import Image
 from textual.widgets import RadioButton
 
 import termphong
@@ -247,3 +248,52 @@ async def test_ctrl_s_saves_the_edited_ao_settings(box_scene, tmp_path):
     assert loaded.ambient_occlusion.samples == 17
     assert loaded == app.scene
     assert "[ambient_occlusion]" in source.read_text()
+
+
+@run_async
+async def test_plugin_titles_show_literally_and_an_unknown_method_is_kept(box_scene, tmp_path,
+                                                                         monkeypatch):
+    found, errors = termphong.occlusion.discover()
+    fake = termphong.occlusion.OcclusionMethod(
+        "fake", "[red]Fake[/red]\x1b[31m", lambda frame, settings, state: None, order=99)
+    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "fake": fake}, errors))
+    box_scene.ambient_occlusion.method = "nope"
+    app = make_app(box_scene)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+        w, h = view_size(app)
+        scene = termphong.load_scene(tmp_path / "box.toml")  # drawn as without AO
+        scene.ambient_occlusion.method = "off"
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      termphong.to_rgb8(termphong.render(scene, w, h)))
+        labels = [str(b.label) for b in app.panel.query_one("#ao-method").query(RadioButton)]
+        assert labels[-1] == "[red]Fake[/red]\\x1b[31m · fake"  # escaped, no markup
+        note = app.panel.query_one("#ao-note")
+        assert note.display and "nope" in str(note.render())
+        app.scene.ambient_occlusion.radius = 2.0
+        app.scene_edited()
+        await pilot.press("ctrl+s")
+        await wait_for(pilot, lambda: not app.dirty, "not saved")
+    assert termphong.load_scene(tmp_path / "box.toml").ambient_occlusion.method == "nope"
+
+
+@run_async
+async def test_export_uses_the_converged_reference_and_help_lists_the_keys(box_scene,
+                                                                         tmp_path):
+    box_scene.ambient_occlusion.method = "raytraced"
+    out = tmp_path / "out"
+    out.mkdir()
+    app = make_app(box_scene, show_panel=False, export_dir=out, export_size=(48, 30))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        rows = dict(app.help_rows())
+        assert rows["o"].startswith("Ambient occlusion") and "grey" in rows["O"]
+        await pilot.press("e")
+        await wait_for(pilot, lambda: len(list(out.glob("*.png"))) >= 2, "no export")
+        await app.workers.wait_for_complete()
+        files = sorted(out.glob("termphong-*.png"), key=lambda p: len(p.name))
+        w, h = view_size(app)
+        for path, (ew, eh) in zip(files, [(w, h), (48, 30)], strict=True):
+            want = termphong.render(app.scene, ew, eh, converged=True)
+            np.testing.assert_array_equal(np.asarray(Image.open(path)),
+                                          termphong.to_rgb8(want))

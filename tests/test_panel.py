@@ -190,7 +190,8 @@ async def test_the_panel_fits_in_40_columns() -> None:
         for widget in panel.query("*"):
             if widget.display and widget.is_mounted:
                 assert widget.outer_size.width <= inner, widget
-        lines = [line[:PANEL_WIDTH].rstrip() for line in screen_lines(app)]
+        # the last column is the scrollbar, whose thumb depends on how long the panel is
+        lines = [line[:PANEL_WIDTH - 1].rstrip() for line in screen_lines(app)]
         assert lines[1] == " ▼ Shader"
         assert lines[2] == " ○ Flat  flat · face"
         assert lines[3] == "   One colour per triangle (Phong"
@@ -442,6 +443,8 @@ SCALAR_FIELDS: dict[str, tuple[Callable[[Scene], float], str]] = {
     **{f"light-{axis}": ((lambda s, i=i: s.lights[0].position[i]), "light 1: position")
        for i, axis in enumerate("xyz")},
     "fov": (lambda s: s.camera.fov, "fov"),
+    "ao-radius": (lambda s: s.ambient_occlusion.radius, "AO radius"),
+    "ao-samples": (lambda s: s.ambient_occlusion.samples, "AO samples"),
 }
 MODE_FOR = {  # sliders shown only in one material mode
     "mix-t": MaterialSpec("mix", mix_a="gold", mix_b="ruby"),
