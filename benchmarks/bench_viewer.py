@@ -6,7 +6,10 @@ JSON stats line. CPU and peak RSS come from the child's resource usage. Key late
 scene paused (nothing else changes on screen but the status bar), the time from typing a shader
 key to the first large burst of output (the changed frame).
 
-Run: python benchmarks/bench_viewer.py [--seconds 20] [--quick]
+Run: python benchmarks/bench_viewer.py [--seconds 20] [--quick] [--ao RUNS]
+
+`--ao RUNS` measures only the seed scene with ambient occlusion off and with `ssao`, taking
+turns RUNS times (the issue's goal: at least 55 fps with ssao on), and prints the medians.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import os
 import resource
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,6 +40,35 @@ def _stats_line(raw: bytes) -> dict:
         if start >= 0:
             return json.loads(line[start:line.rindex("}") + 1])
     raise RuntimeError("the viewer printed no stats line")
+
+
+def with_ssao(folder: Path) -> Path:
+    """The seed scene with `[ambient_occlusion] method = "ssao"` (its other keys default)."""
+    path = folder / "seed-ssao.toml"
+    path.write_text(SEED.read_text() + '\n[ambient_occlusion]\nmethod = "ssao"\n')
+    return path
+
+
+def ao_runs(runs: int, seconds: float, env: dict) -> int:
+    """Seed with AO off and with ssao, in turns: fps and render ms medians of each."""
+    with tempfile.TemporaryDirectory() as folder:
+        scenes = {"off": SEED, "ssao": with_ssao(Path(folder))}
+        got: dict[str, list[dict]] = {name: [] for name in scenes}
+        for _ in range(runs):
+            for name, scene in scenes.items():
+                got[name].append(run(scene, seconds, "truecolor", env))
+    print(f"seed scene, {COLS}x{ROWS} pty, truecolor, {runs} x {seconds:g} s per case, "
+          f"{os.cpu_count()} CPUs")
+    for name, stats in got.items():
+        fps = statistics.median(s["fps"] for s in stats)
+        render = statistics.median(s["render_ms"] for s in stats)
+        each = ", ".join(f"{s['fps']:.1f}" for s in stats)
+        print(f"  AO {name:4}: fps {fps:.1f} (runs {each}), render {render:.2f} ms "
+              "(median of medians)")
+    ratio = statistics.median(a["fps"] / b["fps"] for a, b in zip(got["ssao"], got["off"],
+                                                                 strict=True))
+    print(f"  ssao / off fps ratio (median over paired runs): {ratio:.2f}")
+    return 0
 
 
 def naive_bytes_per_frame(colors: str) -> int:
@@ -99,9 +132,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--quick", action="store_true", help="5 s runs")
+    ap.add_argument("--ao", type=int, metavar="RUNS", help="only AO off vs ssao, RUNS times")
     args = ap.parse_args()
     seconds = 5.0 if args.quick else args.seconds
     env = {"COLORTERM": "truecolor"}
+    if args.ao:
+        return ao_runs(args.ao, seconds, env)
     configs = [("seed, truecolor", SEED, "truecolor"),
                ("close-up sphere, truecolor", CLOSE_UP, "truecolor"),
                ("seed, 256 colours", SEED, "256")]

@@ -629,7 +629,7 @@ class TermphongApp(App[int]):
         """One exported image of `state`, its AO converged; a converging method's progress
         is shown (notify is thread-safe) every quarter of its goal."""
         ao = _export_occlusion(state.scene)
-        said = [0]
+        said = [-1]  # the last quarter of the goal told: the first step is told at once
 
         def progress(done: int, goal: int) -> None:
             quarter = 4 * done // max(goal, 1)

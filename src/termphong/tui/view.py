@@ -19,6 +19,11 @@ pixel size and the presenter turns the frame into one escape string, which the v
 the terminal over its own cells (left blank for it), after Textual's drawing; while anything
 covers the view (another screen, a toast) the picture is taken away and put back afterwards.
 
+Ambient occlusion (live_occlusion.py): the thread keeps one `LiveOcclusion` per part of the
+view across frames. A converging method (raytraced) is rendered again while the view is still,
+without any edit, each frame adding its samples, until its goal is met; then the thread sleeps
+like any still view. While the view moves, a frame shows the screen-space stand-in instead.
+
 A plugin's kernel may never return, and the thread running it can never be stopped: the view
 watches how long the thread has been inside a (compiled) plugin kernel, and past HANG_SECONDS
 gives the shader up as hung (ShadedView.Failed), leaves that thread to spin and starts a fresh
@@ -382,8 +387,8 @@ class RenderThread(threading.Thread):
             return Frame(state, t, failure=(exc.index, str(exc)))
         parts = self._occlusions[:len(state.shaders)]
         progress = [o.progress for o in parts if o.progress is not None]
-        ao_progress = (min(d for d, _ in progress), max(g for _, g in progress)
-                       ) if progress else None
+        goal = max((g for _, g in progress), default=0)
+        ao_progress = (min(min(d for d, _ in progress), goal), goal) if progress else None
         t1 = time.perf_counter()
         with self._lock:
             presenter = self._presenter
