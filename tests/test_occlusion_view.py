@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import sys
 import time
 
 import numpy as np
@@ -297,3 +298,50 @@ async def test_export_uses_the_converged_reference_and_help_lists_the_keys(box_s
             want = termphong.render(app.scene, ew, eh, converged=True)
             np.testing.assert_array_equal(np.asarray(Image.open(path)),
                                           termphong.to_rgb8(want))
+
+
+def test_pty_viewer_converges_raytraced_then_o_turns_it_off(box_scene, tmp_path):
+    """The real viewer on a pty (ptyterm + pyte): raytraced accumulates on a still scene until
+    the status bar says the goal is met, and the screen is then render(converged=True)."""
+    from ptyterm import spawn
+    from test_ssh_viewer import START_TIMEOUT, quit_viewer, status_line, view_pixels, view_rows
+
+    box_scene.ambient_occlusion.method = "raytraced"
+    path = tmp_path / "raytraced.toml"
+    termphong.save_scene(box_scene, path)
+    argv = [sys.executable, "-m", "termphong", str(path), "--colors", "truecolor"]
+
+    def shows(scene, converged: bool):
+        def check(s) -> bool:
+            pixels = view_pixels(s)
+            if pixels is None:
+                return False
+            frame = termphong.render(scene, s.cols, 2 * view_rows(s), converged=converged)
+            return bool(np.array_equal(pixels, termphong.to_rgb8(frame)))
+        return check
+
+    with spawn(argv, 150, 30, env={"COLORTERM": "truecolor"}) as s:
+        s.wait_for_text("AO raytraced 256/256 spp", timeout=START_TIMEOUT)
+        s.wait_for(shows(box_scene, True), 30, what="the converged frame")
+        s.send("o")  # raytraced is last: o goes back to off
+        s.wait_for(lambda t: "AO " not in status_line(t) and "edited" in status_line(t), 20,
+                   what="AO off in the status bar")
+        box_scene.ambient_occlusion.method = "off"
+        s.wait_for(shows(box_scene, False), 30, what="the frame without AO")
+        assert quit_viewer(s) == 0
+
+
+@run_async
+async def test_a_moving_view_shows_ssao_for_raytraced_and_accumulates_once_paused():
+    scene = termphong.load_scene(termphong.scene.scenes_dir() / "seed.toml")  # it spins
+    scene.ambient_occlusion.method = "raytraced"
+    app = make_app(scene, paused=False, show_panel=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: app.view.frame is not None, "no frame")
+        frame = app.view.frame
+        assert frame.ao_status == "AO raytraced: ssao while moving"
+        assert frame.ao_progress is None
+        await pilot.press("p")
+        await settle(pilot, app)
+        assert app.view.frame.ao_progress == (256, 256)
+        assert app.view.frame.ao_status == "AO raytraced 256/256 spp"
