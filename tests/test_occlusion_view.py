@@ -124,6 +124,8 @@ def pixel_of(scene: termphong.Scene, point, width: int, height: int) -> tuple[in
 
 
 def status(app: TermphongApp) -> str:
+    """The status bar as it is now (it refreshes itself every STATUS_PERIOD)."""
+    app._update_status()  # noqa: SLF001
     return str(app.status.render())
 
 
@@ -213,7 +215,6 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
         await settle(pilot, app)  # idle: the goal is met and the thread sleeps
         frame = app.view.frame
         assert frame.ao_progress == (goal, goal)
-        app._update_status()
         assert f"AO raytraced {goal}/{goal} spp" in status(app)
         assert app.stats.frames >= goal // 32  # one frame per batch, the last one on screen
         w, h = view_size(app)
@@ -345,3 +346,25 @@ async def test_a_moving_view_shows_ssao_for_raytraced_and_accumulates_once_pause
         await settle(pilot, app)
         assert app.view.frame.ao_progress == (256, 256)
         assert app.view.frame.ao_status == "AO raytraced 256/256 spp"
+
+
+@run_async
+async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the_shader(
+        box_scene, monkeypatch):
+    def broken(frame, settings, state):
+        raise RuntimeError("boom")
+
+    found, errors = termphong.occlusion.discover()
+    fake = termphong.occlusion.OcclusionMethod("broken", "Broken", broken, order=99)
+    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "broken": fake}, errors))
+    box_scene.ambient_occlusion.method = "broken"
+    app = make_app(box_scene, show_panel=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        assert app.shaders[0] == "phong"  # the shader is kept
+        assert "boom" in (app.view.frame.ao_error or "")
+        w, h = view_size(app)
+        box_scene.ambient_occlusion.method = "off"
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      termphong.to_rgb8(termphong.render(box_scene, w, h)))
+        assert "AO failed" in status(app)

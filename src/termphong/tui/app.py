@@ -301,6 +301,7 @@ class TermphongApp(App[int]):
         self._tty_fd = options.tty_fd
         self._tty_attrs = _tty_attrs(options.tty_fd)  # before the driver makes it raw
         self._failing: set[str] = set()  # shaders that failed since the last frame drawn
+        self._ao_error: str | None = None  # the AO plugin failure last told
         self.status = Static(id="status")
         self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
                                fps=options.fps,
@@ -494,6 +495,11 @@ class TermphongApp(App[int]):
             self._exit_timer.stop()
             self._exit_timer = self.set_timer(self.exit_after, self._stop)
         self.stats.add(message.frame)
+        error = message.frame.ao_error
+        if error is not None and error != self._ao_error:  # said once per failure
+            self.notify(f"{safe_text(error)}; drawn without AO", title="ambient occlusion",
+                        severity="error", timeout=8, markup=False)
+        self._ao_error = error
         self._failing.clear()
         for i, model in enumerate(message.frame.state.shaders):
             self._good[i] = model

@@ -10,6 +10,10 @@ while the view moves (playing, and something spins) a frame gets the screen-spac
 `STAND_IN` with the same radius and samples instead, which costs a few milliseconds and keeps
 no state. Once the view is still, the method itself runs and its samples accumulate frame
 after frame until its goal (`Occlusion.samples_goal`); the render thread then stops.
+
+A method that raises (or returns something other than the frame's AO) is a plugin's fault,
+not the shader's: its call is guarded, the part is drawn without AO from then on, and the
+frame carries the one-line error for the app to tell (`LiveOcclusion.error`).
 """
 
 from __future__ import annotations
@@ -17,11 +21,36 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from termphong.occlusion import Occlusion, get_method
+import numpy as np
+
+from termphong.occlusion import Occlude, Occlusion, OcclusionMethod, get_method
 from termphong.scene import SceneError
 from termphong.scene.model import AmbientOcclusion
 
 STAND_IN = "ssao"  # what a moving view shows for a converging method
+
+
+class OcclusionFailed(Exception):
+    """An occlusion plugin raised, or returned no (height, width) array; one line."""
+
+
+def guarded(method: OcclusionMethod) -> OcclusionMethod:
+    """`method` whose every call raises OcclusionFailed (naming it) for any failure."""
+    inner: Occlude = method.occlusion
+
+    def occlusion(frame, settings, state) -> np.ndarray:
+        try:
+            term = inner(frame, settings, state)
+        except Exception as exc:  # a plugin may raise anything
+            raise OcclusionFailed(f"occlusion plugin {method.name!r} failed: "
+                                  f"{type(exc).__name__}: {exc}") from exc
+        if not isinstance(term, np.ndarray) or term.shape != (frame.height, frame.width):
+            raise OcclusionFailed(f"occlusion plugin {method.name!r} returned "
+                                  f"{getattr(term, 'shape', type(term).__name__)}, not an "
+                                  f"array {(frame.height, frame.width)}")
+        return term
+
+    return dataclasses.replace(method, occlusion=occlusion)
 
 
 @dataclass
@@ -32,6 +61,7 @@ class LiveOcclusion:
     own: Occlusion | None = None  # the scene's method; None when "off" (or unknown)
     stand_in: Occlusion | None = None  # made on first need
     last: Occlusion | None = None  # the one the last frame used
+    error: str | None = None  # why the scene's method is not drawn (it failed)
 
     def pick(self, settings: AmbientOcclusion, still: bool) -> Occlusion | None:
         """The Occlusion for the next frame; the kept one while `settings` are unchanged."""
@@ -41,8 +71,8 @@ class LiveOcclusion:
                 method = get_method(settings.method)
             except SceneError:  # an unknown method draws nothing (the app says so, once)
                 method = None
-            self.own = None if method is None else Occlusion(method, self.settings)
-            self.stand_in = None
+            self.own = None if method is None else Occlusion(guarded(method), self.settings)
+            self.stand_in, self.error = None, None
         self.last = self.own
         if self.own is not None and self.own.method.converges and not still:
             self.last = self._stand_in() or self.own
@@ -55,8 +85,13 @@ class LiveOcclusion:
             except SceneError:  # no ssao plugin here: the method itself, a batch a frame
                 return None
             if method is not None:
-                self.stand_in = Occlusion(method, self.settings)
+                self.stand_in = Occlusion(guarded(method), self.settings)
         return self.stand_in
+
+    def failed(self, error: OcclusionFailed) -> None:
+        """The last frame's method failed: draw without AO until the settings change."""
+        self.own = self.stand_in = self.last = None
+        self.error = str(error)
 
     @property
     def refining(self) -> bool:
@@ -76,6 +111,8 @@ class LiveOcclusion:
 def status(parts: list[LiveOcclusion]) -> str:
     """The status bar's AO entry for a frame: "" when off, else "AO ssao",
     "AO raytraced 128/256 spp" or "AO raytraced: ssao while moving"."""
+    if parts and parts[0].error:
+        return "AO failed (drawn without)"
     if not parts or parts[0].own is None:
         return ""
     name = parts[0].own.method.name

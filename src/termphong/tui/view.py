@@ -59,7 +59,7 @@ from termphong.terminal.presenters import (
     Presenter,
     make_presenter,
 )
-from termphong.tui.live_occlusion import LiveOcclusion, status
+from termphong.tui.live_occlusion import LiveOcclusion, OcclusionFailed, status
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.002  # seconds between looks at a link that is behind
@@ -152,6 +152,7 @@ class Frame:
     graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
     ao_status: str = ""  # the status bar's AO entry: "AO raytraced 128/256 spp"
     ao_progress: tuple[int, int] | None = None  # (samples done, goal) of a converging method
+    ao_error: str | None = None  # the AO plugin failed: why (the app tells it once)
 
 
 def export_size(state: ViewState) -> tuple[int, int]:
@@ -205,9 +206,15 @@ def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | N
             occlusions.append(LiveOcclusion())
         ao = occlusions[index].pick(state.scene.ambient_occlusion, state.still)
         try:
-            frame, count = render_part(state.scene, max(width, 1), height, model, t,
-                                       state.pixel_aspect, lod_wait=False, ao=ao,
-                                       ao_only=state.ao_only)
+            try:
+                frame, count = render_part(state.scene, max(width, 1), height, model, t,
+                                           state.pixel_aspect, lod_wait=False, ao=ao,
+                                           ao_only=state.ao_only)
+            except OcclusionFailed as exc:  # the AO plugin's fault: drawn without it
+                occlusions[index].failed(exc)
+                frame, count = render_part(state.scene, max(width, 1), height, model, t,
+                                           state.pixel_aspect, lod_wait=False,
+                                           ao_only=state.ao_only)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
@@ -396,7 +403,8 @@ class RenderThread(threading.Thread):
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
                      triangles, graphics=out.graphics, ao_status=status(parts),
-                     ao_progress=ao_progress)
+                     ao_progress=ao_progress,
+                     ao_error=next((o.error for o in parts if o.error), None))
 
 
 # ------------------------------------------------------------------------------------------
