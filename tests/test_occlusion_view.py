@@ -368,3 +368,20 @@ async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the
         np.testing.assert_array_equal(screen_pixels(app),
                                       termphong.to_rgb8(termphong.render(box_scene, w, h)))
         assert "AO failed" in status(app)
+
+
+@run_async
+async def test_compare_mode_occludes_both_halves(box_scene):
+    box_scene.ambient_occlusion.method = "ssao"
+    app = make_app(box_scene, show_panel=False)
+    async with app.run_test(size=(81, 24)) as pilot:
+        await settle(pilot, app)
+        await pilot.press("c")
+        await settle(pilot, app)
+        w, h = view_size(app)
+        left = (w - 1) // 2
+        shown = screen_pixels(app)
+        for (x0, width), shader in zip([(0, left), (left + 1, w - 1 - left)], app.shaders,
+                                       strict=True):
+            want = termphong.to_rgb8(termphong.render(app.scene, width, h, shader=shader))
+            np.testing.assert_array_equal(shown[:, x0:x0 + width], want)
