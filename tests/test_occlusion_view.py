@@ -220,11 +220,15 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
         w, h = view_size(app)
         want = termphong.render(app.scene, w, h, converged=True)
         np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
-        frames = app.stats.frames
+        shown = []  # every frame shown from now on
+        add = app.stats.add
+        app.stats.add = lambda frame: (shown.append(frame), add(frame))
         await pilot.press("left")  # the camera moves: the sums start again
         await settle(pilot, app)
         assert app.view.frame.ao_progress == (goal, goal)
-        assert app.stats.frames >= frames + goal // 32
+        moved = [f for f in shown if f.state.version == app.view.frame.state.version]
+        assert moved[0].ao_status == "AO raytraced: ssao while moving"  # cheap, at once
+        assert [f.ao_progress[0] for f in moved[1:]] == list(range(32, goal + 1, 32))
         frames = app.stats.frames
         app.view._thread._wake.set()  # a wake without an edit renders nothing  # noqa: SLF001
         await settle(pilot, app)

@@ -5,11 +5,14 @@ keeps its BVH while the geometry is unchanged), so each part of the view (one, o
 compare mode) keeps one `LiveOcclusion` in the render thread, rebuilt only when the scene's
 method, radius or samples change.
 
-A converging method (raytraced) is the reference, and too slow to start afresh every frame:
-while the view moves (playing, and something spins) a frame gets the screen-space method
-`STAND_IN` with the same radius and samples instead, which costs a few milliseconds and keeps
-no state. Once the view is still, the method itself runs and its samples accumulate frame
-after frame until its goal (`Occlusion.samples_goal`); the render thread then stops.
+A converging method (raytraced) is the reference, and too slow to start afresh every frame
+(a batch of 16 rays per pixel costs about 25 ms at 200x120, over a second at 960x640): a
+frame that moves gets the screen-space method `STAND_IN` with the same radius and samples
+instead, which costs a few milliseconds and keeps no state. Moving means playing while
+something spins (the geometry changes: its BVH would be rebuilt every frame), and the first
+frame after the camera or the view's size changed (orbit, zoom, fly, resize). Once the view is
+still, the method itself runs and its samples accumulate frame after frame until its goal
+(`Occlusion.samples_goal`); the render thread then stops.
 
 A method that raises (or returns something other than the frame's AO) is a plugin's fault,
 not the shader's: its call is guarded, the part is drawn without AO from then on, and the
@@ -62,9 +65,13 @@ class LiveOcclusion:
     stand_in: Occlusion | None = None  # made on first need
     last: Occlusion | None = None  # the one the last frame used
     error: str | None = None  # why the scene's method is not drawn (it failed)
+    still: bool = False  # whether the last frame's view was still
 
-    def pick(self, settings: AmbientOcclusion, still: bool) -> Occlusion | None:
-        """The Occlusion for the next frame; the kept one while `settings` are unchanged."""
+    def pick(self, settings: AmbientOcclusion, still: bool, cheap: bool = False
+             ) -> Occlusion | None:
+        """The Occlusion for the next frame; the kept one while `settings` are unchanged.
+        `still`: the view is not moving (samples may accumulate from this frame on);
+        `cheap`: this one frame should cost little (the stand-in for a converging method)."""
         if settings != self.settings:
             self.settings = dataclasses.replace(settings)  # the scene copy may be edited later
             try:
@@ -73,8 +80,8 @@ class LiveOcclusion:
                 method = None
             self.own = None if method is None else Occlusion(guarded(method), self.settings)
             self.stand_in, self.error = None, None
-        self.last = self.own
-        if self.own is not None and self.own.method.converges and not still:
+        self.still, self.last = still, self.own
+        if self.own is not None and self.own.method.converges and (cheap or not still):
             self.last = self._stand_in() or self.own
         return self.last
 
@@ -95,7 +102,13 @@ class LiveOcclusion:
 
     @property
     def refining(self) -> bool:
-        """Whether the last frame's method converges and has not met its goal yet."""
+        """Whether a still view's converging method has yet to meet its goal: the last
+        frame showed the stand-in, or fewer samples than the goal."""
+        own = self.own
+        if own is None or not own.method.converges or not self.still:
+            return False
+        if self.last is not own:
+            return True
         done, goal = self.progress or (0, 0)
         return self.progress is not None and done < goal
 

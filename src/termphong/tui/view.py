@@ -69,6 +69,7 @@ COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast 
 # is worth more than frames. A still or paused view is always rendered at full size.
 ADAPT_FPS = 30.0
 MIN_SCALE = 0.25
+REFINE_DELAY = 0.15  # seconds after an edit before a still view's AO samples accumulate
 HANG_SECONDS = 3.0  # a compiled plugin kernel running this long is hung (compiling apart)
 WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
@@ -192,11 +193,12 @@ class ShaderFailed(Exception):
         self.index = index
 
 
-def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | None = None
-                 ) -> tuple[np.ndarray, int]:
+def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | None = None,
+                 cheap: bool = False) -> tuple[np.ndarray, int]:
     """The whole view as 8-bit RGB; raises ShaderFailed naming the part that broke.
     `occlusions` keeps each part's ambient occlusion across calls (grown as needed);
-    without it each call starts afresh."""
+    without it each call starts afresh. `cheap`: a converging AO method shows its stand-in
+    in this frame (live_occlusion.py)."""
     _, height = state.pixels
     parts: list[np.ndarray] = []
     triangles = 0
@@ -204,7 +206,7 @@ def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | N
     for index, (model, width) in enumerate(state.halves()):
         if len(occlusions) <= index:
             occlusions.append(LiveOcclusion())
-        ao = occlusions[index].pick(state.scene.ambient_occlusion, state.still)
+        ao = occlusions[index].pick(state.scene.ambient_occlusion, state.still, cheap)
         try:
             try:
                 frame, count = render_part(state.scene, max(width, 1), height, model, t,
@@ -259,6 +261,8 @@ class RenderThread(threading.Thread):
         self._stopping = False
         self._busy: ViewState | None = None
         self._occlusions: list[LiveOcclusion] = []  # per part, kept across frames
+        self._framing: tuple | None = None  # camera and size of the last frame rendered
+        self._refine_at = 0.0  # monotonic time before which AO samples do not accumulate
         self.waiting = False  # asleep until an edit: nothing to render (tests wait on it)
 
     def submit(self, state: ViewState) -> None:
@@ -312,9 +316,12 @@ class RenderThread(threading.Thread):
                 self.waiting = False
                 continue
             now = time.monotonic()
-            if not fresh and now < due:
-                self._wake.wait(due - now)
+            start = max(due, self._refine_at) if state.still else due
+            if not fresh and now < start:
+                self._wake.wait(start - now)
                 continue
+            if fresh:  # an edit: AO samples accumulate once edits pause (no flicker while
+                self._refine_at = now + REFINE_DELAY  # a key repeats or the mouse drags)
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
@@ -389,7 +396,9 @@ class RenderThread(threading.Thread):
         t = state.clock.now()
         t0 = time.perf_counter()
         try:
-            rgb8, triangles = render_state(state, t, self._occlusions)
+            framing = (state.scene.camera, state.pixels, state.pixel_aspect)
+            moved, self._framing = framing != self._framing, framing
+            rgb8, triangles = render_state(state, t, self._occlusions, cheap=moved)
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
         parts = self._occlusions[:len(state.shaders)]
