@@ -21,6 +21,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rich.console import Console
 from textual import on, work
 from textual.app import App, ComposeResult
@@ -631,7 +632,8 @@ class TermphongApp(App[int]):
                 return
         self.notify(f"{safe_text(small)}\n{safe_text(large)}", title="exported", markup=False)
 
-    def _export_image(self, state: ViewState, t: float, width: int, height: int):
+    def _export_image(self, state: ViewState, t: float, width: int,
+                      height: int) -> np.ndarray:
         """One exported image of `state`, its AO converged; a converging method's progress
         is shown (notify is thread-safe) every quarter of its goal."""
         ao = _export_occlusion(state.scene)
