@@ -576,3 +576,29 @@ async def test_a_message_from_before_a_sync_writes_nothing_back() -> None:
         assert new.camera.fov == 30.0
         assert app.get("#fov", Slider).value == 30.0
         assert app.edits == []
+
+
+# --------------------------------------------------------------------------------------------
+# Ambient occlusion.
+
+
+@run_async
+async def test_ao_method_pick_with_the_keyboard_edits_the_scene_only() -> None:
+    app = PanelApp()
+    async with app.run_test(size=(PANEL_WIDTH, 60)) as pilot:
+        await settle(pilot)
+        choice = app.get("#ao-method", Choice)
+        names = [b.name for b in choice.query(RadioButton)]
+        assert names == termphong.occlusion.names() and choice.choice == "off"
+        assert app.get("#ao-note").display is False
+        assert app.get("#ao-radius", Slider).value == app.scene.ambient_occlusion.radius
+        assert app.get("#ao-samples", Slider).value == app.scene.ambient_occlusion.samples
+        await press_on(pilot, choice, "down", "enter")  # the cursor starts on "off"
+        assert app.scene.ambient_occlusion.method == names[1]
+        assert app.edits == [f"AO method {names[1]}"] and app.leaked == []
+        scene = seed()
+        scene.ambient_occlusion.method = "raytraced"
+        app.edits.clear()
+        app.panel.sync_from_scene(scene)  # silently
+        await settle(pilot)
+        assert app.get("#ao-method", Choice).choice == "raytraced" and app.edits == []
