@@ -190,7 +190,8 @@ async def test_the_panel_fits_in_40_columns() -> None:
         for widget in panel.query("*"):
             if widget.display and widget.is_mounted:
                 assert widget.outer_size.width <= inner, widget
-        lines = [line[:PANEL_WIDTH].rstrip() for line in screen_lines(app)]
+        # the last column is the scrollbar, whose thumb depends on how long the panel is
+        lines = [line[:PANEL_WIDTH - 1].rstrip() for line in screen_lines(app)]
         assert lines[1] == " ▼ Shader"
         assert lines[2] == " ○ Flat  flat · face"
         assert lines[3] == "   One colour per triangle (Phong"
@@ -442,6 +443,8 @@ SCALAR_FIELDS: dict[str, tuple[Callable[[Scene], float], str]] = {
     **{f"light-{axis}": ((lambda s, i=i: s.lights[0].position[i]), "light 1: position")
        for i, axis in enumerate("xyz")},
     "fov": (lambda s: s.camera.fov, "fov"),
+    "ao-radius": (lambda s: s.ambient_occlusion.radius, "AO radius"),
+    "ao-samples": (lambda s: s.ambient_occlusion.samples, "AO samples"),
 }
 MODE_FOR = {  # sliders shown only in one material mode
     "mix-t": MaterialSpec("mix", mix_a="gold", mix_b="ruby"),
@@ -715,3 +718,28 @@ async def test_a_mesh_file_without_materials_says_so(tmp_path, monkeypatch) -> N
         assert not app.get("#file-fields").display
         assert any("the file defines none: drawn pearl" in line for line in screen_lines(app))
         assert app.edits == [] and app.leaked == []
+
+
+# Ambient occlusion.
+
+
+@run_async
+async def test_ao_method_pick_with_the_keyboard_edits_the_scene_only() -> None:
+    app = PanelApp()
+    async with app.run_test(size=(PANEL_WIDTH, 60)) as pilot:
+        await settle(pilot)
+        choice = app.get("#ao-method", Choice)
+        names = [b.name for b in choice.query(RadioButton)]
+        assert names == termphong.occlusion.names() and choice.choice == "off"
+        assert app.get("#ao-note").display is False
+        assert app.get("#ao-radius", Slider).value == app.scene.ambient_occlusion.radius
+        assert app.get("#ao-samples", Slider).value == app.scene.ambient_occlusion.samples
+        await press_on(pilot, choice, "down", "enter")  # the cursor starts on "off"
+        assert app.scene.ambient_occlusion.method == names[1]
+        assert app.edits == [f"AO method {names[1]}"] and app.leaked == []
+        scene = seed()
+        scene.ambient_occlusion.method = "raytraced"
+        app.edits.clear()
+        app.panel.sync_from_scene(scene)  # silently
+        await settle(pilot)
+        assert app.get("#ao-method", Choice).choice == "raytraced" and app.edits == []

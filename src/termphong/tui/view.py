@@ -19,6 +19,11 @@ pixel size and the presenter turns the frame into one escape string, which the v
 the terminal over its own cells (left blank for it), after Textual's drawing; while anything
 covers the view (another screen, a toast) the picture is taken away and put back afterwards.
 
+Ambient occlusion (live_occlusion.py): the thread keeps one `LiveOcclusion` per part of the
+view across frames. A converging method (raytraced) is rendered again while the view is still,
+without any edit, each frame adding its samples, until its goal is met; then the thread sleeps
+like any still view. While the view moves, a frame shows the screen-space stand-in instead.
+
 A plugin's kernel may never return, and the thread running it can never be stopped: the view
 watches how long the thread has been inside a (compiled) plugin kernel, and past HANG_SECONDS
 gives the shader up as hung (ShadedView.Failed), leaves that thread to spin and starts a fresh
@@ -46,6 +51,7 @@ from textual.widget import Widget
 from termphong import kernels, pipeline
 from termphong.image import to_rgb8
 from termphong.meshes import MeshError
+from termphong.occlusion import Occlusion
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import should_send
@@ -55,6 +61,7 @@ from termphong.terminal.presenters import (
     Presenter,
     make_presenter,
 )
+from termphong.tui.live_occlusion import LiveOcclusion, OcclusionFailed, status
 
 DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
 LINK_POLL = 0.002  # seconds between looks at a link that is behind
@@ -64,6 +71,7 @@ COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast 
 # is worth more than frames. A still or paused view is always rendered at full size.
 ADAPT_FPS = 30.0
 MIN_SCALE = 0.25
+REFINE_DELAY = 0.15  # seconds after an edit before a still view's AO samples accumulate
 HANG_SECONDS = 3.0  # a compiled plugin kernel running this long is hung (compiling apart)
 WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
@@ -107,6 +115,12 @@ class ViewState:
     version: int = 0
     resolution: tuple[int, int] | None = None  # pixel presenters: the render size
     presenter: str = HALFBLOCKS
+    ao_only: bool = False  # show the ambient occlusion term alone, as grey
+
+    @property
+    def still(self) -> bool:
+        """Nothing changes with time: a converging AO method may accumulate samples."""
+        return not (self.clock.playing and self.moving)
 
     @property
     def pixels(self) -> tuple[int, int]:
@@ -140,6 +154,9 @@ class Frame:
     file_triangles: int = 0  # in the scene's mesh files at full detail (pipeline.file_triangles)
     failure: tuple[int, str] | None = None  # (index of the failing shader, message)
     graphics: str | None = None  # pixel presenters: the escapes to write (None: unchanged)
+    ao_status: str = ""  # the status bar's AO entry: "AO raytraced 128/256 spp"
+    ao_progress: tuple[int, int] | None = None  # (samples done, goal) of a converging method
+    ao_error: str | None = None  # the AO plugin failed: why (the app tells it once)
 
 
 def export_size(state: ViewState) -> tuple[int, int]:
@@ -150,12 +167,29 @@ def export_size(state: ViewState) -> tuple[int, int]:
 
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0, lod_wait: bool = True,
-                playing: bool = False) -> tuple[np.ndarray, int]:
+                playing: bool = False, *,
+                ao: Occlusion | None = None, ao_only: bool = False,
+                converged: bool = False, progress: pipeline.Progress | None = None
+                ) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square
     (and, with `lod_wait=False`, once the mesh files' detail chains are built) and still
-    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level)."""
+    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level). With `ao`
+    the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
+    gives the AO term itself as a grey frame (all white without `ao`), to be shown linear."""
     setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing)
-    return pipeline.render_setup(setup, model), setup.triangles
+    if not ao_only:
+        return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
+    if ao is None:
+        term = np.ones((height, width), np.float32)
+    else:
+        term = pipeline.occlusion_setup(setup, ao, converged, progress)
+    return np.repeat(term[..., None], 3, axis=2), setup.triangles
+
+
+def shown_gamma(state: ViewState) -> str:
+    """How the frame is encoded: the scene's gamma, or linear for the AO term (a grey level
+    of round(255 * AO), the number itself)."""
+    return "linear" if state.ao_only else state.scene.gamma
 
 
 class ShaderFailed(Exception):
@@ -164,23 +198,39 @@ class ShaderFailed(Exception):
         self.index = index
 
 
-def render_state(state: ViewState, t: float) -> tuple[np.ndarray, int]:
-    """The whole view as 8-bit RGB; raises ShaderFailed naming the part that broke."""
+def render_state(state: ViewState, t: float, occlusions: list[LiveOcclusion] | None = None,
+                 cheap: bool = False) -> tuple[np.ndarray, int]:
+    """The whole view as 8-bit RGB; raises ShaderFailed naming the part that broke.
+    `occlusions` keeps each part's ambient occlusion across calls (grown as needed);
+    without it each call starts afresh. `cheap`: a converging AO method shows its stand-in
+    in this frame (live_occlusion.py)."""
     _, height = state.pixels
     parts: list[np.ndarray] = []
     triangles = 0
+    occlusions = [] if occlusions is None else occlusions
     for index, (model, width) in enumerate(state.halves()):
+        if len(occlusions) <= index:
+            occlusions.append(LiveOcclusion())
+        ao = occlusions[index].pick(state.scene.ambient_occlusion, state.still, cheap)
         try:
-            frame, count = render_part(state.scene, max(width, 1), height, model, t,
-                                       state.pixel_aspect, lod_wait=False,
-                                       playing=state.clock.playing)
+            try:
+                frame, count = render_part(state.scene, max(width, 1), height, model, t,
+                                           state.pixel_aspect, lod_wait=False,
+                                           playing=state.clock.playing, ao=ao,
+                                           ao_only=state.ao_only)
+            except OcclusionFailed as exc:  # the AO plugin's fault: drawn without it
+                occlusions[index].failed(exc)
+                frame, count = render_part(state.scene, max(width, 1), height, model, t,
+                                           state.pixel_aspect, lod_wait=False,
+                                           playing=state.clock.playing,
+                                           ao_only=state.ao_only)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
             raise ShaderFailed(index, "it returned NaN or infinite colours")
         if index:
             parts.append(np.broadcast_to(DIVIDER, (height, 1, 3)))
-        parts.append(to_rgb8(frame, state.scene.gamma)[:, :width])
+        parts.append(to_rgb8(frame, shown_gamma(state))[:, :width])
         triangles = max(triangles, count)
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles
 
@@ -218,6 +268,10 @@ class RenderThread(threading.Thread):
         self._stopping = False
         self._busy: ViewState | None = None
         self._counted: tuple[Scene | None, int] = (None, 0)  # file_triangles of the last scene
+        self._occlusions: list[LiveOcclusion] = []  # per part, kept across frames
+        self._framing: tuple | None = None  # camera and size of the last frame rendered
+        self._refine_at = 0.0  # monotonic time before which AO samples do not accumulate
+        self.waiting = False  # asleep until an edit: nothing to render (tests wait on it)
 
     def submit(self, state: ViewState) -> None:
         with self._lock:
@@ -263,13 +317,19 @@ class RenderThread(threading.Thread):
                 self._wake.wait()
                 continue
             fresh = state.version != done
-            if not fresh and (failed or not state.clock.playing or not state.moving):
-                self._wake.wait()  # nothing moves: sleep until an edit arrives
+            if not fresh and (failed or state.still) and not (self._refining(state)
+                                                              and not failed):
+                self.waiting = True  # nothing moves, AO converged: sleep until an edit
+                self._wake.wait()
+                self.waiting = False
                 continue
             now = time.monotonic()
-            if not fresh and now < due:
-                self._wake.wait(due - now)
+            start = max(due, self._refine_at) if state.still else due
+            if not fresh and now < start:
+                self._wake.wait(start - now)
                 continue
+            if fresh:  # an edit: AO samples accumulate once edits pause (no flicker while
+                self._refine_at = now + REFINE_DELAY  # a key repeats or the mouse drags)
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
@@ -294,6 +354,11 @@ class RenderThread(threading.Thread):
                     _carry(self._slot, frame)
                 self._slot, self._taken = frame, False
             self._deliver()
+
+    def _refining(self, state: ViewState) -> bool:
+        """Whether a converging AO method has yet to meet its goal on the last frame: a
+        still view is rendered again (samples accumulate) until it has."""
+        return any(o.refining for o in self._occlusions[:len(state.shaders)])
 
     def _link_caught_up(self, state: ViewState) -> bool:
         """Hold a finished frame until the link has taken the earlier ones' bytes.
@@ -339,16 +404,24 @@ class RenderThread(threading.Thread):
         t = state.clock.now()
         t0 = time.perf_counter()
         try:
-            rgb8, triangles = render_state(state, t)
+            framing = (state.scene.camera, state.pixels, state.pixel_aspect)
+            moved, self._framing = framing != self._framing, framing
+            rgb8, triangles = render_state(state, t, self._occlusions, cheap=moved)
         except ShaderFailed as exc:
             return Frame(state, t, failure=(exc.index, str(exc)))
+        parts = self._occlusions[:len(state.shaders)]
+        progress = [o.progress for o in parts if o.progress is not None]
+        goal = max((g for _, g in progress), default=0)
+        ao_progress = (min(min(d for d, _ in progress), goal), goal) if progress else None
         t1 = time.perf_counter()
         with self._lock:
             presenter = self._presenter
         out = presenter.encode(rgb8, state.cells, shown)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
-                     triangles, self._file_triangles(state.scene), graphics=out.graphics)
+                     triangles, self._file_triangles(state.scene), graphics=out.graphics,
+                     ao_status=status(parts), ao_progress=ao_progress,
+                     ao_error=next((o.error for o in parts if o.error), None))
 
     def _file_triangles(self, scene: Scene) -> int:
         """The status bar's "in the file", counted once per scene (a scene is never mutated
@@ -436,6 +509,7 @@ class ShadedView(Widget, can_focus=True):
         self._aspect = aspect or (lambda: 1.0)
         self._scene: Scene | None = None
         self._shaders: tuple[ShadingModel, ...] = ()
+        self._ao_only = False
         self._version = 0
         self._strips: list[Strip] = []
         self._repaint = True  # the screen shows no frame: the next one is sent whole
@@ -483,6 +557,22 @@ class ShadedView(Widget, can_focus=True):
         self._clock = self._clock.set_playing(not value)
         self._submit()
 
+    @property
+    def ao_only(self) -> bool:
+        """Whether the view shows the ambient occlusion term alone, as grey (O in the app)."""
+        return self._ao_only
+
+    @ao_only.setter
+    def ao_only(self, value: bool) -> None:
+        self._ao_only = value
+        self._submit()
+
+    @property
+    def idle(self) -> bool:
+        """True while the render thread sleeps until an edit: the frame shown is final (a
+        converging AO method has met its goal). Tests wait on it."""
+        return self._thread.waiting and self.up_to_date
+
     def _submit(self) -> None:
         if self._scene is None or not self._shaders:
             return
@@ -492,10 +582,10 @@ class ShadedView(Widget, can_focus=True):
             resolution = self._presenter.resolution(cells, self._cell_pixels()
                                                     or self.graphics.cell_pixels)
             state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
-                              self._version, resolution, self._presenter.name)
+                              self._version, resolution, self._presenter.name, self._ao_only)
         else:
             state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
-                              self._version)
+                              self._version, ao_only=self._ao_only)
         self._thread.submit(state)
 
     @property

@@ -1,0 +1,138 @@
+"""Ambient occlusion in the live view: which `Occlusion` a part of the view uses for a frame.
+
+A method's state must live across frames (a converging method accumulates samples in it, and
+keeps its BVH while the geometry is unchanged), so each part of the view (one, or two in
+compare mode) keeps one `LiveOcclusion` in the render thread, rebuilt only when the scene's
+method, radius or samples change.
+
+A converging method (raytraced) is the reference, and too slow to start afresh every frame
+(a batch of 16 rays per pixel costs about 25 ms at 200x120, over a second at 960x640): a
+frame that moves gets the screen-space method `STAND_IN` with the same radius and samples
+instead, which costs a few milliseconds and keeps no state. Moving means playing while
+something spins (the geometry changes: its BVH would be rebuilt every frame), and the first
+frame after the camera or the view's size changed (orbit, zoom, fly, resize). Once the view is
+still, the method itself runs and its samples accumulate frame after frame until its goal
+(`Occlusion.samples_goal`); the render thread then stops.
+
+A method that raises (or returns something other than the frame's AO) is a plugin's fault,
+not the shader's: its call is guarded, the part is drawn without AO from then on, and the
+frame carries the one-line error for the app to tell (`LiveOcclusion.error`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from termphong.occlusion import Occlude, Occlusion, OcclusionMethod, get_method
+from termphong.scene import SceneError
+from termphong.scene.model import AmbientOcclusion
+
+STAND_IN = "ssao"  # what a moving view shows for a converging method
+
+
+class OcclusionFailed(Exception):
+    """An occlusion plugin raised, or returned no (height, width) array; one line."""
+
+
+def guarded(method: OcclusionMethod) -> OcclusionMethod:
+    """`method` whose every call raises OcclusionFailed (naming it) for any failure."""
+    inner: Occlude = method.occlusion
+
+    def occlusion(frame, settings, state) -> np.ndarray:
+        try:
+            term = inner(frame, settings, state)
+        except Exception as exc:  # a plugin may raise anything
+            raise OcclusionFailed(f"occlusion plugin {method.name!r} failed: "
+                                  f"{type(exc).__name__}: {exc}") from exc
+        if not isinstance(term, np.ndarray) or term.shape != (frame.height, frame.width):
+            raise OcclusionFailed(f"occlusion plugin {method.name!r} returned "
+                                  f"{getattr(term, 'shape', type(term).__name__)}, not an "
+                                  f"array {(frame.height, frame.width)}")
+        return term
+
+    return dataclasses.replace(method, occlusion=occlusion)
+
+
+@dataclass
+class LiveOcclusion:
+    """One view part's ambient occlusion, kept from frame to frame (render thread only)."""
+
+    settings: AmbientOcclusion | None = None  # what `own` was made for
+    own: Occlusion | None = None  # the scene's method; None when "off" (or unknown)
+    stand_in: Occlusion | None = None  # made on first need
+    last: Occlusion | None = None  # the one the last frame used
+    error: str | None = None  # why the scene's method is not drawn (it failed)
+    still: bool = False  # whether the last frame's view was still
+
+    def pick(self, settings: AmbientOcclusion, still: bool, cheap: bool = False
+             ) -> Occlusion | None:
+        """The Occlusion for the next frame; the kept one while `settings` are unchanged.
+        `still`: the view is not moving (samples may accumulate from this frame on);
+        `cheap`: this one frame should cost little (the stand-in for a converging method)."""
+        if settings != self.settings:
+            self.settings = dataclasses.replace(settings)  # the scene copy may be edited later
+            try:
+                method = get_method(settings.method)
+            except SceneError:  # an unknown method draws nothing (the app says so, once)
+                method = None
+            self.own = None if method is None else Occlusion(guarded(method), self.settings)
+            self.stand_in, self.error = None, None
+        self.still, self.last = still, self.own
+        if self.own is not None and self.own.method.converges and (cheap or not still):
+            self.last = self._stand_in() or self.own
+        return self.last
+
+    def _stand_in(self) -> Occlusion | None:
+        if self.stand_in is None and self.settings is not None:
+            try:
+                method = get_method(STAND_IN)
+            except SceneError:  # no ssao plugin here: the method itself, a batch a frame
+                return None
+            if method is not None:
+                self.stand_in = Occlusion(guarded(method), self.settings)
+        return self.stand_in
+
+    def failed(self, error: OcclusionFailed) -> None:
+        """The last frame's method failed: draw without AO until the settings change."""
+        self.own = self.stand_in = self.last = None
+        self.error = str(error)
+
+    @property
+    def refining(self) -> bool:
+        """Whether a still view's converging method has yet to meet its goal: the last
+        frame showed the stand-in, or fewer samples than the goal."""
+        own = self.own
+        if own is None or not own.method.converges or not self.still:
+            return False
+        if self.last is not own:
+            return True
+        done, goal = self.progress or (0, 0)
+        return self.progress is not None and done < goal
+
+    @property
+    def progress(self) -> tuple[int, int] | None:
+        """(samples done, goal) per pixel of the last frame, for a converging method."""
+        ao = self.last
+        if ao is None or ao.samples_done is None or ao.samples_goal is None:
+            return None
+        return ao.samples_done, ao.samples_goal
+
+
+def status(parts: list[LiveOcclusion]) -> str:
+    """The status bar's AO entry for a frame: "" when off, else "AO ssao",
+    "AO raytraced 128/256 spp" or "AO raytraced: ssao while moving"."""
+    if parts and parts[0].error:
+        return "AO failed (drawn without)"
+    if not parts or parts[0].own is None:
+        return ""
+    name = parts[0].own.method.name
+    if parts[0].last is not parts[0].own:
+        return f"AO {name}: {parts[0].last.method.name if parts[0].last else '?'} while moving"
+    shown = [p.progress for p in parts if p.progress is not None]
+    if not shown:
+        return f"AO {name}"
+    done, goal = min(d for d, _ in shown), max(g for _, g in shown)
+    return f"AO {name} {min(done, goal)}/{goal} spp"
