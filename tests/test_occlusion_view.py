@@ -20,7 +20,7 @@ from textual.widgets import RadioButton
 
 import termphong
 from screen import cell_colors, read_screen_cell
-from termphong import pipeline
+from termphong import pipeline, raytrace
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Choice
@@ -210,7 +210,7 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
     box_scene.ambient_occlusion.samples = 32
     app = make_app(box_scene, show_panel=False)
     async with app.run_test(size=(80, 24)) as pilot:
-        goal = 16 * 32  # raytrace.samples_goal(32)
+        goal = raytrace.samples_goal(32)
         await wait_for(pilot, lambda: app.view.frame is not None, "no frame")
         await settle(pilot, app)  # idle: the goal is met and the thread sleeps
         frame = app.view.frame

@@ -15,8 +15,9 @@ still, the method itself runs and its samples accumulate frame after frame until
 (`Occlusion.samples_goal`); the render thread then stops.
 
 A method that raises (or returns something other than the frame's AO) is a plugin's fault,
-not the shader's: its call is guarded, the part is drawn without AO from then on, and the
-frame carries the one-line error for the app to tell (`LiveOcclusion.error`).
+not the shader's: `occlusion.occlude` says so in one line (OcclusionFailed), the part is drawn
+without AO from then on, and the frame carries that line for the app to tell once
+(`LiveOcclusion.error`).
 """
 
 from __future__ import annotations
@@ -24,36 +25,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-import numpy as np
-
-from termphong.occlusion import Occlude, Occlusion, OcclusionMethod, get_method
+from termphong.occlusion import Occlusion, OcclusionFailed, get_method
 from termphong.scene import SceneError
 from termphong.scene.model import AmbientOcclusion
 
 STAND_IN = "ssao"  # what a moving view shows for a converging method
-
-
-class OcclusionFailed(Exception):
-    """An occlusion plugin raised, or returned no (height, width) array; one line."""
-
-
-def guarded(method: OcclusionMethod) -> OcclusionMethod:
-    """`method` whose every call raises OcclusionFailed (naming it) for any failure."""
-    inner: Occlude = method.occlusion
-
-    def occlusion(frame, settings, state) -> np.ndarray:
-        try:
-            term = inner(frame, settings, state)
-        except Exception as exc:  # a plugin may raise anything
-            raise OcclusionFailed(f"occlusion plugin {method.name!r} failed: "
-                                  f"{type(exc).__name__}: {exc}") from exc
-        if not isinstance(term, np.ndarray) or term.shape != (frame.height, frame.width):
-            raise OcclusionFailed(f"occlusion plugin {method.name!r} returned "
-                                  f"{getattr(term, 'shape', type(term).__name__)}, not an "
-                                  f"array {(frame.height, frame.width)}")
-        return term
-
-    return dataclasses.replace(method, occlusion=occlusion)
 
 
 @dataclass
@@ -78,7 +54,7 @@ class LiveOcclusion:
                 method = get_method(settings.method)
             except SceneError:  # an unknown method draws nothing (the app says so, once)
                 method = None
-            self.own = None if method is None else Occlusion(guarded(method), self.settings)
+            self.own = None if method is None else Occlusion(method, self.settings)
             self.stand_in, self.error = None, None
         self.still, self.last = still, self.own
         if self.own is not None and self.own.method.converges and (cheap or not still):
@@ -92,7 +68,7 @@ class LiveOcclusion:
             except SceneError:  # no ssao plugin here: the method itself, a batch a frame
                 return None
             if method is not None:
-                self.stand_in = Occlusion(guarded(method), self.settings)
+                self.stand_in = Occlusion(method, self.settings)
         return self.stand_in
 
     def failed(self, error: OcclusionFailed) -> None:
