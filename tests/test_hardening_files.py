@@ -372,7 +372,8 @@ def test_bench_on_a_full_disk_says_so_and_leaves_nothing(full_disk, monkeypatch,
 
     monkeypatch.setattr(sweep, "run", lambda plan, models: [])  # nothing to measure: write
     monkeypatch.setattr(sweep, "savings", lambda rows: [])
-    status = sweep.main(["--quick", "--no-chart", "--shader", "flat", "--out", str(full_disk)])
+    status = sweep.main(["--quick", "--no-chart", "--no-ao", "--shader", "flat", "--out",
+                         str(full_disk)])
     err = capsys.readouterr().err
     assert status == 2, err
     assert err.strip().splitlines() == [
