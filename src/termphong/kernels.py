@@ -42,6 +42,7 @@ from termphong.plugins import (
 from termphong.shading import ShadingModel, Stage, expect_model
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
+LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
 
@@ -171,15 +172,19 @@ class ShadingPass:
                           packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                           packed.materials, packed.unlit, lights, setup.background, out)
 
+            # Bands of about equal lighting work: the lit pixels cost, the background hardly.
+            cuts = threads.balanced(raster.coverage(tri_id, 4, 16) * LIT_PIXEL + setup.width,
+                                    bands) if bands > 1 else np.array([0, h])
+
             def pixels(b: int) -> None:
-                y0, y1 = rows(b)
+                y0, y1 = cuts[b], cuts[b + 1]
                 k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
                                packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                                packed.materials, packed.unlit, lights, setup.background,
                                out[y0:y1])
 
             with self._timed():
-                threads.run(pixels, bands, n)
+                threads.run(pixels, len(cuts) - 1, n)
             return out
         if self.stage is Stage.VERTEX:
             count = len(packed.positions)

@@ -275,12 +275,30 @@ def rasterize(setup: FrameSetup, packed: Packed):
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                              rec_face, first, count)
-    band_rows = -(-h // bands)
-    bands = -(-h // band_rows)
-    starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)
+    # Bands of about equal fill work (not equal height), binned by the setup pieces in parallel:
+    # piece i's records go to run (band, i) of `items`, so each band keeps submission order.
+    cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
+    bands = len(cuts) - 1
+    band = raster.band_of_rows(cuts)
+    runs = np.empty((chunks, bands), np.int64)
+
+    def count_piece(i: int) -> None:
+        raster.bin_count(first, count, rec_i, *threads.bounds(nf, chunks, i), band, runs[i])
+
+    threads.run(count_piece, chunks, n)
+    offsets = np.concatenate(([0], np.cumsum(runs.T)))  # band-major: band b's runs in order
+    fill = offsets[:-1].reshape(bands, chunks).T.copy()  # where piece i writes into band b
+    starts = offsets[::chunks]
+    items = np.empty(offsets[-1], np.int64)
+
+    def place_piece(i: int) -> None:
+        raster.bin_place(first, count, rec_i, *threads.bounds(nf, chunks, i), band, fill[i],
+                         items)
+
+    threads.run(place_piece, chunks, n)
 
     def fill_piece(b: int) -> None:
-        y0, y1 = b * band_rows, min(h, (b + 1) * band_rows)
+        y0, y1 = cuts[b], cuts[b + 1]
         raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
                          bary[y0:y1], rec_i, rec_f, rec_face)
 

@@ -317,26 +317,74 @@ def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, r
         count[f] = m
 
 
+# What a band costs to fill, in the units of `row_work`: clearing a pixel is one, a triangle's
+# row costs its box's width plus a fixed set-up (three edge functions, the span solve).
+ROW_SETUP = 8
+
+
 @njit(cache=True, nogil=True)
-def bin_rows(first, count, rec_i, band_rows, bands):
-    """Records per band of `band_rows` rows, in submission order: (starts[bands + 1], items)
-    with band b's records at items[starts[b]:starts[b + 1]]."""
-    starts = np.zeros(bands + 1, dtype=np.int64)
+def row_work(first, count, rec_i, width, height):
+    """An estimate of each row's fill cost, from the records' pixel boxes: for `threads.balanced`
+    to cut bands of equal work rather than equal height."""
+    diff = np.zeros(height + 1)
     for f in range(first.shape[0]):
         for s in range(count[f]):
             r = first[f] + s
-            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
-                starts[b + 1] += 1
+            cost = rec_i[r, 10] - rec_i[r, 9] + 1 + ROW_SETUP
+            diff[rec_i[r, 11]] += cost
+            diff[rec_i[r, 12] + 1] -= cost
+    out = np.empty(height)
+    run = 0.0
+    for y in range(height):
+        run += diff[y]
+        out[y] = run + width
+    return out
+
+
+@njit(cache=True, nogil=True)
+def band_of_rows(cuts):
+    """The band each row falls in, for band bounds `cuts` [0, ..., height]."""
+    band = np.empty(cuts[-1], dtype=np.int64)
+    for b in range(cuts.shape[0] - 1):
+        band[cuts[b]:cuts[b + 1]] = b
+    return band
+
+
+@njit(cache=True, nogil=True)
+def bin_count(first, count, rec_i, f0, f1, band, out):
+    """How many records of faces f0..f1-1 each band receives (`out`, one per band)."""
+    out[:] = 0
+    for f in range(f0, f1):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
+                out[b] += 1
+
+
+@njit(cache=True, nogil=True)
+def bin_place(first, count, rec_i, f0, f1, band, fill, items):
+    """Write the records of faces f0..f1-1 into their bands' runs of `items`, from `fill` (one
+    start per band) on: pieces placed at disjoint starts keep submission order in every band."""
+    for f in range(f0, f1):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
+                items[fill[b]] = r
+                fill[b] += 1
+
+
+@njit(cache=True, nogil=True)
+def bin_rows(first, count, rec_i, cuts):
+    """Records per band (bounds `cuts`), in submission order: (starts[bands + 1], items) with
+    band b's records at items[starts[b]:starts[b + 1]]. `bin_count` and `bin_place` in one."""
+    bands = cuts.shape[0] - 1
+    band = band_of_rows(cuts)
+    starts = np.zeros(bands + 1, dtype=np.int64)
+    bin_count(first, count, rec_i, 0, first.shape[0], band, starts[1:])
     for b in range(bands):
         starts[b + 1] += starts[b]
     items = np.empty(starts[bands], dtype=np.int64)
-    fill = starts[:bands].copy()
-    for f in range(first.shape[0]):
-        for s in range(count[f]):
-            r = first[f] + s
-            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
-                items[fill[b]] = r
-                fill[b] += 1
+    bin_place(first, count, rec_i, 0, first.shape[0], band, starts[:bands].copy(), items)
     return starts, items
 
 
@@ -379,7 +427,7 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
                 first, count)
     setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
                   first, count)
-    _, items = bin_rows(first, count, rec_i, height, 1)
+    _, items = bin_rows(first, count, rec_i, np.array([0, height], dtype=np.int64))
     fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face)
 
 
@@ -404,6 +452,21 @@ def face_normals(positions, normals, faces, out):
             agree += nx * normals[i, 0] + ny * normals[i, 1] + nz * normals[i, 2]
         s = -1.0 if agree < 0.0 else 1.0
         out[f, 0], out[f, 1], out[f, 2] = s * nx, s * ny, s * nz
+
+
+@njit(cache=True, nogil=True)
+def coverage(tri_id, row_step, col_step):
+    """Covered pixels per row, counted on every `col_step`-th column of every `row_step`-th row
+    and scaled up (the rows between take their sampled row's count): a cheap estimate of where
+    a shading pass's work lies, for `threads.balanced`."""
+    h, w = tri_id.shape
+    out = np.zeros(h)
+    for y0 in range(0, h, row_step):
+        n = 0
+        for x in range(0, w, col_step):
+            n += tri_id[y0, x] >= 0
+        out[y0:min(h, y0 + row_step)] = n * col_step
+    return out
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -18,6 +18,8 @@ import queue
 import threading
 from collections.abc import Callable
 
+import numpy as np
+
 ENV = "TERMPHONG_THREADS"
 MAX_THREADS = 256
 
@@ -153,3 +155,17 @@ def bands(width: int, height: int, threads: int) -> int:
 def bounds(items: int, pieces: int, i: int) -> tuple[int, int]:
     """[start, end) of piece `i` of `pieces` over `items`."""
     return items * i // pieces, items * (i + 1) // pieces
+
+
+def balanced(weights: np.ndarray, pieces: int) -> np.ndarray:
+    """Row bounds [0, ..., rows] cutting rows of these `weights` (a cost estimate per row) into
+    up to `pieces` bands of about equal total weight. A torus in the middle of the frame puts
+    nearly all the work in a few rows: bands of equal height would leave a thread idle while
+    another fills them. Where a band begins changes no pixel, only who draws it."""
+    rows = len(weights)
+    cum = np.cumsum(weights, dtype=np.float64)
+    total = cum[-1] if rows else 0.0
+    if pieces <= 1 or rows <= 1 or not total > 0.0:
+        return np.array([0, rows], dtype=np.int64)
+    cuts = np.searchsorted(cum, total * np.arange(1, pieces) / pieces) + 1
+    return np.unique(np.concatenate(([0], np.clip(cuts, 1, rows), [rows]))).astype(np.int64)
