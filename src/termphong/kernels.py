@@ -173,7 +173,7 @@ class ShadingPass:
                           packed.materials, packed.unlit, lights, setup.background, out)
 
             # Bands of about equal lighting work: the lit pixels cost, the background hardly.
-            cuts = threads.balanced(raster.coverage(tri_id, 4, 16) * LIT_PIXEL + setup.width,
+            cuts = threads.balanced(raster.coverage(tri_id, 8, 16) * LIT_PIXEL + setup.width,
                                     bands) if bands > 1 else np.array([0, h])
 
             def pixels(b: int) -> None:
@@ -229,10 +229,16 @@ class ShadingPass:
         minute, a run that long is a hung plugin, so compiling is never timed. (Only a missing
         specialisation is compiled: `compile` takes numba's global compiler lock, which a
         frame must not wait on while another plugin compiles.) The bands the threads run are
-        slices of these arrays, of the same types, so they find it compiled."""
+        slices of these arrays, of the same types, so they find it compiled. Arguments seen
+        before are known by their layouts alone: numba's own typing of 13 arrays cost half a
+        millisecond a frame, on the one thread, while the others waited."""
+        key = (kernel, *map(_layout, args))
+        if key in _compiled:
+            return
         signature = tuple(kernel.typeof_pyval(a) for a in args)
         if signature not in kernel.overloads:
             kernel.compile(signature)
+        _compiled.add(key)
 
     @contextlib.contextmanager
     def _timed(self):
@@ -244,6 +250,18 @@ class ShadingPass:
             yield
         finally:
             _runs.pop(me, None)
+
+
+def _layout(a) -> tuple:
+    """What numba's type of an argument depends on, cheaply: an array's dtype, dimensions,
+    contiguity, alignment and writability; anything else's type."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.aligned, f.writeable)
+    return (type(a),)
+
+
+_compiled: set[tuple] = set()  # (kernel, argument layouts) found compiled
 
 
 def first_line(text: str) -> str:

@@ -235,15 +235,25 @@ def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
     return have[0], have[1], have[2], have[3][:faces], have[4][:faces]
 
 
-def rasterize(setup: FrameSetup, packed: Packed):
-    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles.
+def _visibility(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """This thread's visibility buffers, kept from its last frame of the same size: a fresh
+    1920x1080 set is 57 MB the kernel maps, zeroes and the caller unmaps again every frame."""
+    have = getattr(_scratch, "visibility", None)
+    if have is None or have[0].shape != (height, width):
+        have = _scratch.visibility = raster.empty_buffers(width, height)
+    return have
+
+
+def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
+    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles; with
+    `scratch`, drawn into buffers the calling thread's next `scratch` frame overwrites.
 
     Triangles are set up in parallel pieces, binned into row bands in submission order, and
     each band is filled by one thread: every pixel sees its triangles in the same order on
     any number of threads, so the frame is bit-identical for every count."""
     w, h = setup.width, setup.height
     n = threads.count()
-    depth, tri_id, bary = raster.empty_buffers(w, h)
+    depth, tri_id, bary = _visibility(w, h) if scratch else raster.empty_buffers(w, h)
     faces = packed.faces
     nf = faces.shape[0]
     nv = len(packed.positions)
@@ -313,7 +323,7 @@ def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel) 
 
 def render_setup(setup: FrameSetup, model: ShadingModel) -> np.ndarray:
     packed = pack(setup.items)
-    _, tri_id, bary = rasterize(setup, packed)
+    _, tri_id, bary = rasterize(setup, packed, scratch=True)  # shaded here, then dropped
     return shade(setup, packed, tri_id, bary, model)
 
 

@@ -19,6 +19,7 @@ import threading
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 ENV = "TERMPHONG_THREADS"
 MAX_THREADS = 256
@@ -157,15 +158,25 @@ def bounds(items: int, pieces: int, i: int) -> tuple[int, int]:
     return items * i // pieces, items * (i + 1) // pieces
 
 
+@njit(cache=True, nogil=True)
 def balanced(weights: np.ndarray, pieces: int) -> np.ndarray:
     """Row bounds [0, ..., rows] cutting rows of these `weights` (a cost estimate per row) into
     up to `pieces` bands of about equal total weight. A torus in the middle of the frame puts
     nearly all the work in a few rows: bands of equal height would leave a thread idle while
     another fills them. Where a band begins changes no pixel, only who draws it."""
-    rows = len(weights)
-    cum = np.cumsum(weights, dtype=np.float64)
-    total = cum[-1] if rows else 0.0
-    if pieces <= 1 or rows <= 1 or not total > 0.0:
-        return np.array([0, rows], dtype=np.int64)
-    cuts = np.searchsorted(cum, total * np.arange(1, pieces) / pieces) + 1
-    return np.unique(np.concatenate(([0], np.clip(cuts, 1, rows), [rows]))).astype(np.int64)
+    rows = weights.shape[0]
+    total = weights.sum()
+    cuts = np.empty(max(pieces, 1) + 1, dtype=np.int64)
+    cuts[0] = 0
+    n = 1  # bands begun
+    share = 1  # shares of the total the bands so far reach
+    run = 0.0
+    for y in range(rows - 1):  # a band ends after the row that reaches its share
+        run += weights[y]
+        if share < pieces and run >= total * share / pieces:
+            cuts[n] = y + 1
+            n += 1
+            while share < pieces and run >= total * share / pieces:  # a row of several shares
+                share += 1
+    cuts[n] = rows
+    return cuts[:n + 1] if rows > 0 else cuts[:1]
