@@ -215,7 +215,16 @@ def pack(items: list[DrawItem]) -> Packed:
 def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Geometric normals, flipped to agree with the triangle's vertex normals."""
     out = np.empty((len(faces), 3))
-    raster.face_normals(positions, normals, faces, out)
+    n = threads.count()
+    parts = threads.pieces(len(faces), threads.MIN_FACES, n)
+    if parts == 1:
+        raster.face_normals(positions, normals, faces, out)
+        return out
+
+    def piece(i: int) -> None:
+        raster.face_normals(positions, normals, faces, out, *threads.bounds(len(faces), parts, i))
+
+    threads.run(piece, parts, n)
     return out
 
 

@@ -352,25 +352,28 @@ def band_of_rows(cuts):
 
 @njit(cache=True, nogil=True)
 def bin_count(first, count, rec_i, f0, f1, band, out):
-    """How many records of faces f0..f1-1 each band receives (`out`, one per band)."""
-    out[:] = 0
+    """How many records of faces f0..f1-1 each band receives (`out`, one per band). Counted
+    in a local array: pieces' rows of `out` may share a cache line."""
+    n = np.zeros(out.shape[0], dtype=np.int64)
     for f in range(f0, f1):
         for s in range(count[f]):
             r = first[f] + s
             for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
-                out[b] += 1
+                n[b] += 1
+    out[:] = n
 
 
 @njit(cache=True, nogil=True)
 def bin_place(first, count, rec_i, f0, f1, band, fill, items):
     """Write the records of faces f0..f1-1 into their bands' runs of `items`, from `fill` (one
     start per band) on: pieces placed at disjoint starts keep submission order in every band."""
+    at = fill.copy()  # a local cursor: pieces' rows of `fill` may share a cache line
     for f in range(f0, f1):
         for s in range(count[f]):
             r = first[f] + s
             for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
-                items[fill[b]] = r
-                fill[b] += 1
+                items[at[b]] = r
+                at[b] += 1
 
 
 @njit(cache=True, nogil=True)
@@ -384,7 +387,7 @@ def bin_rows(first, count, rec_i, cuts):
     for b in range(bands):
         starts[b + 1] += starts[b]
     items = np.empty(starts[bands], dtype=np.int64)
-    bin_place(first, count, rec_i, 0, first.shape[0], band, starts[:bands].copy(), items)
+    bin_place(first, count, rec_i, 0, first.shape[0], band, starts[:bands], items)
     return starts, items
 
 
@@ -432,9 +435,10 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def face_normals(positions, normals, faces, out):
-    """Unit geometric normals, flipped to agree with the sum of the vertex normals."""
-    for f in range(faces.shape[0]):
+def face_normals(positions, normals, faces, out, f0=0, f1=-1):
+    """Unit geometric normals of faces f0..f1-1 (f1 < 0: to the last), flipped to agree with
+    the sum of the vertex normals."""
+    for f in range(f0, faces.shape[0] if f1 < 0 else f1):
         i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
         ux = positions[i1, 0] - positions[i0, 0]
         uy = positions[i1, 1] - positions[i0, 1]
