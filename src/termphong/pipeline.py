@@ -221,10 +221,10 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
         raster.face_normals(positions, normals, faces, out)
         return out
 
-    def piece(i: int) -> None:
+    def normals_piece(i: int) -> None:
         raster.face_normals(positions, normals, faces, out, *threads.bounds(len(faces), parts, i))
 
-    threads.run(piece, parts, n)
+    threads.run(normals_piece, parts, n)
     return out
 
 
@@ -255,7 +255,8 @@ def _visibility(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
     """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles; with
-    `scratch`, drawn into buffers the calling thread's next `scratch` frame overwrites.
+    `scratch`, drawn into buffers the calling thread's next `scratch` frame overwrites, and
+    barycentrics defined only where a triangle id is (>= 0; elsewhere left as they were).
 
     Triangles are set up in parallel pieces, binned into row bands in submission order, and
     each band is filled by one thread: every pixel sees its triangles in the same order on
@@ -272,7 +273,7 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
     bands = threads.bands(w, h, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
-                         *_records(nf, nf))
+                         *_records(nf, nf), not scratch)
         return depth, tri_id, bary
     clip = np.empty((nv, 4))
     codes = np.empty(nv, np.int32)
@@ -319,7 +320,7 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
     def fill_piece(b: int) -> None:
         y0, y1 = cuts[b], cuts[b + 1]
         raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
-                         bary[y0:y1], rec_i, rec_f, rec_face)
+                         bary[y0:y1], rec_i, rec_f, rec_face, not scratch)
 
     threads.run(fill_piece, bands, n)
     return depth, tri_id, bary

@@ -392,16 +392,20 @@ def bin_rows(first, count, rec_i, cuts):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
+def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary=True):
     """Clear a band (views of the buffers from frame row y0 on), then fill its records in
-    order: depth LESS keeps the first of equal depths, as OpenGL does."""
+    order: depth LESS keeps the first of equal depths, as OpenGL does. Without `clear_bary`
+    the barycentrics of pixels no triangle covers keep what they held (no shading reads them
+    there): at 1920x1080 clearing them is 33 MB written per frame, half the fill's clear."""
     rows = depth.shape[0]
     for r in range(rows):
         for c in range(depth.shape[1]):
             depth[r, c] = 1.0  # glClearDepth(1.0)
             tri_id[r, c] = -1
-            bary[r, c, 0] = 0.0
-            bary[r, c, 1] = 0.0
+        if clear_bary:
+            for c in range(depth.shape[1]):
+                bary[r, c, 0] = 0.0
+                bary[r, c, 1] = 0.0
     for j in range(items.shape[0]):
         t = items[j]
         ra = max(rec_i[t, 11], y0)
@@ -411,7 +415,7 @@ def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
-              rec_face, first, count):
+              rec_face, first, count, clear_bary=True):
     """Every stage above, on the calling thread, in one call: the same records, filled in the
     same order, as the pieces that threads run. One call releases and re-takes the GIL once
     per frame; a UI thread holding it can make each re-take wait its switch interval."""
@@ -431,7 +435,7 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
     setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
                   first, count)
     _, items = bin_rows(first, count, rec_i, np.array([0, height], dtype=np.int64))
-    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face)
+    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
