@@ -120,6 +120,35 @@ def test_equal_depths_keep_the_first_triangle_drawn(warm_shaders):
     assert (frame[drawn] == (1.0, 0.0, 0.0)).all()
 
 
+def test_a_frame_after_another_is_as_if_drawn_first(seed_scene, warm_shaders):
+    """render_setup draws into buffers kept from the thread's last frame, and leaves the
+    barycentrics of uncovered pixels as they were: nothing of the last frame shows."""
+    bunny = termphong.load_scene(mesh_file("stanford-bunny.obj"))
+    for n in COUNTS:
+        threads.use(n)
+        first = termphong.render(seed_scene, 200, 150, shader="gouraud", time=0.4)
+        termphong.render(bunny, 200, 150, shader="phong")  # other pixels covered
+        again = termphong.render(seed_scene, 200, 150, shader="gouraud", time=0.4)
+        assert again.tobytes() == first.tobytes(), f"{n} threads"
+    setup = pipeline.prepare(seed_scene, 200, 150, get_shader("phong"))
+    _, tri_id, bary = pipeline.rasterize(setup, pipeline.pack(setup.items))
+    assert (bary[tri_id < 0] == 0.0).all()  # a plain rasterize: fresh buffers, all defined
+
+
+@pytest.mark.parametrize("weights", [np.ones(480), np.r_[np.zeros(200), np.ones(80) * 50,
+                                                         np.zeros(200)] + 640,
+                                     np.r_[np.zeros(99), [1.0], np.zeros(100)], np.zeros(7),
+                                     np.ones(1), np.random.default_rng(3).exponential(size=333)])
+@pytest.mark.parametrize("pieces", [1, 2, 8, 32])
+def test_bands_of_equal_work_cover_every_row_once(weights, pieces):
+    cuts = threads.balanced(weights, pieces)
+    assert cuts[0] == 0 and cuts[-1] == len(weights)
+    assert (np.diff(cuts) > 0).all() and len(cuts) - 1 <= pieces
+    work = np.add.reduceat(weights, cuts[:-1])
+    if weights.sum() > 0 and len(cuts) - 1 == pieces:  # each band within a row of its share
+        assert (np.abs(work - weights.sum() / pieces) <= weights.max() + 1e-9).all()
+
+
 # --- the thread count -------------------------------------------------------------------------
 
 
