@@ -113,11 +113,21 @@ def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMateria
 
 
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Object space to world space: positions by `model`, normals by its inverse transpose."""
-    positions = mesh.positions @ model[:3, :3].T + model[:3, 3]
-    normals = mesh.normals @ camera.normal_matrix(model).T
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    normals /= np.where(length > 0.0, length, 1.0)
+    """Object space to world space: positions by `model`, normals by its inverse transpose
+    (unit again). In numba pieces: numpy's matmul and norm took half a millisecond a frame
+    for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
+    nv = len(mesh.positions)
+    positions, normals = np.empty((nv, 3)), np.empty((nv, 3))
+    model = np.ascontiguousarray(model, dtype=np.float64)
+    normal = np.ascontiguousarray(camera.normal_matrix(model))
+    n = threads.count()
+    parts = threads.pieces(nv, threads.MIN_FACES, n)
+
+    def place_piece(i: int) -> None:
+        raster.place(mesh.positions, mesh.normals, model, normal, positions, normals,
+                     *threads.bounds(nv, parts, i))
+
+    threads.run(place_piece, parts, n)
     return positions, normals
 
 

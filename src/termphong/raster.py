@@ -439,6 +439,24 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def place(positions, normals, model, normal_matrix, out_positions, out_normals, v0, v1):
+    """Vertices v0..v1-1 to world space: positions by `model` (4x4), normals by `normal_matrix`
+    (3x3, the inverse transpose), made unit again (a zero normal stays zero)."""
+    for i in range(v0, v1):
+        x, y, z = positions[i, 0], positions[i, 1], positions[i, 2]
+        for k in range(3):
+            out_positions[i, k] = model[k, 0] * x + model[k, 1] * y + model[k, 2] * z + model[k, 3]
+        a, b, c = normals[i, 0], normals[i, 1], normals[i, 2]
+        nx = normal_matrix[0, 0] * a + normal_matrix[0, 1] * b + normal_matrix[0, 2] * c
+        ny = normal_matrix[1, 0] * a + normal_matrix[1, 1] * b + normal_matrix[1, 2] * c
+        nz = normal_matrix[2, 0] * a + normal_matrix[2, 1] * b + normal_matrix[2, 2] * c
+        length = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            nx, ny, nz = nx / length, ny / length, nz / length
+        out_normals[i, 0], out_normals[i, 1], out_normals[i, 2] = nx, ny, nz
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def face_normals(positions, normals, faces, out, f0=0, f1=-1):
     """Unit geometric normals of faces f0..f1-1 (f1 < 0: to the last), flipped to agree with
     the sum of the vertex normals."""
