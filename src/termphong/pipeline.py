@@ -123,11 +123,11 @@ def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray
     n = threads.count()
     parts = threads.pieces(nv, threads.MIN_FACES, n)
 
-    def place_piece(i: int) -> None:
+    def world_piece(i: int) -> None:
         raster.place(mesh.positions, mesh.normals, model, normal, positions, normals,
                      *threads.bounds(nv, parts, i))
 
-    threads.run(place_piece, parts, n)
+    threads.run(world_piece, parts, n)
     return positions, normals
 
 
