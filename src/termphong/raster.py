@@ -12,9 +12,11 @@ visible pixel ("deferred" shading: no work is wasted on hidden surfaces).
 
 A frame goes in stages that threads can share without changing a bit of it: vertices to clip
 space (`to_clip`), each triangle set up once as a record (`setup_faces`, `setup_clipped`), the
-records binned by row band in submission order (`bin_rows`), and each band filled by one
-thread (`fill_band`). A pixel sees its triangles in the order they were submitted, whatever
-the bands, so depth ties resolve as OpenGL resolves them. `rasterize` runs it all in one call.
+rows cut into bands of about equal work (`row_work`, then `threads.balanced`), the records
+binned by band in submission order (`bin_count` and `bin_place` per piece of faces, or
+`bin_rows` at once), and each band filled by one thread (`fill_band`). A pixel sees its
+triangles in the order they were submitted, whatever the bands, so depth ties resolve as
+OpenGL resolves them. `rasterize` runs it all in one call.
 """
 
 from __future__ import annotations
