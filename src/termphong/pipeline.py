@@ -227,11 +227,8 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     out = np.empty((len(faces), 3))
     n = threads.count()
     parts = threads.pieces(len(faces), threads.MIN_FACES, n)
-    if parts == 1:
-        raster.face_normals(positions, normals, faces, out)
-        return out
 
-    def normals_piece(i: int) -> None:
+    def normals_piece(i: int) -> None:  # one signature for any count: none to load mid-view
         raster.face_normals(positions, normals, faces, out, *threads.bounds(len(faces), parts, i))
 
     threads.run(normals_piece, parts, n)

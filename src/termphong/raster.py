@@ -459,10 +459,10 @@ def place(positions, normals, model, normal_matrix, out_positions, out_normals, 
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def face_normals(positions, normals, faces, out, f0=0, f1=-1):
-    """Unit geometric normals of faces f0..f1-1 (f1 < 0: to the last), flipped to agree with
-    the sum of the vertex normals."""
-    for f in range(f0, faces.shape[0] if f1 < 0 else f1):
+def face_normals(positions, normals, faces, out, f0, f1):
+    """Unit geometric normals of faces f0..f1-1, flipped to agree with the sum of the vertex
+    normals."""
+    for f in range(f0, f1):
         i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
         ux = positions[i1, 0] - positions[i0, 0]
         uy = positions[i1, 1] - positions[i0, 1]
