@@ -45,6 +45,7 @@ TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 # What the template calls besides the plugin: part of the generated module's hash, since numba's
 # cache checks only the module's own file (a changed helper would leave stale machine code).
 HELPERS = (Path(__file__).with_name("texturing.py"), Path(__file__).with_name("borrow.py"))
+LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
 
@@ -180,15 +181,19 @@ class ShadingPass:
                           packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                           packed.materials, packed.unlit, lights, setup.background, out)
 
+            # Bands of about equal lighting work: the lit pixels cost, the background hardly.
+            cuts = threads.balanced(raster.coverage(tri_id, 8, 16) * LIT_PIXEL + setup.width,
+                                    bands) if bands > 1 else np.array([0, h])
+
             def pixels(b: int) -> None:
-                y0, y1 = rows(b)
+                y0, y1 = cuts[b], cuts[b + 1]
                 k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
                                packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                                packed.materials, packed.unlit, lights, setup.background,
                                out[y0:y1])
 
             with self._timed():
-                threads.run(pixels, bands, n)
+                threads.run(pixels, len(cuts) - 1, n)
             return out
         if self.stage is Stage.VERTEX:
             count = len(packed.positions)
@@ -303,10 +308,16 @@ class ShadingPass:
         minute, a run that long is a hung plugin, so compiling is never timed. (Only a missing
         specialisation is compiled: `compile` takes numba's global compiler lock, which a
         frame must not wait on while another plugin compiles.) The bands the threads run are
-        slices of these arrays, of the same types, so they find it compiled."""
+        slices of these arrays, of the same types, so they find it compiled. Arguments seen
+        before are known by their layouts alone: numba's own typing of 13 arrays cost half a
+        millisecond a frame, on the one thread, while the others waited."""
+        key = (kernel, *map(_layout, args))
+        if key in _compiled:
+            return
         signature = tuple(kernel.typeof_pyval(a) for a in args)
         if signature not in kernel.overloads:
             kernel.compile(signature)
+        _compiled.add(key)
 
     @contextlib.contextmanager
     def _timed(self):
@@ -318,6 +329,18 @@ class ShadingPass:
             yield
         finally:
             _runs.pop(me, None)
+
+
+def _layout(a) -> tuple:
+    """What numba's type of an argument depends on, cheaply: an array's dtype, dimensions,
+    contiguity, alignment and writability; anything else's type."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.aligned, f.writeable)
+    return (type(a),)
+
+
+_compiled: set[tuple] = set()  # (kernel, argument layouts) found compiled
 
 
 def first_line(text: str) -> str:

@@ -130,11 +130,21 @@ def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMateria
 
 
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Object space to world space: positions by `model`, normals by its inverse transpose."""
-    positions = mesh.positions @ model[:3, :3].T + model[:3, 3]
-    normals = mesh.normals @ camera.normal_matrix(model).T
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    normals /= np.where(length > 0.0, length, 1.0)
+    """Object space to world space: positions by `model`, normals by its inverse transpose
+    (unit again). In numba pieces: numpy's matmul and norm took half a millisecond a frame
+    for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
+    nv = len(mesh.positions)
+    positions, normals = np.empty((nv, 3)), np.empty((nv, 3))
+    model = np.ascontiguousarray(model, dtype=np.float64)
+    normal = np.ascontiguousarray(camera.normal_matrix(model))
+    n = threads.count()
+    parts = threads.pieces(nv, threads.MIN_FACES, n)
+
+    def world_piece(i: int) -> None:
+        raster.place(mesh.positions, mesh.normals, model, normal, positions, normals,
+                     *threads.bounds(nv, parts, i))
+
+    threads.run(world_piece, parts, n)
     return positions, normals
 
 
@@ -282,7 +292,13 @@ def pack(items: list[DrawItem]) -> Packed:
 def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Geometric normals, flipped to agree with the triangle's vertex normals."""
     out = np.empty((len(faces), 3))
-    raster.face_normals(positions, normals, faces, out)
+    n = threads.count()
+    parts = threads.pieces(len(faces), threads.MIN_FACES, n)
+
+    def normals_piece(i: int) -> None:  # one signature for any count: none to load mid-view
+        raster.face_normals(positions, normals, faces, out, *threads.bounds(len(faces), parts, i))
+
+    threads.run(normals_piece, parts, n)
     return out
 
 
@@ -302,15 +318,26 @@ def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
     return have[0], have[1], have[2], have[3][:faces], have[4][:faces]
 
 
-def rasterize(setup: FrameSetup, packed: Packed):
-    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles.
+def _visibility(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """This thread's visibility buffers, kept from its last frame of the same size: a fresh
+    1920x1080 set is 57 MB the kernel maps, zeroes and the caller unmaps again every frame."""
+    have = getattr(_scratch, "visibility", None)
+    if have is None or have[0].shape != (height, width):
+        have = _scratch.visibility = raster.empty_buffers(width, height)
+    return have
+
+
+def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
+    """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles; with
+    `scratch`, drawn into buffers the calling thread's next `scratch` frame overwrites, and
+    barycentrics defined only where a triangle id is (>= 0; elsewhere left as they were).
 
     Triangles are set up in parallel pieces, binned into row bands in submission order, and
     each band is filled by one thread: every pixel sees its triangles in the same order on
     any number of threads, so the frame is bit-identical for every count."""
     w, h = setup.width, setup.height
     n = threads.count()
-    depth, tri_id, bary = raster.empty_buffers(w, h)
+    depth, tri_id, bary = _visibility(w, h) if scratch else raster.empty_buffers(w, h)
     faces = packed.faces
     nf = faces.shape[0]
     nv = len(packed.positions)
@@ -320,7 +347,7 @@ def rasterize(setup: FrameSetup, packed: Packed):
     bands = threads.bands(w, h, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
-                         *_records(nf, nf))
+                         *_records(nf, nf), not scratch)
         return depth, tri_id, bary
     clip = np.empty((nv, 4))
     codes = np.empty(nv, np.int32)
@@ -342,14 +369,32 @@ def rasterize(setup: FrameSetup, packed: Packed):
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                              rec_face, first, count)
-    band_rows = -(-h // bands)
-    bands = -(-h // band_rows)
-    starts, items = raster.bin_rows(first, count, rec_i, band_rows, bands)
+    # Bands of about equal fill work (not equal height), binned by the setup pieces in parallel:
+    # piece i's records go to run (band, i) of `items`, so each band keeps submission order.
+    cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
+    bands = len(cuts) - 1
+    band = raster.band_of_rows(cuts)
+    runs = np.empty((chunks, bands), np.int64)
+
+    def count_piece(i: int) -> None:
+        raster.bin_count(first, count, rec_i, *threads.bounds(nf, chunks, i), band, runs[i])
+
+    threads.run(count_piece, chunks, n)
+    offsets = np.concatenate(([0], np.cumsum(runs.T)))  # band-major: band b's runs in order
+    fill = offsets[:-1].reshape(bands, chunks).T.copy()  # where piece i writes into band b
+    starts = offsets[::chunks]
+    items = np.empty(offsets[-1], np.int64)
+
+    def place_piece(i: int) -> None:
+        raster.bin_place(first, count, rec_i, *threads.bounds(nf, chunks, i), band, fill[i],
+                         items)
+
+    threads.run(place_piece, chunks, n)
 
     def fill_piece(b: int) -> None:
-        y0, y1 = b * band_rows, min(h, (b + 1) * band_rows)
+        y0, y1 = cuts[b], cuts[b + 1]
         raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
-                         bary[y0:y1], rec_i, rec_f, rec_face)
+                         bary[y0:y1], rec_i, rec_f, rec_face, not scratch)
 
     threads.run(fill_piece, bands, n)
     return depth, tri_id, bary
@@ -416,7 +461,7 @@ def render_setup(setup: FrameSetup, model: ShadingModel, ao: Occlusion | None = 
     when `converged`). `ao.term` keeps the AO term of this frame; `albedo`, if given, gets
     each pixel's albedo (see `shade`)."""
     packed = pack(setup.items)
-    depth, tri_id, bary = rasterize(setup, packed)
+    depth, tri_id, bary = rasterize(setup, packed, scratch=True)  # used here, then dropped
     if ao is not None and albedo is None:
         albedo = np.empty((setup.height, setup.width, 3), np.float32)
     frame = shade(setup, packed, tri_id, bary, model, albedo)

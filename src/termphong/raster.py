@@ -12,9 +12,11 @@ visible pixel ("deferred" shading: no work is wasted on hidden surfaces).
 
 A frame goes in stages that threads can share without changing a bit of it: vertices to clip
 space (`to_clip`), each triangle set up once as a record (`setup_faces`, `setup_clipped`), the
-records binned by row band in submission order (`bin_rows`), and each band filled by one
-thread (`fill_band`). A pixel sees its triangles in the order they were submitted, whatever
-the bands, so depth ties resolve as OpenGL resolves them. `rasterize` runs it all in one call.
+rows cut into bands of about equal work (`row_work`, then `threads.balanced`), the records
+binned by band in submission order (`bin_count` and `bin_place` per piece of faces, or
+`bin_rows` at once), and each band filled by one thread (`fill_band`). A pixel sees its
+triangles in the order they were submitted, whatever the bands, so depth ties resolve as
+OpenGL resolves them. `rasterize` runs it all in one call.
 """
 
 from __future__ import annotations
@@ -317,40 +319,95 @@ def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, r
         count[f] = m
 
 
+# What a band costs to fill, in the units of `row_work`: clearing a pixel is one, a triangle's
+# row costs its box's width plus a fixed set-up (three edge functions, the span solve).
+ROW_SETUP = 8
+
+
 @njit(cache=True, nogil=True)
-def bin_rows(first, count, rec_i, band_rows, bands):
-    """Records per band of `band_rows` rows, in submission order: (starts[bands + 1], items)
-    with band b's records at items[starts[b]:starts[b + 1]]."""
-    starts = np.zeros(bands + 1, dtype=np.int64)
+def row_work(first, count, rec_i, width, height):
+    """An estimate of each row's fill cost, from the records' pixel boxes: for `threads.balanced`
+    to cut bands of equal work rather than equal height."""
+    diff = np.zeros(height + 1)
     for f in range(first.shape[0]):
         for s in range(count[f]):
             r = first[f] + s
-            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
-                starts[b + 1] += 1
+            cost = rec_i[r, 10] - rec_i[r, 9] + 1 + ROW_SETUP
+            diff[rec_i[r, 11]] += cost
+            diff[rec_i[r, 12] + 1] -= cost
+    out = np.empty(height)
+    run = 0.0
+    for y in range(height):
+        run += diff[y]
+        out[y] = run + width
+    return out
+
+
+@njit(cache=True, nogil=True)
+def band_of_rows(cuts):
+    """The band each row falls in, for band bounds `cuts` [0, ..., height]."""
+    band = np.empty(cuts[-1], dtype=np.int64)
+    for b in range(cuts.shape[0] - 1):
+        band[cuts[b]:cuts[b + 1]] = b
+    return band
+
+
+@njit(cache=True, nogil=True)
+def bin_count(first, count, rec_i, f0, f1, band, out):
+    """How many records of faces f0..f1-1 each band receives (`out`, one per band). Counted
+    in a local array: pieces' rows of `out` may share a cache line."""
+    n = np.zeros(out.shape[0], dtype=np.int64)
+    for f in range(f0, f1):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
+                n[b] += 1
+    out[:] = n
+
+
+@njit(cache=True, nogil=True)
+def bin_place(first, count, rec_i, f0, f1, band, fill, items):
+    """Write the records of faces f0..f1-1 into their bands' runs of `items`, from `fill` (one
+    start per band) on: pieces placed at disjoint starts keep submission order in every band."""
+    at = fill.copy()  # a local cursor: pieces' rows of `fill` may share a cache line
+    for f in range(f0, f1):
+        for s in range(count[f]):
+            r = first[f] + s
+            for b in range(band[rec_i[r, 11]], band[rec_i[r, 12]] + 1):
+                items[at[b]] = r
+                at[b] += 1
+
+
+@njit(cache=True, nogil=True)
+def bin_rows(first, count, rec_i, cuts):
+    """Records per band (bounds `cuts`), in submission order: (starts[bands + 1], items) with
+    band b's records at items[starts[b]:starts[b + 1]]. `bin_count` and `bin_place` in one."""
+    bands = cuts.shape[0] - 1
+    band = band_of_rows(cuts)
+    starts = np.zeros(bands + 1, dtype=np.int64)
+    bin_count(first, count, rec_i, 0, first.shape[0], band, starts[1:])
     for b in range(bands):
         starts[b + 1] += starts[b]
     items = np.empty(starts[bands], dtype=np.int64)
-    fill = starts[:bands].copy()
-    for f in range(first.shape[0]):
-        for s in range(count[f]):
-            r = first[f] + s
-            for b in range(rec_i[r, 11] // band_rows, rec_i[r, 12] // band_rows + 1):
-                items[fill[b]] = r
-                fill[b] += 1
+    bin_place(first, count, rec_i, 0, first.shape[0], band, starts[:bands], items)
     return starts, items
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
+def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary=True):
     """Clear a band (views of the buffers from frame row y0 on), then fill its records in
-    order: depth LESS keeps the first of equal depths, as OpenGL does."""
+    order: depth LESS keeps the first of equal depths, as OpenGL does. Without `clear_bary`
+    the barycentrics of pixels no triangle covers keep what they held (no shading reads them
+    there): at 1920x1080 clearing them is 33 MB written per frame, half the fill's clear."""
     rows = depth.shape[0]
     for r in range(rows):
         for c in range(depth.shape[1]):
             depth[r, c] = 1.0  # glClearDepth(1.0)
             tri_id[r, c] = -1
-            bary[r, c, 0] = 0.0
-            bary[r, c, 1] = 0.0
+        if clear_bary:
+            for c in range(depth.shape[1]):
+                bary[r, c, 0] = 0.0
+                bary[r, c, 1] = 0.0
     for j in range(items.shape[0]):
         t = items[j]
         ra = max(rec_i[t, 11], y0)
@@ -360,7 +417,7 @@ def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
-              rec_face, first, count):
+              rec_face, first, count, clear_bary=True):
     """Every stage above, on the calling thread, in one call: the same records, filled in the
     same order, as the pieces that threads run. One call releases and re-takes the GIL once
     per frame; a UI thread holding it can make each re-take wait its switch interval."""
@@ -379,14 +436,33 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
                 first, count)
     setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
                   first, count)
-    _, items = bin_rows(first, count, rec_i, height, 1)
-    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face)
+    _, items = bin_rows(first, count, rec_i, np.array([0, height], dtype=np.int64))
+    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def face_normals(positions, normals, faces, out):
-    """Unit geometric normals, flipped to agree with the sum of the vertex normals."""
-    for f in range(faces.shape[0]):
+def place(positions, normals, model, normal_matrix, out_positions, out_normals, v0, v1):
+    """Vertices v0..v1-1 to world space: positions by `model` (4x4), normals by `normal_matrix`
+    (3x3, the inverse transpose), made unit again (a zero normal stays zero)."""
+    for i in range(v0, v1):
+        x, y, z = positions[i, 0], positions[i, 1], positions[i, 2]
+        for k in range(3):
+            out_positions[i, k] = model[k, 0] * x + model[k, 1] * y + model[k, 2] * z + model[k, 3]
+        a, b, c = normals[i, 0], normals[i, 1], normals[i, 2]
+        nx = normal_matrix[0, 0] * a + normal_matrix[0, 1] * b + normal_matrix[0, 2] * c
+        ny = normal_matrix[1, 0] * a + normal_matrix[1, 1] * b + normal_matrix[1, 2] * c
+        nz = normal_matrix[2, 0] * a + normal_matrix[2, 1] * b + normal_matrix[2, 2] * c
+        length = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            nx, ny, nz = nx / length, ny / length, nz / length
+        out_normals[i, 0], out_normals[i, 1], out_normals[i, 2] = nx, ny, nz
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def face_normals(positions, normals, faces, out, f0, f1):
+    """Unit geometric normals of faces f0..f1-1, flipped to agree with the sum of the vertex
+    normals."""
+    for f in range(f0, f1):
         i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
         ux = positions[i1, 0] - positions[i0, 0]
         uy = positions[i1, 1] - positions[i0, 1]
@@ -404,6 +480,21 @@ def face_normals(positions, normals, faces, out):
             agree += nx * normals[i, 0] + ny * normals[i, 1] + nz * normals[i, 2]
         s = -1.0 if agree < 0.0 else 1.0
         out[f, 0], out[f, 1], out[f, 2] = s * nx, s * ny, s * nz
+
+
+@njit(cache=True, nogil=True)
+def coverage(tri_id, row_step, col_step):
+    """Covered pixels per row, counted on every `col_step`-th column of every `row_step`-th row
+    and scaled up (the rows between take their sampled row's count): a cheap estimate of where
+    a shading pass's work lies, for `threads.balanced`."""
+    h, w = tri_id.shape
+    out = np.zeros(h)
+    for y0 in range(0, h, row_step):
+        n = 0
+        for x in range(0, w, col_step):
+            n += tri_id[y0, x] >= 0
+        out[y0:min(h, y0 + row_step)] = n * col_step
+    return out
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
