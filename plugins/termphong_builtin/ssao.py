@@ -1,7 +1,8 @@
 """Screen-space ambient occlusion: from the frame's depth and normals alone, live.
 
-A thin wrapper: it moves the frame's surfaces into view space (the camera looks down -z) and
-hands them to the kernel, `termphong.ssao.ssao`, imported only when a frame asks for it.
+A thin wrapper: it hands the frame's world-space surfaces and view matrix (the camera looks
+down -z) to the kernel, `termphong.ssao.ssao`, which moves them into view space in its first
+pass; the kernel is imported only when a frame asks for it.
 """
 
 import numpy as np
@@ -12,11 +13,11 @@ from termphong.occlusion import OcclusionMethod
 def occlusion(frame, settings, state: dict) -> np.ndarray:
     from termphong.ssao import ssao
 
-    rotation, shift = frame.view[:3, :3], frame.view[:3, 3]
-    position = frame.position @ rotation.T + shift
-    normal = frame.normal @ rotation.T  # the view matrix is a rotation and a shift
-    return ssao(position, normal, frame.covered, frame.proj, float(settings.radius),
-                int(settings.samples))
+    buffer = state.get("ssao_out")  # reused frame after frame: no page faults per frame
+    if buffer is None or buffer.shape != (frame.height, frame.width):
+        buffer = state["ssao_out"] = np.empty((frame.height, frame.width), np.float32)
+    return ssao(frame.position, frame.normal, frame.covered, frame.proj,
+                float(settings.radius), int(settings.samples), out=buffer, view=frame.view)
 
 
 method = OcclusionMethod(

@@ -373,7 +373,7 @@ def ambient_term(setup: FrameSetup, packed: Packed, tri_id: np.ndarray,
     per_object = packed.materials[:, 0:3] * lights[:, 3:6].sum(axis=0)  # (k, 3)
     per_object[packed.unlit[:, 0] > 0.0] = 0.0
     per_face = np.concatenate([per_object[packed.face_obj], np.zeros((1, 3))])  # -1: nothing
-    term = per_face[tri_id].astype(np.float32)
+    term = per_face.astype(np.float32).take(tri_id, axis=0, mode="wrap")  # -1: the last row
     if albedo is not None:
         term *= albedo
     return term
@@ -424,7 +424,9 @@ def render_setup(setup: FrameSetup, model: ShadingModel, ao: Occlusion | None = 
         return frame
     surfaces_in = occlusion_input(setup, packed, depth, tri_id, bary)
     term = converge(surfaces_in, ao, progress) if converged else occlude(surfaces_in, ao)
-    frame -= (1.0 - term)[..., None] * ambient_term(setup, packed, tri_id, albedo)
+    taken = ambient_term(setup, packed, tri_id, albedo)
+    taken *= (1.0 - term)[..., None]  # in place: a frame-sized temporary costs page faults
+    frame -= taken
     return frame
 
 

@@ -7,7 +7,7 @@ so an open point is exactly 1), STEPS points each out to `radius`. A direction i
 its first point behind the surface seen at the pixel that point projects to: that surface is
 the plane through its position with its normal, so a flat surface never occludes itself at any
 angle and no depth bias has to hide acne. An occluder nearer the camera than p by more than
-`radius` fades out by twice `radius` (the range check against halos); one seen edge-on is
+`radius` does not count (the range check against halos); one seen edge-on is
 skipped (its plane says little a pixel away: convex silhouettes stayed dark). The spiral turns
 by one of PATTERN**2 angles over a PATTERN x PATTERN tile, and a PATTERN-tap blur across then
 down, over neighbours on p's surface only, averages the angles back together without crossing
@@ -51,6 +51,7 @@ BLUR_NORMAL = 0.8
 """...and whose normal has at least this cosine with p's."""
 
 _FAR = np.float32(3e38)  # the plane offset of an uncovered pixel: nothing is ever behind it
+_IDENTITY = np.eye(4)
 
 
 def _bayer(n: int) -> np.ndarray:
@@ -131,18 +132,24 @@ def _buffers(h: int, w: int, step: int) -> tuple[np.ndarray, ...]:
 
 
 def ssao(position, normal, covered, proj, radius: float, samples: int,
-         out: np.ndarray | None = None) -> np.ndarray:
+         out: np.ndarray | None = None, view: np.ndarray | None = None) -> np.ndarray:
     """(H, W) float32 ambient occlusion in [0, 1] (1 = open; 1 where not covered) from
     view-space position and unit normal buffers, the coverage mask and the projection that
     made them; `radius` in view units, `samples` 1..MAX_SAMPLES points per pixel (in
-    samples // STEPS directions; fewer than STEPS: one direction of that many points)."""
+    samples // STEPS directions; fewer than STEPS: one direction of that many points).
+    With `view` (4x4, a rotation and a shift: a camera's view matrix) position and normal are
+    in the space it maps to view space (world space), and the first pass moves them there:
+    cheaper than numpy's temporaries, which cost more than the whole occlusion at 640x480."""
     h, w = _check(position, normal, covered, proj, radius, samples, out)
+    if view is not None and np.shape(view) != (4, 4):
+        raise ValueError(f"ssao: view must be 4x4, not {np.shape(view)}")
     if out is None:
         out = np.empty((h, w), dtype=np.float32)
     position = np.ascontiguousarray(position, dtype=np.float64)
     normal = np.ascontiguousarray(normal, dtype=np.float64)
     covered = np.ascontiguousarray(covered, dtype=np.bool_)
     proj = np.ascontiguousarray(proj, dtype=np.float64)
+    view = _IDENTITY if view is None else np.ascontiguousarray(view, dtype=np.float64)
     steps = min(STEPS, int(samples))
     offsets = kernels(int(samples) // steps)
     step = 2 if h * w > HALF_ABOVE else 1  # the grid the occlusion is sampled on
@@ -157,7 +164,8 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
 
     full, grid = bands(h, w), bands(lh, lw)
     passes = [
-        (full, lambda y0, y1: pack_surface(position, normal, covered, y0, y1, surface, plane)),
+        (full, lambda y0, y1: pack_surface(position, normal, covered, view, y0, y1, surface,
+                                           plane)),
         (grid, lambda y0, y1: occlude_rows(surface, plane, covered, proj, float(radius), offsets,
                                            steps, step, False, y0, y1, raw)),
         (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, 0, 1, y0, y1, across)),
@@ -174,27 +182,35 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
 
 
 @njit(cache=True, nogil=True)
-def pack_surface(position, normal, covered, y0, y1, surface, plane):
-    """Rows y0..y1 of the records the passes read: `surface` (float32) position, normal and
-    the offset d of the tangent plane n.x + d = 0 (an uncovered pixel: n = 0, d huge, never
-    in front), and `plane` (float64: no conversions), n and d, what the gathers read."""
+def pack_surface(position, normal, covered, view, y0, y1, surface, plane):
+    """Rows y0..y1 of the records the passes read, moved to view space by `view` (rotation
+    and shift): `surface` (float32) position, normal and the offset d of the tangent plane
+    n.x + d = 0 (an uncovered pixel: n = 0, d huge, never in front), and `plane` (float64:
+    no conversions), n and d, what the gathers read."""
     w = position.shape[1]
     for y in range(y0, y1):
         for x in range(w):
             if covered[y, x]:
+                wx, wy, wz = position[y, x, 0], position[y, x, 1], position[y, x, 2]
+                mx, my, mz = normal[y, x, 0], normal[y, x, 1], normal[y, x, 2]
                 d = 0.0
                 for k in range(3):
-                    surface[y, x, k] = position[y, x, k]
-                    surface[y, x, 3 + k] = normal[y, x, k]
-                    d -= position[y, x, k] * normal[y, x, k]
+                    p = view[k, 0] * wx + view[k, 1] * wy + view[k, 2] * wz + view[k, 3]
+                    n = view[k, 0] * mx + view[k, 1] * my + view[k, 2] * mz
+                    surface[y, x, k] = p
+                    surface[y, x, 3 + k] = n
+                    plane[y, x, k] = n
+                    d -= p * n
                 surface[y, x, 6] = d
+                plane[y, x, 3] = d
             else:
                 for k in range(6):
                     surface[y, x, k] = 0.0
                 surface[y, x, 6] = _FAR
+                for k in range(3):
+                    plane[y, x, k] = 0.0
+                plane[y, x, 3] = _FAR
             surface[y, x, 7] = 0.0
-            for k in range(4):
-                plane[y, x, k] = surface[y, x, 3 + k]
 
 
 @njit(cache=True, nogil=True)
@@ -265,9 +281,8 @@ def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, ga
                     ox, oy, oz = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
                     if plane[qy, qx, 3] < GRAZING * math.sqrt(ox * ox + oy * oy + oz * oz):
                         continue  # seen edge-on, its plane says little a pixel away
-                    nearer = (oz - pz) * reach  # the occluder's lead, in radii
-                    if nearer <= 2.0:
-                        hidden += 1.0 if nearer <= 1.0 else 2.0 - nearer
+                    if (oz - pz) * reach <= 1.0:  # the occluder's lead within one radius
+                        hidden += 1.0
                         break
             raw[gy, gx] = 1.0 - hidden / directions
 
