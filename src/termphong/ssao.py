@@ -36,9 +36,12 @@ STEPS = 4
 """Points tested along each direction."""
 BAND_PIXELS = 4096
 """Fewest pixels in a row band: the occlusion costs far more per pixel than the raster."""
-HALF_ABOVE = 320 * 240
+HALF_ABOVE = 160 * 100
 """Frames of more pixels sample the occlusion on every other row and column and upsample it
-within surfaces: a quarter of the work where the blur already spans several pixels."""
+within surfaces: a quarter of the work where the blur already spans several pixels (at
+200x120 the rings' error is no worse, 0.02 against 0.03, and the mean error per pixel against
+the ray-traced reference on ao.toml 0.021 against 0.018; 0.035 against 0.033 at depth edges).
+Smaller frames stay whole: there 8 pixels of blur are a large share of an object."""
 NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
@@ -222,7 +225,7 @@ def _tangents(nx, ny, nz):
     return (1.0 + s * nx * nx * a, s * b, -s * nx), (b, s + ny * ny * a, -ny)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=True)
 def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, gaps, y0, y1,
                  raw):
     """Rows y0..y1 of the unblurred occlusion on the grid of every `step`-th pixel (`gaps`:
