@@ -549,33 +549,38 @@ def test_export_names_an_unknown_method_with_its_file_and_key(tmp_path: Path) ->
     assert 'did you mean "ssao"?' in proc.stderr and not (tmp_path / "ao.png").exists()
 
 
-def test_the_ssao_wrapper_hands_the_kernel_view_space(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The ssao plugin only moves the frame to view space; the kernel is termphong.ssao's
-    (stood in for here, so this tests the wrapper alone)."""
+def test_the_ssao_wrapper_hands_the_kernel_the_frame_and_its_view(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ssao plugin hands the kernel the frame's world-space surfaces with the view matrix
+    (the kernel moves them to view space: tests/test_ssao.py) and a buffer kept in the view's
+    state; the kernel is termphong.ssao's (stood in for here, so this tests the wrapper alone)."""
     import types
 
-    seen: dict = {}
+    seen: list[dict] = []
 
-    def kernel(position, normal, covered, proj, radius, samples):
-        seen.update(position=position, normal=normal, covered=covered, proj=proj,
-                    radius=radius, samples=samples)
-        return np.full(covered.shape, 0.25, np.float32)
+    def kernel(position, normal, covered, proj, radius, samples, out=None, view=None):
+        seen.append(dict(position=position, normal=normal, covered=covered, proj=proj,
+                         radius=radius, samples=samples, out=out, view=view))
+        out[:] = 0.25
+        return out
 
     monkeypatch.setitem(sys.modules, "termphong.ssao", types.SimpleNamespace(ssao=kernel))
     scene = sphere_on_plane(OBLIQUE, radius=0.7, method="ssao")
     frame = frame_input(scene, 40, 30)
-    term = termphong.occlusion_term(scene, 40, 30)
+    ao = pipeline.scene_occlusion(scene)
+    term = termphong.occlusion_term(scene, 40, 30, occlusion=ao)
+    again = termphong.occlusion_term(scene, 40, 30, occlusion=ao)
     covered = frame.covered
-    assert np.all(term[covered] == 0.25) and seen["radius"] == 0.7 and seen["samples"] == 16
-    view = frame.view
-    expect = frame.position[covered] @ view[:3, :3].T + view[:3, 3]
-    np.testing.assert_allclose(seen["position"][covered], expect, atol=1e-9)
-    assert np.all(seen["position"][covered][:, 2] < 0.0)  # in front of the camera: -z
-    np.testing.assert_allclose(np.linalg.norm(seen["normal"][covered], axis=1), 1.0, atol=1e-9)
-    floor = covered & (np.abs(frame.position[..., 1]) < 1e-9)
-    np.testing.assert_allclose(seen["normal"][floor], np.tile(view[:3, 1], (floor.sum(), 1)),
-                               atol=1e-9)  # world +y, turned by the view
-    assert np.array_equal(seen["proj"], frame.proj)
+    assert np.all(term[covered] == 0.25) and np.array_equal(term, again)
+    first, second = seen
+    assert first["radius"] == 0.7 and first["samples"] == 16
+    np.testing.assert_array_equal(first["position"], frame.position)
+    np.testing.assert_array_equal(first["normal"], frame.normal)
+    np.testing.assert_array_equal(first["view"], frame.view)
+    np.testing.assert_array_equal(first["proj"], frame.proj)
+    assert first["out"].dtype == np.float32 and first["out"].shape == (30, 40)
+    assert second["out"] is first["out"]  # kept in the view's state, not allocated per frame
+    assert not np.shares_memory(term, first["out"])  # what the pipeline keeps is its own copy
 
 
 def test_shaders_lists_the_methods_and_a_broken_one_by_name(fake_methods: Path) -> None:

@@ -1,6 +1,6 @@
 """termphong.ssao against analytic scenes: an open plane is exactly 1, the sphere on a plane
-follows 1 - (R/D)^3, a corner follows the finite-radius formula, far occluders leave no halo,
-and the result is the same on any thread count."""
+follows 1 - (R/D)^3, a corner follows the finite-radius formula, occluders beyond the radius
+leave no halo, and the result is the same on any thread count."""
 
 from __future__ import annotations
 
@@ -87,14 +87,29 @@ def test_a_corner_follows_the_finite_radius_formula(grid):
     assert (a[floor & (d > 1.1 * radius)] == 1.0).all()  # beyond the radius the wall is out
 
 
-@pytest.mark.parametrize("radius", [0.5, 1.0, 2.0])
-def test_an_occluder_far_in_front_leaves_no_halo_on_the_wall(radius):
-    """A sphere 5 units in front of a wall: beyond twice the radius in depth it never counts."""
+@pytest.mark.parametrize("sphere,radius", [(((0.0, 0.0, 5.0), 1.0), 0.5),
+                                           (((0.0, 0.0, 5.0), 1.0), 2.0),
+                                           (((0.0, 0.0, 1.45), 0.4), 1.0)])
+def test_an_occluder_out_of_reach_in_front_leaves_no_halo_on_the_wall(sphere, radius):
+    """A sphere in front of a wall, out of the radius's reach of it (the last: 1.05 away, its
+    visible side 1.85, within twice the radius): beyond the radius in depth it never counts."""
     g = render(200, 120, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
-               spheres=[((0.0, 0.0, 5.0), 1.0)], planes=[((0, 0, 0), (0, 0, 1))])
+               spheres=[sphere], planes=[((0, 0, 0), (0, 0, 1))])
     wall = g.hit == 1
-    assert (g.hit == 0).sum() > 500 and wall.sum() > 500
+    assert (g.hit == 0).sum() > 100 and wall.sum() > 500
     assert (ao(g, radius)[wall] == 1.0).all()
+
+
+@pytest.mark.parametrize("size", [(200, 120), (64, 48)])
+def test_world_space_input_with_its_view_matches_view_space_input(size):
+    """`view` moves world-space buffers to view space in the first pass: the same occlusion
+    as buffers moved beforehand, but for rounding in the last bits."""
+    g = sphere_on_plane(*size)
+    view = np.array(g.view, dtype=np.float64)
+    world_normal = g.normal @ view[:3, :3]  # the inverse rotation: back to world space
+    a = ao(g, 4.0)
+    b = occlusion(g.world, world_normal, g.covered, g.proj, 4.0, 16, view=view)
+    assert np.abs(a - b).mean() < 1e-4 and np.abs(a - b).max() <= 1.0 / 4.0
 
 
 def test_uncovered_pixels_are_open_and_the_result_is_float32_in_range(sphere_scene):
@@ -148,6 +163,7 @@ def test_the_same_on_any_thread_count(monkeypatch, size):
     (dict(position=np.zeros((6, 8))), "position must be (H, W, 3)"),
     (dict(proj=np.eye(3)), "proj must be 4x4"),
     (dict(out=np.zeros((6, 8))), "out must be a float32 array of shape (6, 8)"),
+    (dict(view=np.eye(3)), "view must be 4x4"),
 ])
 def test_bad_arguments_raise_a_clear_value_error(change, message):
     args = dict(position=np.zeros((6, 8, 3)), normal=np.zeros((6, 8, 3)),

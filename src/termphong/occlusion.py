@@ -230,7 +230,8 @@ def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
     if not isinstance(term, np.ndarray) or term.shape != shape:
         found = getattr(term, "shape", type(term).__name__)
         raise OcclusionFailed(f"{who} returned {found}, not an array of shape {shape}")
-    term = np.clip(np.nan_to_num(term.astype(np.float32, copy=False), nan=1.0), 0.0, 1.0)
-    term[~frame.covered] = 1.0
+    term = np.nan_to_num(term.astype(np.float32, copy=False), nan=1.0)  # a copy: ours
+    np.clip(term, 0.0, 1.0, out=term)  # in place: frame-sized temporaries cost page faults
+    np.putmask(term, ~frame.covered, np.float32(1.0))
     ao.term = term
     return term

@@ -290,7 +290,7 @@ def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, ga
             raw[gy, gx] = 1.0 - hidden / directions
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", fastmath=True)
 def _same_surface(surface, y, x, j, i):
     """Whether pixel (j, i) lies near pixel (y, x)'s tangent plane and faces its way: what the
     blur and the upsampling may average, so that no value crosses a depth or crease edge."""
@@ -301,7 +301,7 @@ def _same_surface(surface, y, x, j, i):
     return abs(off) <= BLUR_PLANE * abs(surface[y, x, 2]) and facing >= BLUR_NORMAL
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=True)
 def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
     """Rows y0..y1 of the PATTERN-tap average of `src` (on the grid of every `step`-th pixel)
     along (dy, dx) over the neighbours on the centre's surface. Run across, then down: one of
@@ -325,21 +325,28 @@ def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
             out[y, x] = total / weight
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=True)
 def upsample_rows(low, surface, covered, y0, y1, out):
     """Rows y0..y1 of the frame from the half-resolution `low` (grid pixel (Y, X) is frame
     pixel (2Y, 2X)): the mean of the up to 2 x 2 nearest grid pixels on the same surface, or
     -1 where none is (a thin or edge pixel: `occlude_rows` fills those in)."""
     lh, lw = low.shape
     for y in range(y0, y1):
+        j0 = y // 2
+        j1 = min(lh - 1, j0 + y % 2)  # the grid rows above and below (one on a grid row)
         for x in range(out.shape[1]):
             if not covered[y, x]:
                 out[y, x] = 1.0
                 continue
+            i0 = x // 2
+            i1 = min(lw - 1, i0 + x % 2)
+            if j0 == j1 and i0 == i1 and 2 * j0 == y and 2 * i0 == x:
+                out[y, x] = low[j0, i0]  # a grid pixel: on its own surface
+                continue
             total = 0.0
             weight = 0.0
-            for j in range(y // 2, min(lh, (y + 1) // 2 + 1)):
-                for i in range(x // 2, min(lw, (x + 1) // 2 + 1)):
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
                     if covered[2 * j, 2 * i] and _same_surface(surface, y, x, 2 * j, 2 * i):
                         total += low[j, i]
                         weight += 1.0
