@@ -7,9 +7,10 @@ calls on the frame's threads and on one thread (and that thread's CPU time, whic
 processes on the machine inflate far less), after a warm-up call, and the largest and mean
 |ssao - formula| over the rings 0.1 R wide from 1.05 R to 3 R. "half" marks the occlusion
 sampled on every other row and column (frames over ssao.HALF_ABOVE pixels; 200x120 is also
-run that way, to show what lowering that threshold would buy). The issue's goals: at most 2 ms
-at 200x120 and 10 ms at 640x480 with 16 samples, and each ring within 0.12. Share the machine
-with nothing else when the figures matter: a busy core slows the threaded case most.
+run whole, to show what the half grid costs in accuracy and saves in time). The issue's
+goals: at most 2 ms at 200x120 and 10 ms at 640x480 with 16 samples, and each ring within
+0.12. Share the machine with nothing else when the figures matter: a busy core slows the
+threaded case most.
 
 Run: python benchmarks/bench_ssao.py [--runs 15] [--radius 4.0]
 """
@@ -29,7 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from ssao_scenes import render, ring_errors, sphere_on_plane  # noqa: E402
 from termphong import ssao, threads  # noqa: E402
 
-SIZES = ((200, 120, None), (200, 120, 0), (640, 480, None))  # (w, h, HALF_ABOVE override)
+SIZES = ((200, 120, None), (200, 120, 10**9), (640, 480, None))  # (w, h, HALF_ABOVE override)
 SAMPLES = (4, 8, 16, 32, 64)
 
 
