@@ -14,11 +14,13 @@ from termphong.ssao import ssao as occlusion
 FLOOR = [((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))]
 
 
-@pytest.fixture(params=["full", "half"], autouse=True)
+@pytest.fixture(params=["full", "half", "quarter"], autouse=True)
 def grid(request, monkeypatch):
-    """Every test on both paths: the occlusion sampled at every pixel, and on every other row
-    and column and upsampled (what frames over ssao.HALF_ABOVE pixels do)."""
-    monkeypatch.setattr(ssao, "HALF_ABOVE", 0 if request.param == "half" else 10**9)
+    """Every test on every path: the occlusion sampled at every pixel, and on every other (or
+    every fourth) row and column and upsampled (what frames over ssao.HALF_ABOVE, or
+    ssao.QUARTER_ABOVE, pixels do)."""
+    monkeypatch.setattr(ssao, "HALF_ABOVE", 10**9 if request.param == "full" else 0)
+    monkeypatch.setattr(ssao, "QUARTER_ABOVE", 0 if request.param == "quarter" else 10**9)
     return request.param
 
 
@@ -72,8 +74,10 @@ def test_the_sphere_darkens_the_plane_towards_the_contact(sphere_scene):
 def test_a_corner_follows_the_finite_radius_formula(grid):
     """On a floor at distance d from a wall, with rays cut at `radius`: the cosine-weighted
     share of directions hitting the wall is the disk segment beyond a = d / radius. (The half
-    grid blurs over twice the pixels: it gets twice the pixels, as it would in use.)"""
-    g = render(*((200, 120) if grid == "full" else (400, 240)), (5.0, 3.0, 4.0), (0.0, 0.5, 0.0),
+    and quarter grids blur over two and four times the pixels: they get two and four times
+    the pixels, as they would in use.)"""
+    scale = {"full": 1, "half": 2, "quarter": 4}[grid]
+    g = render(200 * scale, 120 * scale, (5.0, 3.0, 4.0), (0.0, 0.5, 0.0),
                planes=[((0, 0, 0), (0, 1, 0)), ((0, 0, 0), (1, 0, 0))])
     radius = 2.0
     a = ao(g, radius, 32)

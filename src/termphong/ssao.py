@@ -42,6 +42,11 @@ within surfaces: a quarter of the work where the blur already spans several pixe
 200x120 the rings' error is no worse, 0.02 against 0.03, and the mean error per pixel against
 the ray-traced reference on ao.toml 0.021 against 0.018; 0.035 against 0.033 at depth edges).
 Smaller frames stay whole: there 8 pixels of blur are a large share of an object."""
+QUARTER_ABOVE = 400 * 300
+"""Frames of more pixels sample it on every fourth row and column: at 640x480 the rings' error
+is no worse (16 samples, radius 4: 0.026 against 0.029 on the half grid) and the mean error per
+pixel against the ray-traced reference on ao.toml 0.021 against 0.020 (0.040 against 0.038
+within 4 px of a depth edge), for 40 % less time. The grid keeps at least 100 x 75 samples."""
 NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
@@ -155,7 +160,7 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     view = _IDENTITY if view is None else np.ascontiguousarray(view, dtype=np.float64)
     steps = min(STEPS, int(samples))
     offsets = kernels(int(samples) // steps)
-    step = 2 if h * w > HALF_ABOVE else 1  # the grid the occlusion is sampled on
+    step = 4 if h * w > QUARTER_ABOVE else 2 if h * w > HALF_ABOVE else 1  # the grid
     lh, lw = -(-h // step), -(-w // step)
     surface, plane, raw, across, low = _buffers(h, w, step)
     low = out if step == 1 else low
@@ -175,7 +180,8 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
         (grid, lambda y0, y1: blur_rows(across, surface, covered, step, 1, 0, y0, y1, low)),
     ]
     if step > 1:  # upsample, then fill the gaps it leaves at every pixel's own position
-        passes.append((full, lambda y0, y1: upsample_rows(low, surface, covered, y0, y1, out)))
+        passes.append((full, lambda y0, y1: upsample_rows(low, surface, covered, step, y0, y1,
+                                                          out)))
         passes.append((full, lambda y0, y1: occlude_rows(surface, plane, covered, proj,
                                                          float(radius), offsets, steps, 1, True,
                                                          y0, y1, out)))
@@ -326,28 +332,47 @@ def blur_rows(src, surface, covered, step, dy, dx, y0, y1, out):
 
 
 @njit(cache=True, nogil=True, fastmath=True)
-def upsample_rows(low, surface, covered, y0, y1, out):
-    """Rows y0..y1 of the frame from the half-resolution `low` (grid pixel (Y, X) is frame
-    pixel (2Y, 2X)): the mean of the up to 2 x 2 nearest grid pixels on the same surface, or
-    -1 where none is (a thin or edge pixel: `occlude_rows` fills those in)."""
+def upsample_rows(low, surface, covered, step, y0, y1, out):
+    """Rows y0..y1 of the frame from `low`, sampled on every `step`-th row and column (grid
+    pixel (Y, X) is frame pixel (step Y, step X)): the bilinear blend of the up to 2 x 2
+    nearest grid pixels on the pixel's own surface (as `_same_surface` tells, its weights
+    renormalised), or -1 where none is (a thin or edge pixel: `occlude_rows` fills those in)."""
     lh, lw = low.shape
+    inv = 1.0 / step
     for y in range(y0, y1):
-        j0 = y // 2
-        j1 = min(lh - 1, j0 + y % 2)  # the grid rows above and below (one on a grid row)
+        j0 = y // step
+        ty = (y - j0 * step) * inv  # how far towards the grid row below
+        j1 = min(lh - 1, j0 + 1) if ty > 0.0 else j0
+        i0, r = 0, 0  # x = step * i0 + r, counted: a division per pixel cost a third
         for x in range(out.shape[1]):
+            if r == step:
+                i0, r = i0 + 1, 0
+            r += 1
             if not covered[y, x]:
                 out[y, x] = 1.0
                 continue
-            i0 = x // 2
-            i1 = min(lw - 1, i0 + x % 2)
-            if j0 == j1 and i0 == i1 and 2 * j0 == y and 2 * i0 == x:
+            tx = (r - 1) * inv
+            if ty == 0.0 and tx == 0.0:
                 out[y, x] = low[j0, i0]  # a grid pixel: on its own surface
                 continue
+            i1 = min(lw - 1, i0 + 1) if tx > 0.0 else i0
+            # the pixel's tangent plane and normal, loaded once for its up to 4 neighbours
+            nx, ny, nz, d = surface[y, x, 3], surface[y, x, 4], surface[y, x, 5], surface[y, x, 6]
+            near = BLUR_PLANE * abs(surface[y, x, 2])
             total = 0.0
             weight = 0.0
             for j in range(j0, j1 + 1):
+                wy = 1.0 - ty if j == j0 else ty
                 for i in range(i0, i1 + 1):
-                    if covered[2 * j, 2 * i] and _same_surface(surface, y, x, 2 * j, 2 * i):
-                        total += low[j, i]
-                        weight += 1.0
+                    sy, sx = step * j, step * i
+                    if not covered[sy, sx]:
+                        continue
+                    off = (nx * surface[sy, sx, 0] + ny * surface[sy, sx, 1]
+                           + nz * surface[sy, sx, 2] + d)
+                    facing = (nx * surface[sy, sx, 3] + ny * surface[sy, sx, 4]
+                              + nz * surface[sy, sx, 5])
+                    if abs(off) <= near and facing >= BLUR_NORMAL:  # as _same_surface
+                        share = wy * (1.0 - tx if i == i0 else tx)
+                        total += share * low[j, i]
+                        weight += share
             out[y, x] = total / weight if weight > 0.0 else -1.0
