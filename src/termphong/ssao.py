@@ -133,7 +133,6 @@ def _buffers(h: int, w: int, step: int) -> tuple[np.ndarray, ...]:
     if getattr(_scratch, "key", None) != key:
         lh, lw = -(-h // step), -(-w // step)
         _scratch.buffers = (np.empty((h, w, 8), dtype=np.float32),  # position, normal, d
-                            np.empty((h, w, 4), dtype=np.float64),  # normal, d: the gathers
                             *(np.empty((lh, lw), dtype=np.float32) for _ in range(3)))
         _scratch.key = key
     return _scratch.buffers
@@ -162,7 +161,7 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     offsets = kernels(int(samples) // steps)
     step = 4 if h * w > QUARTER_ABOVE else 2 if h * w > HALF_ABOVE else 1  # the grid
     lh, lw = -(-h // step), -(-w // step)
-    surface, plane, raw, across, low = _buffers(h, w, step)
+    surface, raw, across, low = _buffers(h, w, step)
     low = out if step == 1 else low
     n = threads.count()
 
@@ -172,9 +171,8 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
 
     full, grid = bands(h, w), bands(lh, lw)
     passes = [
-        (full, lambda y0, y1: pack_surface(position, normal, covered, view, y0, y1, surface,
-                                           plane)),
-        (grid, lambda y0, y1: occlude_rows(surface, plane, covered, proj, float(radius), offsets,
+        (full, lambda y0, y1: pack_surface(position, normal, covered, view, y0, y1, surface)),
+        (grid, lambda y0, y1: occlude_rows(surface, covered, proj, float(radius), offsets,
                                            steps, step, False, y0, y1, raw)),
         (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, 0, 1, y0, y1, across)),
         (grid, lambda y0, y1: blur_rows(across, surface, covered, step, 1, 0, y0, y1, low)),
@@ -182,7 +180,7 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     if step > 1:  # upsample, then fill the gaps it leaves at every pixel's own position
         passes.append((full, lambda y0, y1: upsample_rows(low, surface, covered, step, y0, y1,
                                                           out)))
-        passes.append((full, lambda y0, y1: occlude_rows(surface, plane, covered, proj,
+        passes.append((full, lambda y0, y1: occlude_rows(surface, covered, proj,
                                                          float(radius), offsets, steps, 1, True,
                                                          y0, y1, out)))
     for rows, task in passes:  # each pass reads rows the previous one wrote
@@ -191,11 +189,10 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
 
 
 @njit(cache=True, nogil=True)
-def pack_surface(position, normal, covered, view, y0, y1, surface, plane):
+def pack_surface(position, normal, covered, view, y0, y1, surface):
     """Rows y0..y1 of the records the passes read, moved to view space by `view` (rotation
-    and shift): `surface` (float32) position, normal and the offset d of the tangent plane
-    n.x + d = 0 (an uncovered pixel: n = 0, d huge, never in front), and `plane` (float64:
-    no conversions), n and d, what the gathers read."""
+    and shift): position, normal and the offset d of the tangent plane n.x + d = 0 (an
+    uncovered pixel: n = 0, d huge, never in front), float32, 32 bytes a pixel."""
     w = position.shape[1]
     for y in range(y0, y1):
         for x in range(w):
@@ -208,17 +205,12 @@ def pack_surface(position, normal, covered, view, y0, y1, surface, plane):
                     n = view[k, 0] * mx + view[k, 1] * my + view[k, 2] * mz
                     surface[y, x, k] = p
                     surface[y, x, 3 + k] = n
-                    plane[y, x, k] = n
                     d -= p * n
                 surface[y, x, 6] = d
-                plane[y, x, 3] = d
             else:
                 for k in range(6):
                     surface[y, x, k] = 0.0
                 surface[y, x, 6] = _FAR
-                for k in range(3):
-                    plane[y, x, k] = 0.0
-                plane[y, x, 3] = _FAR
             surface[y, x, 7] = 0.0
 
 
@@ -232,7 +224,7 @@ def _tangents(nx, ny, nz):
 
 
 @njit(cache=True, nogil=True, fastmath=True)
-def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, gaps, y0, y1,
+def occlude_rows(surface, covered, proj, radius, offsets, steps, step, gaps, y0, y1,
                  raw):
     """Rows y0..y1 of the unblurred occlusion on the grid of every `step`-th pixel (`gaps`:
     only where `raw` is still negative, the pixels the upsampling found no value for): 1 minus
@@ -282,13 +274,13 @@ def occlude_rows(surface, plane, covered, proj, radius, offsets, steps, step, ga
                         break  # off screen: unknown, counted open
                     qy, qx = int(fy), int(fx)
                     sx, sy, sz = px + f * dx, py + f * dy, pz + f * dz
-                    behind = (plane[qy, qx, 0] * sx + plane[qy, qx, 1] * sy
-                              + plane[qy, qx, 2] * sz + plane[qy, qx, 3])
+                    behind = (surface[qy, qx, 3] * sx + surface[qy, qx, 4] * sy
+                              + surface[qy, qx, 5] * sz + surface[qy, qx, 6])
                     f += stride
                     if behind >= BIAS * sz:  # sz < 0: the tolerance grows with depth
                         continue
                     ox, oy, oz = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
-                    if plane[qy, qx, 3] < GRAZING * math.sqrt(ox * ox + oy * oy + oz * oz):
+                    if surface[qy, qx, 6] < GRAZING * math.sqrt(ox * ox + oy * oy + oz * oz):
                         continue  # seen edge-on, its plane says little a pixel away
                     if (oz - pz) * reach <= 1.0:  # the occluder's lead within one radius
                         hidden += 1.0
