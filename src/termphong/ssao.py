@@ -35,7 +35,10 @@ MAX_SAMPLES = 1024
 STEPS = 4
 """Points tested along each direction."""
 BAND_PIXELS = 4096
-"""Fewest pixels in a row band: the occlusion costs far more per pixel than the raster."""
+"""Fewest pixels in a row band of the cheap passes (packing, blur, upsampling)..."""
+OCCLUDE_BAND_PIXELS = 1024
+"""...and of the occlusion, ~100 ns a pixel: the half grid of 200x120 (6000 pixels, 0.7 ms)
+still splits over two threads."""
 HALF_ABOVE = 160 * 100
 """Frames of more pixels sample the occlusion on every other row and column and upsample it
 within surfaces: a quarter of the work where the blur already spans several pixels (at
@@ -165,15 +168,15 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     low = out if step == 1 else low
     n = threads.count()
 
-    def bands(rows: int, cols: int) -> list[tuple[int, int]]:
-        count = min(threads.pieces(rows * cols, BAND_PIXELS, n), rows)
+    def bands(rows: int, cols: int, least: int = BAND_PIXELS) -> list[tuple[int, int]]:
+        count = min(threads.pieces(rows * cols, least, n), rows)
         return [threads.bounds(rows, count, i) for i in range(count)]
 
-    full, grid = bands(h, w), bands(lh, lw)
+    full, grid, sampled = bands(h, w), bands(lh, lw), bands(lh, lw, OCCLUDE_BAND_PIXELS)
     passes = [
         (full, lambda y0, y1: pack_surface(position, normal, covered, view, y0, y1, surface)),
-        (grid, lambda y0, y1: occlude_rows(surface, covered, proj, float(radius), offsets,
-                                           steps, step, False, y0, y1, raw)),
+        (sampled, lambda y0, y1: occlude_rows(surface, covered, proj, float(radius), offsets,
+                                              steps, step, False, y0, y1, raw)),
         (grid, lambda y0, y1: blur_rows(raw, surface, covered, step, 0, 1, y0, y1, across)),
         (grid, lambda y0, y1: blur_rows(across, surface, covered, step, 1, 0, y0, y1, low)),
     ]
