@@ -45,8 +45,9 @@ def converged(frame, radius: float = 1.0) -> np.ndarray:
 def halo(request):
     """A ball (radius 0.5) in front of a wall, its back `gap` from it, radius 1, seen from 4.5
     in front of the ball: the wall pixels around the silhouette are more than 1 from the
-    ball, so their true AO is 1. A gap of 6 is beyond ssao's range check; at 0.9 the ball is
-    within range of the points ssao samples behind it."""
+    ball, so their true AO is 1. A gap of 6 is far beyond ssao's range check; at 0.9 the ball's
+    hidden back is within one radius of the wall, its visible side (what ssao sees) 1.9 in
+    front: within the twice-the-radius fade ssao once had."""
     gap = request.param
     wall = SceneObject(name="wall", mesh="plane", position=(0.0, 0.0, -0.5 - gap),
                        scale=(40.0, 40.0, 1.0), axis=(1.0, 0.0, 0.0), angle=90.0)
@@ -75,8 +76,10 @@ def test_raytraced_has_no_halo(halo):
 
 
 def test_ssao_halo(halo):
-    """Where the true AO is 1: ssao darkens the wall around the ball when the ball is within
-    its range of the points it samples behind the silhouette, and not beyond."""
+    """Where the true AO is 1: ssao leaves the wall around the ball untouched. Its range check
+    counts an occluder only within one radius nearer the camera, and the ball's visible side
+    is 1 + gap in front of the wall. (Fading out between 1 and 2 radii, as it once did, it
+    darkened the wall at a gap of 0.9 by 0.081 on average, 0.18 at most, out to 14 px.)"""
     gap, frame, on_wall, near = halo
     dark = 1.0 - term(frame, "ssao")
     ball = frame.covered & ~on_wall
@@ -84,14 +87,7 @@ def test_ssao_halo(halo):
                   if dark[on_wall & ~_dilate(ball, px)].max(initial=0.0) < 0.01), 40)
     print(f"ssao halo gap {gap}: mean {dark[near].mean():.4f} max {dark[near].max():.4f} "
           f"reach {reach} px")
-    if gap > 2.0:  # beyond the range check: none at all (measured 0)
-        assert dark[on_wall].max() == 0.0
-    else:  # the halo: measured mean 0.080, max 0.142 (0.036 and 0.067 at a gap of 1.1; 0 at
-        # 1.4), out to 15 px: ~0.9 world units on the wall, about the radius. Upper bounds
-        # only, so a kernel that shrinks the halo passes (then lower these figures).
-        assert dark[near].mean() < 0.12
-        assert dark[near].max() < 0.2
-        assert reach <= 20
+    assert dark[on_wall].max() == 0.0  # measured 0 at both gaps
 
 
 # --- a lone plane: exactly 1, no acne ---------------------------------------------------------
@@ -234,7 +230,9 @@ def slab_error() -> dict[float, float]:
 
 def test_thin_slab(slab_error):
     """ssao takes what the depth buffer shows for solid behind it: a thin slab is wrong
-    about three times as much as a thick one. Measured: 0.177 (0.04 thick) and 0.057 (0.3 thick)."""
+    about 2.5 times as much as a thick one. Measured: 0.177 (0.04 thick) and 0.071 (0.3 thick;
+    0.057 while the range check faded out between 1 and 2 radii: the slab's far side, hidden,
+    is within reach where its visible side is not)."""
     print("thin slab: ssao error", slab_error)
     assert slab_error[0.04] > 1.5 * slab_error[0.3]
     assert slab_error[0.04] < 0.22
