@@ -6,11 +6,11 @@ from 3 R does so within it). For each size and sample count: the median wall tim
 calls on the frame's threads and on one thread (and that thread's CPU time, which other
 processes on the machine inflate far less), after a warm-up call, and the largest and mean
 |ssao - formula| over the rings 0.1 R wide from 1.05 R to 3 R. "half" marks the occlusion
-sampled on every other row and column (frames over ssao.HALF_ABOVE pixels; 200x120 is also
-run whole, to show what the half grid costs in accuracy and saves in time). The issue's
-goals: at most 2 ms at 200x120 and 10 ms at 640x480 with 16 samples, and each ring within
-0.12. Share the machine with nothing else when the figures matter: a busy core slows the
-threaded case most.
+sampled on every other row and column (frames over ssao.HALF_ABOVE pixels), "quarter" on
+every fourth (over ssao.QUARTER_ABOVE); 200x120 is also run whole, to show what the half
+grid costs in accuracy and saves in time. The issue's goals: at most 2 ms at 200x120 and
+10 ms at 640x480 with 16 samples, and each ring within 0.12. Share the machine with nothing
+else when the figures matter: a busy core slows the threaded case most.
 
 Run: python benchmarks/bench_ssao.py [--runs 15] [--radius 4.0]
 """
@@ -57,7 +57,9 @@ def main() -> None:
     default_half = ssao.HALF_ABOVE
     for w, h, half in SIZES:
         ssao.HALF_ABOVE = default_half if half is None else half
-        label = f"{w}x{h}" + (" half" if w * h > ssao.HALF_ABOVE else "")
+        grid = (" quarter" if w * h > ssao.QUARTER_ABOVE else
+                " half" if w * h > ssao.HALF_ABOVE else "")
+        label = f"{w}x{h}{grid}"
         g = sphere_on_plane(w, h)
         out = np.empty((h, w), np.float32)
         for samples in SAMPLES:

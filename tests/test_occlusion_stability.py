@@ -47,7 +47,7 @@ def halo(request):
     in front of the ball: the wall pixels around the silhouette are more than 1 from the
     ball, so their true AO is 1. A gap of 6 is far beyond ssao's range check; at 0.9 the ball's
     hidden back is within one radius of the wall, its visible side (what ssao sees) 1.9 in
-    front: within the twice-the-radius fade ssao once had."""
+    front: out of ssao's range check (ssao.RANGE, 1.5 radii), within the 2 it once had."""
     gap = request.param
     wall = SceneObject(name="wall", mesh="plane", position=(0.0, 0.0, -0.5 - gap),
                        scale=(40.0, 40.0, 1.0), axis=(1.0, 0.0, 0.0), angle=90.0)
@@ -77,9 +77,9 @@ def test_raytraced_has_no_halo(halo):
 
 def test_ssao_halo(halo):
     """Where the true AO is 1: ssao leaves the wall around the ball untouched. Its range check
-    counts an occluder only within one radius nearer the camera, and the ball's visible side
-    is 1 + gap in front of the wall. (Fading out between 1 and 2 radii, as it once did, it
-    darkened the wall at a gap of 0.9 by 0.081 on average, 0.18 at most, out to 14 px.)"""
+    fades an occluder out between 1 and 1.5 radii nearer the camera (ssao.RANGE), and the
+    ball's visible side is 1 + gap in front of the wall. (Fading out to 2 radii, as it once did,
+    it darkened the wall at a gap of 0.9 by 0.081 on average, 0.18 at most, out to 14 px.)"""
     gap, frame, on_wall, near = halo
     dark = 1.0 - term(frame, "ssao")
     ball = frame.covered & ~on_wall
@@ -230,9 +230,8 @@ def slab_error() -> dict[float, float]:
 
 def test_thin_slab(slab_error):
     """ssao takes what the depth buffer shows for solid behind it: a thin slab is wrong
-    about 2.5 times as much as a thick one. Measured: 0.177 (0.04 thick) and 0.071 (0.3 thick;
-    0.057 while the range check faded out between 1 and 2 radii: the slab's far side, hidden,
-    is within reach where its visible side is not)."""
+    about three times as much as a thick one. Measured: 0.177 (0.04 thick) and 0.055 (0.3
+    thick; 0.071 with a range check cut at one radius, 0.057 fading out to two)."""
     print("thin slab: ssao error", slab_error)
     assert slab_error[0.04] > 1.5 * slab_error[0.3]
     assert slab_error[0.04] < 0.22

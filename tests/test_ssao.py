@@ -96,7 +96,8 @@ def test_a_corner_follows_the_finite_radius_formula(grid):
                                            (((0.0, 0.0, 1.45), 0.4), 1.0)])
 def test_an_occluder_out_of_reach_in_front_leaves_no_halo_on_the_wall(sphere, radius):
     """A sphere in front of a wall, out of the radius's reach of it (the last: 1.05 away, its
-    visible side 1.85, within twice the radius): beyond the radius in depth it never counts."""
+    visible side 1.85 in front, within the 2 radii the range check once reached): beyond
+    ssao.RANGE radii in depth an occluder never counts."""
     g = render(200, 120, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0),
                spheres=[sphere], planes=[((0, 0, 0), (0, 0, 1))])
     wall = g.hit == 1

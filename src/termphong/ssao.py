@@ -7,7 +7,7 @@ so an open point is exactly 1), STEPS points each out to `radius`. A direction i
 its first point behind the surface seen at the pixel that point projects to: that surface is
 the plane through its position with its normal, so a flat surface never occludes itself at any
 angle and no depth bias has to hide acne. An occluder nearer the camera than p by more than
-`radius` does not count (the range check against halos); one seen edge-on is
+`radius` fades out by RANGE radii (the range check against halos); one seen edge-on is
 skipped (its plane says little a pixel away: convex silhouettes stayed dark). The spiral turns
 by one of PATTERN**2 angles over a PATTERN x PATTERN tile, and a PATTERN-tap blur across then
 down, over neighbours on p's surface only, averages the angles back together without crossing
@@ -54,6 +54,13 @@ NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
 """Tolerance of the behind-the-surface test, as a fraction of the sample's depth."""
+RANGE = 1.5
+"""The range check: an occluder nearer the camera than p by up to `radius` counts, fading out
+to nothing at RANGE radii. Within one radius only, no halo is left but a thick occluder whose
+near side is out of reach and whose hidden part is not counts for nothing (a sphere of the
+radius's size on a plane: rings 0.11 too light); fading to 2 radii, a ball 0.9 in front of a
+wall darkened it by 0.08 (0.18 at most) where nothing is within reach. At 1.5 neither shows
+(0.057, and none); docs/ssao.md has the figures."""
 GRAZING = 0.1
 """An occluder seen this edge-on (the cosine of its normal with its view ray) is skipped."""
 BLUR_PLANE = 0.02
@@ -239,6 +246,7 @@ def occlude_rows(surface, covered, proj, radius, offsets, steps, step, gaps, y0,
     directions = offsets.shape[1]
     half_w, half_h = 0.5 * w, 0.5 * h
     reach = 1.0 / radius
+    fade = 1.0 / (RANGE - 1.0)
     stride = (1.0 - NEAREST) / steps
     for gy in range(y0, y1):
         for gx in range(raw.shape[1]):
@@ -285,8 +293,9 @@ def occlude_rows(surface, covered, proj, radius, offsets, steps, step, gaps, y0,
                     ox, oy, oz = surface[qy, qx, 0], surface[qy, qx, 1], surface[qy, qx, 2]
                     if surface[qy, qx, 6] < GRAZING * math.sqrt(ox * ox + oy * oy + oz * oz):
                         continue  # seen edge-on, its plane says little a pixel away
-                    if (oz - pz) * reach <= 1.0:  # the occluder's lead within one radius
-                        hidden += 1.0
+                    nearer = (oz - pz) * reach  # the occluder's lead, in radii
+                    if nearer <= RANGE:
+                        hidden += 1.0 if nearer <= 1.0 else (RANGE - nearer) * fade
                         break
             raw[gy, gx] = 1.0 - hidden / directions
 
