@@ -43,12 +43,12 @@ HALF_ABOVE = 160 * 100
 """Frames of more pixels sample the occlusion on every other row and column and upsample it
 within surfaces: a quarter of the work where the blur already spans several pixels (at
 200x120 the rings' error is no worse, 0.02 against 0.03, and the mean error per pixel against
-the ray-traced reference on ao.toml 0.021 against 0.018; 0.035 against 0.033 at depth edges).
+the ray-traced reference on ao.toml 0.021 against 0.017; 0.036 against 0.033 at depth edges).
 Smaller frames stay whole: there 8 pixels of blur are a large share of an object."""
 QUARTER_ABOVE = 400 * 300
 """Frames of more pixels sample it on every fourth row and column: at 640x480 the rings' error
 is no worse (16 samples, radius 4: 0.026 against 0.029 on the half grid) and the mean error per
-pixel against the ray-traced reference on ao.toml 0.021 against 0.020 (0.040 against 0.038
+pixel against the ray-traced reference on ao.toml 0.021 against 0.019 (0.039 against 0.037
 within 4 px of a depth edge), for 40 % less time. The grid keeps at least 100 x 75 samples."""
 NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
