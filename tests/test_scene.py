@@ -132,6 +132,16 @@ def test_existing_path_wins_over_a_bundled_name(tmp_path: Path,
     assert load_scene("mix").title == "mix(emerald, jade)"  # "mix" itself is not a file here
 
 
+def test_a_folder_is_never_taken_for_a_scene_of_that_name(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ao").mkdir()  # a folder named like a bundled scene: the bundled scene loads
+    assert load_scene("ao").path == (scenes_dir() / "ao.toml").resolve()
+    (tmp_path / "mine").mkdir()
+    with pytest.raises(SceneError, match="is a directory"):
+        load_scene("mine")
+
+
 @pytest.mark.parametrize("name, message", [
     ("mxi", 'no such file or bundled scene "mxi"; did you mean "mix"?'),
     ("spt.toml", 'no such file or bundled scene "spt.toml"; did you mean "spot"?'),

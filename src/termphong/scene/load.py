@@ -78,14 +78,16 @@ def _is_name(text: str) -> bool:
 def load_scene(path: str | Path) -> Scene:
     """Load a scene (TOML), a mesh file (framed in a default scene) or a bundled scene by name.
 
-    An existing path wins over a bundled name, so a `seed.toml` of one's own stays one's own.
+    An existing file wins over a bundled name, so a `seed.toml` of one's own stays one's own; a
+    folder never does (a folder `ao/` in the working directory is not the scene "ao").
     """
     p = Path(path).expanduser()
     shown = str(path)
-    if not p.exists():
+    if not p.exists() or p.is_dir():
         bundled = find_bundled(shown) if _is_name(shown) else None
         if bundled is not None:
             return load_scene(bundled)
+    if not p.exists():
         if _is_name(shown):
             raise unknown_name(shown)
         raise SceneError(f"{shown}: no such file")
