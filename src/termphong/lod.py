@@ -142,6 +142,13 @@ def _closest(points, groups_ptr, groups, positions, faces, ring_ptr, ring,
         best, best_f, best_v, best_w = np.inf, -1, 0.0, 0.0
         for g in range(groups_ptr[i], groups_ptr[i + 1]):
             vertex = groups[g]
+            seen = False  # a face's corners often share a coarse vertex: its ring once
+            for h in range(groups_ptr[i], g):
+                if groups[h] == vertex:
+                    seen = True
+                    break
+            if seen:
+                continue
             for k in range(ring_ptr[vertex], ring_ptr[vertex + 1]):
                 f = ring[k]
                 d, v, w = _closest_on_triangle(points[i], positions[faces[f, 0]],
@@ -162,12 +169,41 @@ def _closest(points, groups_ptr, groups, positions, faces, ring_ptr, ring,
         bary[i, 2] = best_w
 
 
+@njit(cache=True, nogil=True)
+def _counting_sort(keys, ptr, order) -> None:
+    """order[ptr[k]:ptr[k + 1]] = the indices i with keys[i] == k, ascending (a stable argsort
+    in one pass: the keys are small integers)."""
+    fill = ptr[:-1].copy()
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        order[fill[k]] = i
+        fill[k] += 1
+
+
 def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(ptr, order) such that order[ptr[k]:ptr[k + 1]] are the indices i with keys[i] == k."""
-    order = np.argsort(keys, kind="stable").astype(np.int64)
+    keys = np.ascontiguousarray(keys, dtype=np.int64)
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
+    order = np.empty(len(keys), dtype=np.int64)
+    _counting_sort(keys, ptr, order)
     return ptr, order
+
+
+@njit(cache=True, nogil=True)
+def _nearest_collapsed(fine_p, coarse_p, owner, n_coarse):
+    """For each coarse vertex, the fine vertex collapsed into it that lies nearest (the
+    lowest index among equals; -1 if none did)."""
+    nearest = np.full(n_coarse, -1, dtype=np.int64)
+    best = np.full(n_coarse, np.inf)
+    for i in range(owner.shape[0]):
+        o = owner[i]
+        d = ((fine_p[i, 0] - coarse_p[o, 0]) ** 2 + (fine_p[i, 1] - coarse_p[o, 1]) ** 2
+             + (fine_p[i, 2] - coarse_p[o, 2]) ** 2)
+        if d < best[o]:
+            best[o] = d
+            nearest[o] = i
+    return nearest
 
 
 def _rings(faces: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -190,11 +226,28 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(length > 0.0, length, 1.0)
 
 
+@njit(cache=True, nogil=True)
+def _face_geometry(p, f, normals, areas) -> None:
+    """Each triangle's unit normal (zero if degenerate) and area, in one pass (numpy's cross
+    and norm make five temporary arrays of a million rows each)."""
+    for i in range(f.shape[0]):
+        a, b, c = f[i, 0], f[i, 1], f[i, 2]
+        u0, u1, u2 = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
+        v0, v1, v2 = p[c, 0] - p[a, 0], p[c, 1] - p[a, 1], p[c, 2] - p[a, 2]
+        n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+        length = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        areas[i] = 0.5 * length
+        if length > 0.0:
+            n0, n1, n2 = n0 / length, n1 / length, n2 / length
+        normals[i, 0], normals[i, 1], normals[i, 2] = n0, n1, n2
+
+
 def _face_normals(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(unit normals, areas) of the triangles."""
-    cross = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-    area = 0.5 * np.linalg.norm(cross, axis=1)
-    return _unit(cross), area
+    normals, areas = np.empty((len(f), 3)), np.empty(len(f))
+    _face_geometry(np.ascontiguousarray(p, dtype=np.float64),
+                   np.ascontiguousarray(f, dtype=np.int64), normals, areas)
+    return normals, areas
 
 
 class _Fine:
@@ -208,6 +261,7 @@ class _Fine:
         self.ring_ptr, self.ring = _rings(self.f, len(p))
         self.fn, self.area = _face_normals(self.p, self.f)
         self.vertex_area = _vertex_area(self.p, self.f)
+        self.weighted_n = n * self.vertex_area[:, None]  # what a coarse vertex's normal sums
         rng = np.random.default_rng(0)
         self.vertices = np.sort(rng.permutation(len(p))[:SAMPLES])
         self.faces = np.sort(rng.permutation(len(f))[:SAMPLES])
@@ -226,13 +280,14 @@ def _interpolate(normals, faces, face, bary) -> np.ndarray:
     return _unit(np.einsum("ij,ijk->ik", bary, normals[faces[face]]))
 
 
-def measure(fine: _Fine, coarse_p, coarse_f, owner
-            ) -> tuple[np.ndarray, Deviation, np.ndarray]:
-    """The coarse mesh's vertex normals and its deviation from the fine one, where fine vertex
-    i collapsed into coarse vertex owner[i]. Each distance is an upper bound (to some of the
-    triangles only). A coarse vertex takes the area-weighted mean normal of the fine vertices
-    collapsed into it (it matched the file's shading better than the fine normal at the
-    closest point: bunny, 200x120, half the triangles, 2.81/255 against 2.84/255)."""
+def measure(fine: _Fine, coarse_p, coarse_f, owner, sources: bool = True
+            ) -> tuple[np.ndarray, Deviation, np.ndarray | None]:
+    """The coarse mesh's vertex normals, its deviation from the fine one, and (with `sources`)
+    the fine face each coarse face lies on, where fine vertex i collapsed into coarse vertex
+    owner[i]. Each distance is an upper bound (to some of the triangles only). A coarse
+    vertex takes the area-weighted mean normal of the fine vertices collapsed into it (it
+    matched the file's shading better than the fine normal at the closest point: bunny,
+    200x120, half the triangles, 2.81/255 against 2.84/255)."""
     coarse_p = np.ascontiguousarray(coarse_p, dtype=np.float64)
     coarse_f = np.ascontiguousarray(coarse_f, dtype=np.int64)
     owner = np.ascontiguousarray(owner, dtype=np.int64)
@@ -240,16 +295,11 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner
     # coarse vertices onto the fine triangles around the nearest vertex collapsed into them
     # (a coarse vertex of a coarse level stands for thousands: their rings would cost more
     # than all the rest)
-    gap = np.linalg.norm(fine.p - coarse_p[owner], axis=1)
-    by_gap = np.lexsort((gap, owner))
-    first = np.ones(len(by_gap), dtype=bool)
-    first[1:] = owner[by_gap[1:]] != owner[by_gap[:-1]]
-    nearest = np.full(n_coarse, -1, dtype=np.int64)
-    nearest[owner[by_gap[first]]] = by_gap[first]
+    nearest = _nearest_collapsed(fine.p, coarse_p, owner, n_coarse)
     has = np.flatnonzero(nearest >= 0)
     back, _, _ = _closest_of(coarse_p[has], np.arange(len(has) + 1, dtype=np.int64),
                              nearest[has], fine.p, fine.f, fine.ring_ptr, fine.ring)
-    normals = _unit(_gather(fine.n * fine.vertex_area[:, None], owner, n_coarse))
+    normals = _unit(_gather(fine.weighted_n, owner, n_coarse))
     # sampled fine vertices onto the coarse triangles around the vertex they collapsed into
     ring_ptr, ring = _rings(coarse_f, n_coarse)
     k = len(fine.vertices)
@@ -270,13 +320,16 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner
     facet_error = float(np.average(jump, weights=fine.area[fine.faces][hit])) \
         if hit.any() and fine.area[fine.faces][hit].sum() > 0 else 2.0
     error = float(np.quantile(np.concatenate([there, back]), ERROR_QUANTILE))
+    deviation = Deviation(error, normal_error, facet_error)
+    if not sources:  # no materials, UVs or colours to carry: the costliest search is not needed
+        return normals, deviation, None
     # every coarse face onto the fine triangles around its corners' nearest fine vertices:
     # the fine face it lies on gives it its material
     corners = np.maximum(nearest, 0)[coarse_f].ravel()
     centres = coarse_p[coarse_f].mean(axis=1)
     _, source, _ = _closest_of(centres, np.arange(0, 3 * len(coarse_f) + 1, 3, dtype=np.int64),
                                corners, fine.p, fine.f, fine.ring_ptr, fine.ring)
-    return normals, Deviation(error, normal_error, facet_error), np.maximum(source, 0)
+    return normals, deviation, np.maximum(source, 0)
 
 
 def _owners(collapses: np.ndarray, faces: np.ndarray, n: int) -> np.ndarray:
@@ -305,18 +358,28 @@ def _owners(collapses: np.ndarray, faces: np.ndarray, n: int) -> np.ndarray:
 def _weld(mesh: meshes.Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One vertex per position (a faceted or seamed mesh is otherwise a heap of separate
     triangles to the decimator): (positions, faces, normals, vertex -> welded vertex)."""
-    positions, inverse = np.unique(mesh.positions, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    positions, inverse = _unique_rows(mesh.positions)
     faces = inverse[mesh.faces]
     weight = _vertex_area(mesh.positions, mesh.faces)
     normals = _gather(mesh.normals * weight[:, None], inverse, len(positions))
     return positions, faces, normals, inverse
 
 
+def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(a, axis=0, return_inverse=True) for (n, 3) floats, in a third less time
+    (a lexsort of the columns instead of a sort of structured rows)."""
+    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    rows = a[order]
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = (rows[1:] != rows[:-1]).any(axis=1)
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return rows[new], inverse
+
+
 def _vertex_area(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """A third of the area of each vertex's triangles (weights for averaging normals)."""
-    tri = positions[faces]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    _, area = _face_normals(positions, faces)
     return np.bincount(faces.ravel(), np.repeat(area / 3.0, 3), minlength=len(positions))
 
 
@@ -414,7 +477,8 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
             break
         owner = step_owner[owner]
         done += len(cur_f)
-        normals, dev, source = measure(fine, p, f, owner)
+        normals, dev, source = measure(fine, p, f, owner,
+                                       mesh.face_material is not None or carried is not None)
         materials = None if mesh.face_material is None else mesh.face_material[source]
         lp, lf, ln, uvs, colors = p, f, normals, None, None
         if carried is not None:
