@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from termphong import meshes
+from termphong import facets, meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
@@ -226,28 +226,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(length > 0.0, length, 1.0)
 
 
-@njit(cache=True, nogil=True)
-def _face_geometry(p, f, normals, areas) -> None:
-    """Each triangle's unit normal (zero if degenerate) and area, in one pass (numpy's cross
-    and norm make five temporary arrays of a million rows each)."""
-    for i in range(f.shape[0]):
-        a, b, c = f[i, 0], f[i, 1], f[i, 2]
-        u0, u1, u2 = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
-        v0, v1, v2 = p[c, 0] - p[a, 0], p[c, 1] - p[a, 1], p[c, 2] - p[a, 2]
-        n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
-        length = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        areas[i] = 0.5 * length
-        if length > 0.0:
-            n0, n1, n2 = n0 / length, n1 / length, n2 / length
-        normals[i, 0], normals[i, 1], normals[i, 2] = n0, n1, n2
-
-
 def _face_normals(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(unit normals, areas) of the triangles."""
-    normals, areas = np.empty((len(f), 3)), np.empty(len(f))
-    _face_geometry(np.ascontiguousarray(p, dtype=np.float64),
-                   np.ascontiguousarray(f, dtype=np.int64), normals, areas)
-    return normals, areas
+    """(unit normals, areas) of the triangles (the kernel meshes.build compiled already)."""
+    return facets.face_geometry(p, f)
 
 
 class _Fine:
@@ -449,9 +430,35 @@ def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
             carried(mesh.colors))
 
 
+def _level(mesh: meshes.Mesh, fine: _Fine, carried: _Charts | None, smooth: bool, p, f,
+           owner) -> tuple[meshes.Mesh, Deviation] | None:
+    """One decimation's level (normals, materials, UVs carried) and its deviation from the
+    file's mesh, or None when nothing but slivers is left (the chain ends there)."""
+    normals, dev, source = measure(fine, p, f, owner,
+                                   mesh.face_material is not None or carried is not None)
+    materials = None if mesh.face_material is None else mesh.face_material[source]
+    lp, lf, ln, uvs, colors = p, f, normals, None, None
+    if carried is not None:
+        lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
+    try:
+        coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
+                              materials, mesh.materials, uvs=uvs, colors=colors)
+    except meshes.MeshError:
+        return None
+    if not smooth:  # every model then shades with face normals
+        dev = Deviation(dev.error, dev.facet_error, dev.facet_error)
+    return coarse, dev
+
+
 def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     """The chain for `mesh` (the file's own mesh as loaded with `smooth`); `progress(f)` is
-    called with the fraction done."""
+    called with the fraction done.
+
+    Each level is measured (`_level`) in a second thread while the next one is decimated:
+    fast_simplification holds the GIL, but the distance kernels do not, so on two cores the
+    measuring costs little more than the decimation alone."""
+    from concurrent.futures import ThreadPoolExecutor
+
     import fast_simplification
 
     lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
@@ -466,37 +473,43 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     owner = np.arange(len(weld_p), dtype=np.int64)  # welded vertex -> current level's vertex
     total = max(2.0 * len(cur_f), 1.0)  # the halving series sums to twice the first count
     done = 0.0
-    while len(cur_f) * STEP >= MIN_TRIANGLES:
-        p, f, collapses = fast_simplification.simplify(
-            np.ascontiguousarray(cur_p, dtype=np.float64), np.ascontiguousarray(cur_f),
-            target_count=int(len(cur_f) * STEP), return_collapses=True)
-        if len(f) == 0 or len(f) > MIN_GAIN * len(cur_f):
-            break
-        step_owner = _owners(np.asarray(collapses, dtype=np.int64), cur_f, len(cur_p))
-        if step_owner.max() >= len(p):  # not the history we know how to read: stop here
-            break
-        owner = step_owner[owner]
-        done += len(cur_f)
-        normals, dev, source = measure(fine, p, f, owner,
-                                       mesh.face_material is not None or carried is not None)
-        materials = None if mesh.face_material is None else mesh.face_material[source]
-        lp, lf, ln, uvs, colors = p, f, normals, None, None
-        if carried is not None:
-            lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
-        try:
-            coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
-                                  materials, mesh.materials, uvs=uvs, colors=colors)
-        except meshes.MeshError:  # nothing but slivers left: the chain ends here
-            break
-        if not smooth:  # every model then shades with face normals
-            dev = Deviation(dev.error, dev.facet_error, dev.facet_error)
+    pending = None  # the previous level being measured: (future, triangles decimated so far)
+
+    def collect() -> bool:
+        """Append the pending level; False when it ended the chain."""
+        future, fraction = pending
+        made = future.result()
+        if made is None:
+            return False
+        coarse, dev = made
         last = levels[-1]
         levels.append(Level(coarse, max(dev.error, last.error),
                             max(dev.normal_error, last.normal_error),
                             max(dev.facet_error, last.facet_error)))
-        cur_p, cur_f = p, np.asarray(f, dtype=np.int32)
         if progress is not None:
-            progress(min(done / total, 1.0))
+            progress(fraction)
+        return True
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="lod measure") as worker:
+        while len(cur_f) * STEP >= MIN_TRIANGLES:
+            p, f, collapses = fast_simplification.simplify(
+                np.ascontiguousarray(cur_p, dtype=np.float64), np.ascontiguousarray(cur_f),
+                target_count=int(len(cur_f) * STEP), return_collapses=True)
+            if len(f) == 0 or len(f) > MIN_GAIN * len(cur_f):
+                break
+            step_owner = _owners(np.asarray(collapses, dtype=np.int64), cur_f, len(cur_p))
+            if step_owner.max() >= len(p):  # not the history we know how to read: stop here
+                break
+            owner = step_owner[owner]
+            done += len(cur_f)
+            if pending is not None and not collect():
+                pending = None
+                break
+            pending = (worker.submit(_level, mesh, fine, carried, smooth, p, f, owner),
+                       min(done / total, 1.0))
+            cur_p, cur_f = p, np.asarray(f, dtype=np.int32)
+        if pending is not None:
+            collect()
     if progress is not None:
         progress(1.0)
     return Chain(tuple(levels), centre, radius)

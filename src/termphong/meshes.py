@@ -567,7 +567,7 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
     """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals.
     `face_material` (an index into `materials` per face, -1 for none) follows the faces;
     per-vertex `uvs` and `colors` follow the vertices."""
-    import trimesh
+    from termphong import facets  # imported here: numba, which only mesh files need
 
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -583,11 +583,12 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
         raise MeshError(source, "the mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(positions):
         raise MeshError(source, "faces refer to vertices that do not exist")
-    tri = positions[faces]
-    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    face_normals, area = facets.face_geometry(positions, faces)
     scale = max(float(np.ptp(positions, axis=0).max()), 1e-300)
-    keep = area2 > (scale * 1e-12) ** 2
+    keep = 2.0 * area > (scale * 1e-12) ** 2
     faces = faces[keep]
+    if not keep.all():
+        face_normals = face_normals[keep]
     if faces.size == 0:
         raise MeshError(source, "every triangle is degenerate (zero area)")
     fm = None
@@ -597,8 +598,6 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
             materials = (*materials, None)
             fm = np.where(fm < 0, len(materials) - 1, fm)
     extra = (fm, materials, warnings)
-    face_normals = np.cross(tri[keep, 1] - tri[keep, 0], tri[keep, 2] - tri[keep, 0])
-    face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
     uvs = None if uvs is None else np.asarray(uvs, dtype=np.float64).reshape(-1, 2)
     colors = None if colors is None else np.asarray(colors, dtype=np.float64).reshape(-1, 3)
     if not smooth:  # unshare vertices: three per face, each with the face normal
@@ -606,9 +605,8 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
                      np.arange(faces.size).reshape(-1, 3), *extra,
                      None if uvs is None else uvs[faces].reshape(-1, 2),
                      None if colors is None else colors[faces].reshape(-1, 3))
-    if normals is None or not np.isfinite(normals).all():
-        tm = trimesh.Trimesh(positions, faces, face_normals=face_normals, process=False)
-        normals = np.asarray(tm.vertex_normals, dtype=np.float64)
+    if normals is None or not np.isfinite(normals).all():  # trimesh's angle-weighted rule
+        normals = facets.vertex_normals(positions, faces, face_normals)
     normals = np.array(normals, dtype=np.float64)
     length = np.linalg.norm(normals, axis=1)
     zero = length < 1e-12

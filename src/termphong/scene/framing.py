@@ -44,7 +44,9 @@ def scene_from_mesh(path: str | Path) -> Scene:
     except MeshError as e:
         raise SceneError(f"{path}: {e.reason}") from None
     warn(mesh, path)
-    centre, radius = bounding_sphere(mesh.positions[mesh.faces.ravel()])
+    used = np.zeros(len(mesh.positions), dtype=bool)
+    used[mesh.faces.ravel()] = True  # the vertices the faces use, each once
+    centre, radius = bounding_sphere(mesh.positions[used])
     if radius >= MAX_COORD / 10 or np.abs(centre).max() >= MAX_COORD / 10:
         raise SceneError(f"{path}: not a usable mesh: coordinates beyond {fmt(MAX_COORD / 10)}")
     camera = _framing_camera(centre, radius)
