@@ -45,7 +45,7 @@ from termphong import facets, meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 7  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 8  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)

@@ -29,7 +29,7 @@ from termphong.text import safe_text
 PROCEDURAL = ("cube", "pyramid", "sphere", "plane")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the cache folder
-DISK_FORMAT = 3  # bump when build() changes what it makes of a file
+DISK_FORMAT = 4  # bump when build() changes what it makes of a file
 MAX_MESH_COORD = 1e12  # |x|, |y|, |z| of a mesh file's vertices
 
 
