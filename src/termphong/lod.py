@@ -415,7 +415,9 @@ def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
     ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=len(points)))])
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     ring_ptr, ring = _rings(faces, len(mesh.positions))
-    _, face, bary = _closest_of(points, ptr, groups, mesh.positions, faces, ring_ptr, ring)
+    # a writable copy: numba would compile _closest once more for a read-only array
+    _, face, bary = _closest_of(points, ptr, groups, np.array(mesh.positions), faces,
+                                ring_ptr, ring)
     nearest = groups[ptr[:-1]]  # where no triangle was found: the first candidate's values
 
     def carried(values: np.ndarray | None) -> np.ndarray | None:
