@@ -41,11 +41,11 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from termphong import meshes
+from termphong import facets, meshes
 from termphong.cache import data_dir
 from termphong.image import atomic_write
 
-FORMAT = 7  # bump when the chain or its error bound changes: old cache files are ignored
+FORMAT = 8  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
 STEP = 0.5  # each level keeps this fraction of the previous level's triangles
 MIN_GAIN = 0.9  # stop when a decimation removes less than 10% (it is stuck)
@@ -142,6 +142,13 @@ def _closest(points, groups_ptr, groups, positions, faces, ring_ptr, ring,
         best, best_f, best_v, best_w = np.inf, -1, 0.0, 0.0
         for g in range(groups_ptr[i], groups_ptr[i + 1]):
             vertex = groups[g]
+            seen = False  # a face's corners often share a coarse vertex: its ring once
+            for h in range(groups_ptr[i], g):
+                if groups[h] == vertex:
+                    seen = True
+                    break
+            if seen:
+                continue
             for k in range(ring_ptr[vertex], ring_ptr[vertex + 1]):
                 f = ring[k]
                 d, v, w = _closest_on_triangle(points[i], positions[faces[f, 0]],
@@ -162,12 +169,41 @@ def _closest(points, groups_ptr, groups, positions, faces, ring_ptr, ring,
         bary[i, 2] = best_w
 
 
+@njit(cache=True, nogil=True)
+def _counting_sort(keys, ptr, order) -> None:
+    """order[ptr[k]:ptr[k + 1]] = the indices i with keys[i] == k, ascending (a stable argsort
+    in one pass: the keys are small integers)."""
+    fill = ptr[:-1].copy()
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        order[fill[k]] = i
+        fill[k] += 1
+
+
 def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(ptr, order) such that order[ptr[k]:ptr[k + 1]] are the indices i with keys[i] == k."""
-    order = np.argsort(keys, kind="stable").astype(np.int64)
+    keys = np.ascontiguousarray(keys, dtype=np.int64)
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
+    order = np.empty(len(keys), dtype=np.int64)
+    _counting_sort(keys, ptr, order)
     return ptr, order
+
+
+@njit(cache=True, nogil=True)
+def _nearest_collapsed(fine_p, coarse_p, owner, n_coarse):
+    """For each coarse vertex, the fine vertex collapsed into it that lies nearest (the
+    lowest index among equals; -1 if none did)."""
+    nearest = np.full(n_coarse, -1, dtype=np.int64)
+    best = np.full(n_coarse, np.inf)
+    for i in range(owner.shape[0]):
+        o = owner[i]
+        d = ((fine_p[i, 0] - coarse_p[o, 0]) ** 2 + (fine_p[i, 1] - coarse_p[o, 1]) ** 2
+             + (fine_p[i, 2] - coarse_p[o, 2]) ** 2)
+        if d < best[o]:
+            best[o] = d
+            nearest[o] = i
+    return nearest
 
 
 def _rings(faces: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -191,10 +227,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _face_normals(p: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(unit normals, areas) of the triangles."""
-    cross = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-    area = 0.5 * np.linalg.norm(cross, axis=1)
-    return _unit(cross), area
+    """(unit normals, areas) of the triangles (the kernel meshes.build compiled already)."""
+    return facets.face_geometry(p, f)
 
 
 class _Fine:
@@ -208,6 +242,7 @@ class _Fine:
         self.ring_ptr, self.ring = _rings(self.f, len(p))
         self.fn, self.area = _face_normals(self.p, self.f)
         self.vertex_area = _vertex_area(self.p, self.f)
+        self.weighted_n = n * self.vertex_area[:, None]  # what a coarse vertex's normal sums
         rng = np.random.default_rng(0)
         self.vertices = np.sort(rng.permutation(len(p))[:SAMPLES])
         self.faces = np.sort(rng.permutation(len(f))[:SAMPLES])
@@ -226,13 +261,14 @@ def _interpolate(normals, faces, face, bary) -> np.ndarray:
     return _unit(np.einsum("ij,ijk->ik", bary, normals[faces[face]]))
 
 
-def measure(fine: _Fine, coarse_p, coarse_f, owner
-            ) -> tuple[np.ndarray, Deviation, np.ndarray]:
-    """The coarse mesh's vertex normals and its deviation from the fine one, where fine vertex
-    i collapsed into coarse vertex owner[i]. Each distance is an upper bound (to some of the
-    triangles only). A coarse vertex takes the area-weighted mean normal of the fine vertices
-    collapsed into it (it matched the file's shading better than the fine normal at the
-    closest point: bunny, 200x120, half the triangles, 2.81/255 against 2.84/255)."""
+def measure(fine: _Fine, coarse_p, coarse_f, owner, sources: bool = True
+            ) -> tuple[np.ndarray, Deviation, np.ndarray | None]:
+    """The coarse mesh's vertex normals, its deviation from the fine one, and (with `sources`)
+    the fine face each coarse face lies on, where fine vertex i collapsed into coarse vertex
+    owner[i]. Each distance is an upper bound (to some of the triangles only). A coarse
+    vertex takes the area-weighted mean normal of the fine vertices collapsed into it (it
+    matched the file's shading better than the fine normal at the closest point: bunny,
+    200x120, half the triangles, 2.81/255 against 2.84/255)."""
     coarse_p = np.ascontiguousarray(coarse_p, dtype=np.float64)
     coarse_f = np.ascontiguousarray(coarse_f, dtype=np.int64)
     owner = np.ascontiguousarray(owner, dtype=np.int64)
@@ -240,16 +276,11 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner
     # coarse vertices onto the fine triangles around the nearest vertex collapsed into them
     # (a coarse vertex of a coarse level stands for thousands: their rings would cost more
     # than all the rest)
-    gap = np.linalg.norm(fine.p - coarse_p[owner], axis=1)
-    by_gap = np.lexsort((gap, owner))
-    first = np.ones(len(by_gap), dtype=bool)
-    first[1:] = owner[by_gap[1:]] != owner[by_gap[:-1]]
-    nearest = np.full(n_coarse, -1, dtype=np.int64)
-    nearest[owner[by_gap[first]]] = by_gap[first]
+    nearest = _nearest_collapsed(fine.p, coarse_p, owner, n_coarse)
     has = np.flatnonzero(nearest >= 0)
     back, _, _ = _closest_of(coarse_p[has], np.arange(len(has) + 1, dtype=np.int64),
                              nearest[has], fine.p, fine.f, fine.ring_ptr, fine.ring)
-    normals = _unit(_gather(fine.n * fine.vertex_area[:, None], owner, n_coarse))
+    normals = _unit(_gather(fine.weighted_n, owner, n_coarse))
     # sampled fine vertices onto the coarse triangles around the vertex they collapsed into
     ring_ptr, ring = _rings(coarse_f, n_coarse)
     k = len(fine.vertices)
@@ -270,13 +301,16 @@ def measure(fine: _Fine, coarse_p, coarse_f, owner
     facet_error = float(np.average(jump, weights=fine.area[fine.faces][hit])) \
         if hit.any() and fine.area[fine.faces][hit].sum() > 0 else 2.0
     error = float(np.quantile(np.concatenate([there, back]), ERROR_QUANTILE))
+    deviation = Deviation(error, normal_error, facet_error)
+    if not sources:  # no materials, UVs or colours to carry: the costliest search is not needed
+        return normals, deviation, None
     # every coarse face onto the fine triangles around its corners' nearest fine vertices:
     # the fine face it lies on gives it its material
     corners = np.maximum(nearest, 0)[coarse_f].ravel()
     centres = coarse_p[coarse_f].mean(axis=1)
     _, source, _ = _closest_of(centres, np.arange(0, 3 * len(coarse_f) + 1, 3, dtype=np.int64),
                                corners, fine.p, fine.f, fine.ring_ptr, fine.ring)
-    return normals, Deviation(error, normal_error, facet_error), np.maximum(source, 0)
+    return normals, deviation, np.maximum(source, 0)
 
 
 def _owners(collapses: np.ndarray, faces: np.ndarray, n: int) -> np.ndarray:
@@ -305,18 +339,28 @@ def _owners(collapses: np.ndarray, faces: np.ndarray, n: int) -> np.ndarray:
 def _weld(mesh: meshes.Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One vertex per position (a faceted or seamed mesh is otherwise a heap of separate
     triangles to the decimator): (positions, faces, normals, vertex -> welded vertex)."""
-    positions, inverse = np.unique(mesh.positions, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    positions, inverse = _unique_rows(mesh.positions)
     faces = inverse[mesh.faces]
     weight = _vertex_area(mesh.positions, mesh.faces)
     normals = _gather(mesh.normals * weight[:, None], inverse, len(positions))
     return positions, faces, normals, inverse
 
 
+def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(a, axis=0, return_inverse=True) for (n, 3) floats, in a third less time
+    (a lexsort of the columns instead of a sort of structured rows)."""
+    order = np.lexsort((a[:, 2], a[:, 1], a[:, 0]))
+    rows = a[order]
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = (rows[1:] != rows[:-1]).any(axis=1)
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return rows[new], inverse
+
+
 def _vertex_area(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """A third of the area of each vertex's triangles (weights for averaging normals)."""
-    tri = positions[faces]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    _, area = _face_normals(positions, faces)
     return np.bincount(faces.ravel(), np.repeat(area / 3.0, 3), minlength=len(positions))
 
 
@@ -371,7 +415,9 @@ def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
     ptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=len(points)))])
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     ring_ptr, ring = _rings(faces, len(mesh.positions))
-    _, face, bary = _closest_of(points, ptr, groups, mesh.positions, faces, ring_ptr, ring)
+    # a writable copy: numba would compile _closest once more for a read-only array
+    _, face, bary = _closest_of(points, ptr, groups, np.array(mesh.positions), faces,
+                                ring_ptr, ring)
     nearest = groups[ptr[:-1]]  # where no triangle was found: the first candidate's values
 
     def carried(values: np.ndarray | None) -> np.ndarray | None:
@@ -386,9 +432,35 @@ def _carry(mesh: meshes.Mesh, charts: _Charts, p, f, normals, source):
             carried(mesh.colors))
 
 
+def _level(mesh: meshes.Mesh, fine: _Fine, carried: _Charts | None, smooth: bool, p, f,
+           owner) -> tuple[meshes.Mesh, Deviation] | None:
+    """One decimation's level (normals, materials, UVs carried) and its deviation from the
+    file's mesh, or None when nothing but slivers is left (the chain ends there)."""
+    normals, dev, source = measure(fine, p, f, owner,
+                                   mesh.face_material is not None or carried is not None)
+    materials = None if mesh.face_material is None else mesh.face_material[source]
+    lp, lf, ln, uvs, colors = p, f, normals, None, None
+    if carried is not None:
+        lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
+    try:
+        coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
+                              materials, mesh.materials, uvs=uvs, colors=colors)
+    except meshes.MeshError:
+        return None
+    if not smooth:  # every model then shades with face normals
+        dev = Deviation(dev.error, dev.facet_error, dev.facet_error)
+    return coarse, dev
+
+
 def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     """The chain for `mesh` (the file's own mesh as loaded with `smooth`); `progress(f)` is
-    called with the fraction done."""
+    called with the fraction done.
+
+    Each level is measured (`_level`) in a second thread while the next one is decimated:
+    fast_simplification holds the GIL, but the distance kernels do not, so on two cores the
+    measuring costs little more than the decimation alone."""
+    from concurrent.futures import ThreadPoolExecutor
+
     import fast_simplification
 
     lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
@@ -403,36 +475,43 @@ def build(mesh: meshes.Mesh, smooth: bool = True, progress=None) -> Chain:
     owner = np.arange(len(weld_p), dtype=np.int64)  # welded vertex -> current level's vertex
     total = max(2.0 * len(cur_f), 1.0)  # the halving series sums to twice the first count
     done = 0.0
-    while len(cur_f) * STEP >= MIN_TRIANGLES:
-        p, f, collapses = fast_simplification.simplify(
-            np.ascontiguousarray(cur_p, dtype=np.float64), np.ascontiguousarray(cur_f),
-            target_count=int(len(cur_f) * STEP), return_collapses=True)
-        if len(f) == 0 or len(f) > MIN_GAIN * len(cur_f):
-            break
-        step_owner = _owners(np.asarray(collapses, dtype=np.int64), cur_f, len(cur_p))
-        if step_owner.max() >= len(p):  # not the history we know how to read: stop here
-            break
-        owner = step_owner[owner]
-        done += len(cur_f)
-        normals, dev, source = measure(fine, p, f, owner)
-        materials = None if mesh.face_material is None else mesh.face_material[source]
-        lp, lf, ln, uvs, colors = p, f, normals, None, None
-        if carried is not None:
-            lp, lf, ln, uvs, colors = _carry(mesh, carried, p, f, normals, source)
-        try:
-            coarse = meshes.build("decimated", lp, lf, ln if smooth else None, smooth,
-                                  materials, mesh.materials, uvs=uvs, colors=colors)
-        except meshes.MeshError:  # nothing but slivers left: the chain ends here
-            break
-        if not smooth:  # every model then shades with face normals
-            dev = Deviation(dev.error, dev.facet_error, dev.facet_error)
+    pending = None  # the previous level being measured: (future, triangles decimated so far)
+
+    def collect() -> bool:
+        """Append the pending level; False when it ended the chain."""
+        future, fraction = pending
+        made = future.result()
+        if made is None:
+            return False
+        coarse, dev = made
         last = levels[-1]
         levels.append(Level(coarse, max(dev.error, last.error),
                             max(dev.normal_error, last.normal_error),
                             max(dev.facet_error, last.facet_error)))
-        cur_p, cur_f = p, np.asarray(f, dtype=np.int32)
         if progress is not None:
-            progress(min(done / total, 1.0))
+            progress(fraction)
+        return True
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="lod measure") as worker:
+        while len(cur_f) * STEP >= MIN_TRIANGLES:
+            p, f, collapses = fast_simplification.simplify(
+                np.ascontiguousarray(cur_p, dtype=np.float64), np.ascontiguousarray(cur_f),
+                target_count=int(len(cur_f) * STEP), return_collapses=True)
+            if len(f) == 0 or len(f) > MIN_GAIN * len(cur_f):
+                break
+            step_owner = _owners(np.asarray(collapses, dtype=np.int64), cur_f, len(cur_p))
+            if step_owner.max() >= len(p):  # not the history we know how to read: stop here
+                break
+            owner = step_owner[owner]
+            done += len(cur_f)
+            if pending is not None and not collect():
+                pending = None
+                break
+            pending = (worker.submit(_level, mesh, fine, carried, smooth, p, f, owner),
+                       min(done / total, 1.0))
+            cur_p, cur_f = p, np.asarray(f, dtype=np.int32)
+        if pending is not None:
+            collect()
     if progress is not None:
         progress(1.0)
     return Chain(tuple(levels), centre, radius)
