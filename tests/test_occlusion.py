@@ -178,6 +178,34 @@ def test_raytraced_accumulates_and_resets_on_a_new_key() -> None:
     assert state["samples_done"] == 16
 
 
+def test_a_ray_budget_takes_shorter_steps_to_the_same_converged_picture() -> None:
+    """The viewer's "ray_budget" bounds each call's rays (pixels x rays per pixel); the steps
+    end exactly on the goal, and the sums there are bit-identical to export's big batches on
+    1, 2 and 4 threads."""
+    scene = sphere_on_plane(OBLIQUE, radius=2.0)
+    frame = frame_input(scene, 40, 30)
+    pixels = int(frame.covered.sum())
+    settings = AmbientOcclusion("raytraced", 2.0, 48)  # goal 288: steps of 7 end on 288
+    export: dict = {}
+    while export.get("samples_done", 0) < raytrace.samples_goal(48):
+        want = raytrace.occlusion(frame, settings, export)
+    for n in (1, 2, 4):
+        threads.use(n)
+        try:
+            state: dict = {"ray_budget": 7 * pixels + 3}
+            steps = []
+            while state.get("samples_done", 0) < state.get("samples_goal", 1):
+                term = raytrace.occlusion(frame, settings, state)
+                steps.append(state["samples_done"])
+        finally:
+            threads.use(None)
+        assert steps == [*range(7, 288, 7), 288]
+        assert np.array_equal(state["rays"], export["rays"])
+        assert np.array_equal(state["open_rays"], export["open_rays"])
+        assert np.array_equal(term, want)
+    assert raytrace.call_samples(16, 0, 256, 10**9, 1 << 19) == 1  # at least one ray
+
+
 def test_a_pixel_hidden_for_a_while_keeps_an_unbiased_count() -> None:
     """A spinning lamp cube hides some pixels in some frames: those get fewer rays, never a
     darker average (each pixel's sum is divided by its own count)."""

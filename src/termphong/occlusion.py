@@ -13,7 +13,9 @@ The `state` protocol: whoever draws a view keeps one dict per view and passes it
 The core never reads it, with one exception it documents: a method whose estimate refines over
 calls (`converges=True`) keeps `state["samples_done"]` (int, per pixel, since its last reset)
 and `state["samples_goal"]` (int, the count after which more calls change nothing it promises);
-it resets its own sums when the frame's key (geometry, camera, radius) changes.
+it resets its own sums when the frame's key (geometry, camera, radius) changes. The drawer
+may set `state["ray_budget"]` (int): about how many rays one call may trace, so a live view's
+step stays short; the method then refines in smaller steps to the same goal and picture.
 """
 
 from __future__ import annotations

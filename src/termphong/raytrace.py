@@ -132,10 +132,20 @@ def samples_goal(samples: int) -> int:
     return samples * -(-GOAL // samples)
 
 
+def call_samples(samples: int, done: int, goal: int, pixels: int, budget: int | None) -> int:
+    """Rays per pixel for one call: `samples`, or with a `budget` (rays per call, the
+    viewer's bound on a frame's work) as many as it pays for over `pixels` covered pixels,
+    at least one; never past the goal. Every pixel numbers its rays on from its own count,
+    so any split of the 256 rays gives the same converged picture, bit for bit."""
+    step = samples if not budget else max(1, min(samples, budget // max(pixels, 1)))
+    return min(step, goal - done) if done < goal else step
+
+
 def occlusion(frame, settings, state: dict) -> np.ndarray:
     """The `raytraced` method (occlusion.Occlude): `settings.samples` more rays per covered
-    pixel, added to the sums `state` keeps while the frame's key (occluders, camera and size,
-    radius) is unchanged. The tree is kept while the occluders are unchanged.
+    pixel (fewer under the state's "ray_budget": `call_samples`), added to the sums
+    `state` keeps while the frame's key (occluders, camera and size, radius) is unchanged.
+    The tree is kept while the occluders are unchanged.
 
     State entries: "tree" and "tree_key" (the BVH and its geometry key), "key", "rays" and
     "open_rays" (h, w) int64 per pixel, and the protocol's "samples_done" (calls x samples:
@@ -152,8 +162,11 @@ def occlusion(frame, settings, state: dict) -> np.ndarray:
         state["open_rays"] = np.zeros((frame.height, frame.width), np.int64)
         state["samples_done"] = 0
     rays, open_rays = state["rays"], state["open_rays"]
-    trace(state["tree"], frame.position, frame.normal, frame.covered, settings.radius,
-          settings.samples, SEED, rays, open_rays)
-    state["samples_done"] += settings.samples
-    state["samples_goal"] = samples_goal(settings.samples)
+    goal = samples_goal(settings.samples)
+    step = call_samples(settings.samples, state["samples_done"], goal,
+                        int(np.count_nonzero(frame.covered)), state.get("ray_budget"))
+    trace(state["tree"], frame.position, frame.normal, frame.covered, settings.radius, step,
+          SEED, rays, open_rays)
+    state["samples_done"] += step
+    state["samples_goal"] = goal
     return (open_rays / np.maximum(rays, 1)).astype(np.float32)

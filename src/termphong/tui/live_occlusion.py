@@ -12,7 +12,9 @@ instead, which costs a few milliseconds and keeps no state. Moving means playing
 something spins (the geometry changes: its BVH would be rebuilt every frame), and the first
 frame after the camera or the view's size changed (orbit, zoom, fly, resize). Once the view is
 still, the method itself runs and its samples accumulate frame after frame until its goal
-(`Occlusion.samples_goal`); the render thread then stops.
+(`Occlusion.samples_goal`); the render thread then stops. Each such frame traces at most
+FRAME_RAYS rays (fewer rays per pixel than `samples` in a big pixel view): the goal and the
+converged picture are the same as export's, only reached in more, shorter steps.
 
 A method that raises (or returns something other than the frame's AO) is a plugin's fault,
 not the shader's: `occlusion.occlude` says so in one line (OcclusionFailed), the part is drawn
@@ -30,6 +32,10 @@ from termphong.scene import SceneError
 from termphong.scene.model import AmbientOcclusion
 
 STAND_IN = "ssao"  # what a moving view shows for a converging method
+# Rays a still view's refinement step may trace (the state's "ray_budget"): about 0.1 s on
+# one core (5-8 million rays a second measured), so a key or an edit never waits behind a
+# batch. At 960x640 that is one ray per pixel a frame; at 80x48 the whole batch.
+FRAME_RAYS = 1 << 19
 
 
 @dataclass
@@ -54,7 +60,8 @@ class LiveOcclusion:
                 method = get_method(settings.method)
             except SceneError:  # an unknown method draws nothing (the app says so, once)
                 method = None
-            self.own = None if method is None else Occlusion(method, self.settings)
+            self.own = None if method is None else Occlusion(
+                method, self.settings, state={"ray_budget": FRAME_RAYS})
             self.stand_in, self.error = None, None
         self.still, self.last = still, self.own
         if self.own is not None and self.own.method.converges and (cheap or not still):
