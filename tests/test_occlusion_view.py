@@ -9,8 +9,10 @@ occlusion_term of the same scene at the view's size.
 from __future__ import annotations
 
 import asyncio
+import copy
 import functools
 import sys
+import threading
 import time
 
 import numpy as np
@@ -372,6 +374,55 @@ async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the
         np.testing.assert_array_equal(screen_pixels(app),
                                       termphong.to_rgb8(termphong.render(box_scene, w, h)))
         assert "AO failed" in status(app)
+
+
+def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, monkeypatch):
+    """A plugin whose call never returns: the watchdog reports it in one escaped line, a
+    fresh render thread draws without AO, and q ends the viewer."""
+    release = threading.Event()
+
+    def stuck(frame, settings, state):
+        release.wait()
+        return np.ones((frame.height, frame.width), np.float32)
+
+    found, errors = termphong.occlusion.discover()
+    fake = termphong.occlusion.OcclusionMethod("stuck", "Stuck", stuck, order=99,
+                                               distribution="tp-\x1b[2Jstuck")
+    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "stuck": fake}, errors))
+    monkeypatch.setattr(termphong.occlusion, "_hung", {})
+    box_scene.ambient_occlusion.method = "stuck"
+    app, seen = make_app(box_scene, show_panel=False), []
+
+    async def go() -> None:
+        async with app.run_test(size=(80, 24)) as pilot:
+            app.view.hang_seconds = 0.5
+            seen.append(app.view._thread)  # noqa: SLF001
+            await wait_for(pilot, lambda: termphong.occlusion.current_call(seen[0]),
+                           "the stuck call")
+            hung = seen[0]
+            await wait_for(pilot, lambda: app.view.frame is not None, "a frame without AO")
+            await settle(pilot, app)
+            notices = [n.message for n in app._notifications]  # noqa: SLF001
+            assert any("occlusion plugin 'stuck' (tp-\\x1b[2Jstuck) hung: no answer within "
+                       "0.5 s" in n for n in notices), notices
+            assert not any("\x1b" in n for n in notices)
+            assert app.view._thread is not hung and hung.is_alive()  # noqa: SLF001
+            assert app.shaders[0] == "phong"
+            assert "AO failed" in status(app)
+            w, h = view_size(app)
+            off = copy.deepcopy(box_scene)
+            off.ambient_occlusion.method = "off"
+            want = termphong.render(off, w, h)
+            np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
+            await pilot.press("q")
+
+    try:
+        asyncio.run(go())
+    finally:
+        release.set()
+    assert app.return_code == 0
+    seen[0].join(timeout=30.0)  # released: it sees it was given up on and ends
+    assert not seen[0].is_alive()
 
 
 @run_async

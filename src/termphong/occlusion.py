@@ -23,6 +23,8 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import hashlib
+import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -217,17 +219,45 @@ class Occlusion:
         return self.state.get("samples_goal") if self.method.converges else None
 
 
+# thread id -> (monotonic start, method) while that thread is inside a method's call
+_calls: dict[int, tuple[float, OcclusionMethod]] = {}
+_hung: dict[str, str] = {}  # method name -> the line saying it was given up on
+
+
+def _who(method: OcclusionMethod) -> str:
+    return f"occlusion plugin {method.name!r} ({method.distribution or '?'})"
+
+
+def current_call(thread: threading.Thread | None) -> tuple[float, OcclusionMethod] | None:
+    """(monotonic start, method) of the call `thread` is inside now, None outside one: a
+    viewer's watchdog reads it (a plugin's call may never return, as a kernel may not)."""
+    return _calls.get(thread.ident) if thread is not None and thread.ident else None
+
+
+def mark_hung(method: OcclusionMethod, seconds: float) -> str:
+    """Give up on `method`: a call ran `seconds` without coming back. Later calls fail at once
+    (OcclusionFailed with the returned line) instead of losing another thread."""
+    return _hung.setdefault(method.name, f"{_who(method)} hung: no answer within "
+                            f"{seconds:.3g} s (its thread spins on until termphong exits)")
+
+
 def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
     """Call the method and check what it returns: (h, w) float32 in [0, 1], 1 where nothing
-    is covered. A plugin that raises or returns anything else fails in one line
-    (OcclusionFailed) that names it."""
-    who = f"occlusion plugin {ao.method.name!r} ({ao.method.distribution or '?'})"
+    is covered. A plugin that raises, returns anything else or was given up on as hung
+    (`mark_hung`) fails in one line (OcclusionFailed) that names it."""
+    who = _who(ao.method)
+    if ao.method.name in _hung:
+        raise OcclusionFailed(_hung[ao.method.name])
+    me = threading.get_ident()
+    _calls[me] = (time.monotonic(), ao.method)
     try:
         term = ao.method.occlusion(frame, ao.settings, ao.state)
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:
         raise OcclusionFailed(f"{who} failed: {type(exc).__name__}: {exc}") from exc
+    finally:
+        _calls.pop(me, None)
     shape = (frame.height, frame.width)
     if not isinstance(term, np.ndarray) or term.shape != shape:
         found = getattr(term, "shape", type(term).__name__)

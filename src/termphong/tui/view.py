@@ -27,7 +27,9 @@ like any still view. While the view moves, a frame shows the screen-space stand-
 A plugin's kernel may never return, and the thread running it can never be stopped: the view
 watches how long the thread has been inside a (compiled) plugin kernel, and past HANG_SECONDS
 gives the shader up as hung (ShadedView.Failed), leaves that thread to spin and starts a fresh
-one; the app then goes back to the previous shader.
+one; the app then goes back to the previous shader. An ambient occlusion call past the same
+bound (occlusion.current_call) is given up on the same way: the method is marked hung, and the
+fresh thread draws without AO, its frames saying why in one line.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong import kernels, pipeline
+from termphong import kernels, occlusion, pipeline
 from termphong.image import to_rgb8
 from termphong.meshes import MeshError
 from termphong.occlusion import Occlusion
@@ -296,7 +298,8 @@ class RenderThread(threading.Thread):
         never return (the thread is a daemon: it does not keep the process alive)."""
         self._stopping = True
         self._wake.set()
-        if wait and self.is_alive() and kernels.current_run(self) is None:
+        if (wait and self.is_alive() and kernels.current_run(self) is None
+                and occlusion.current_call(self) is None):
             self.join(timeout=5.0)
 
     @property
@@ -517,6 +520,7 @@ class ShadedView(Widget, can_focus=True):
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
         self.hang_seconds = HANG_SECONDS  # the app's warm-up uses the same bound
+        self._compiled_at = 0.0  # when the watchdog last saw numba compiling
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
     # attributes down ---------------------------------------------------------------------
@@ -609,17 +613,40 @@ class ShadedView(Widget, can_focus=True):
     def _watch(self) -> None:
         """Give up on a frame stuck in a plugin kernel: mark the shader hung, leave the thread
         spinning, start a fresh one, and tell the app (which goes back to the last shader)."""
+        if self._occlusion_hung():
+            return
         run, state = kernels.current_run(self._thread), self._thread.rendering
         if run is None or state is None or run[0] < self.hang_seconds:
             return
         error = run[1].mark_hung(self.hang_seconds)
-        self._thread.stop(wait=False)
-        self._thread = self._make_thread()
-        self._thread.start()
+        self._fresh_thread()
         index = next((i for i, m in enumerate(state.shaders)
                       if kernels.pass_for(m) is run[1]), 0)
         self.post_message(self.Failed(index, state.shaders[index].name,
                                       f"it hung: {error.error}"))
+
+    def _occlusion_hung(self) -> bool:
+        """Give up on an AO call past the bound (time numba spends compiling, which a first
+        call may do for a minute, apart): the method is marked hung, so the fresh thread
+        draws without AO and its frames carry the one line the app tells (Frame.ao_error)."""
+        call = occlusion.current_call(self._thread)
+        if call is None:
+            return False
+        now = time.monotonic()
+        if _compiling():
+            self._compiled_at = now
+        if now - max(call[0], self._compiled_at) < self.hang_seconds:
+            return False
+        occlusion.mark_hung(call[1], self.hang_seconds)
+        self._fresh_thread()
+        self._submit()  # the fresh thread has no state yet (a hung shader's redraw gives one)
+        return True
+
+    def _fresh_thread(self) -> None:
+        """Leave the stuck thread to spin (it ends if its call ever returns) and start anew."""
+        self._thread.stop(wait=False)
+        self._thread = self._make_thread()
+        self._thread.start()
 
     def on_resize(self, event: events.Resize) -> None:
         # Textual repaints the whole widget at its new size now, and render_line shows no
@@ -797,6 +824,17 @@ class ShadedView(Widget, can_focus=True):
 
     def on_mouse_scroll_down(self, event: events.MouseScrollDown) -> None:
         self.post_message(self.Zoom(1))
+
+
+def _compiling() -> bool:
+    """Whether some thread holds numba's compiler lock (compiling, or loading cached code)."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    lock = getattr(global_compiler_lock, "_lock", None)
+    if lock is None or not lock.acquire(blocking=False):
+        return lock is not None
+    lock.release()
+    return False
 
 
 def write_raw(app: App, data: str) -> None:
