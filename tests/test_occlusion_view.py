@@ -23,6 +23,7 @@ from textual.widgets import RadioButton
 import termphong
 from screen import cell_colors, read_screen_cell
 from termphong import pipeline, raytrace
+from termphong.tui import live_occlusion
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Choice
@@ -235,6 +236,30 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
         app.view._thread._wake.set()  # a wake without an edit renders nothing  # noqa: SLF001
         await settle(pilot, app)
         assert app.stats.frames == frames
+
+
+@run_async
+async def test_a_still_view_refines_in_steps_its_ray_budget_pays_for(box_scene, monkeypatch):
+    """With a frame's rays bounded (FRAME_RAYS, a big pixel view's case), each frame adds the
+    same few rays per pixel, the last step ends on the goal, and the picture is export's."""
+    monkeypatch.setattr(live_occlusion, "FRAME_RAYS", 10 * 80 * 48)  # >= 10 rays a pixel
+    box_scene.ambient_occlusion.method = "raytraced"
+    box_scene.ambient_occlusion.samples = 32
+    app = make_app(box_scene, show_panel=False)
+    shown = []
+    add = app.stats.add
+    app.stats.add = lambda frame: (shown.append(frame), add(frame))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: app.view.frame is not None, "no frame")
+        await settle(pilot, app)
+        goal = raytrace.samples_goal(32)
+        done = [f.ao_progress[0] for f in shown if f.ao_progress is not None]
+        steps = {b - a for a, b in zip([0, *done[:-2]], done[:-1], strict=True)}
+        assert len(steps) == 1 and 10 <= steps.pop() < 32, done
+        assert done[-1] == goal and goal - done[-2] <= done[0]
+        w, h = view_size(app)
+        want = termphong.render(app.scene, w, h, converged=True)
+        np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
 
 
 @run_async
