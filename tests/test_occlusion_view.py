@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import copy
 import functools
+import re
 import sys
 import threading
 import time
@@ -428,8 +429,8 @@ def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, mon
             await wait_for(pilot, lambda: app.view.frame is not None, "a frame without AO")
             await settle(pilot, app)
             notices = [n.message for n in app._notifications]  # noqa: SLF001
-            assert any("occlusion plugin 'stuck' (tp-\\x1b[2Jstuck) hung: no answer within "
-                       "0.5 s" in n for n in notices), notices
+            said = r"occlusion plugin 'stuck' \(tp-\\x1b\[2Jstuck\) hung: no answer within 0\.5"
+            assert any(re.search(said, n) for n in notices), notices
             assert not any("\x1b" in n for n in notices)
             assert app.view._thread is not hung and hung.is_alive()  # noqa: SLF001
             assert app.shaders[0] == "phong"

@@ -219,8 +219,8 @@ class Occlusion:
         return self.state.get("samples_goal") if self.method.converges else None
 
 
-# thread id -> (monotonic start, method) while that thread is inside a method's call
-_calls: dict[int, tuple[float, OcclusionMethod]] = {}
+# thread id -> (monotonic start, method, triangles drawn) while it is inside a method's call
+_calls: dict[int, tuple[float, OcclusionMethod, int]] = {}
 _hung: dict[str, str] = {}  # method name -> the line saying it was given up on
 
 
@@ -228,9 +228,11 @@ def _who(method: OcclusionMethod) -> str:
     return f"occlusion plugin {method.name!r} ({method.distribution or '?'})"
 
 
-def current_call(thread: threading.Thread | None) -> tuple[float, OcclusionMethod] | None:
-    """(monotonic start, method) of the call `thread` is inside now, None outside one: a
-    viewer's watchdog reads it (a plugin's call may never return, as a kernel may not)."""
+def current_call(thread: threading.Thread | None
+                 ) -> tuple[float, OcclusionMethod, int] | None:
+    """(monotonic start, method, the frame's triangles) of the call `thread` is inside now,
+    None outside one: a viewer's watchdog reads it (a plugin's call may never return, as a
+    kernel may not; a BVH build legitimately takes longer on more triangles)."""
     return _calls.get(thread.ident) if thread is not None and thread.ident else None
 
 
@@ -249,7 +251,7 @@ def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
     if ao.method.name in _hung:
         raise OcclusionFailed(_hung[ao.method.name])
     me = threading.get_ident()
-    _calls[me] = (time.monotonic(), ao.method)
+    _calls[me] = (time.monotonic(), ao.method, len(frame.drawn_faces))
     try:
         term = ao.method.occlusion(frame, ao.settings, ao.state)
     except (KeyboardInterrupt, MemoryError):

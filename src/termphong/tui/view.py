@@ -75,6 +75,10 @@ ADAPT_FPS = 30.0
 MIN_SCALE = 0.25
 REFINE_DELAY = 0.15  # seconds after an edit before a still view's AO samples accumulate
 HANG_SECONDS = 3.0  # a compiled plugin kernel running this long is hung (compiling apart)
+# An AO call may take as long again per this many triangles: raytraced builds its BVH in the
+# call (0.9 s for 280k triangles, 3.8 s for 1.1M on one core here), a still frame's rays
+# are bounded (live_occlusion.FRAME_RAYS).
+HANG_TRIANGLES = 100_000
 WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
 
@@ -626,18 +630,19 @@ class ShadedView(Widget, can_focus=True):
                                       f"it hung: {error.error}"))
 
     def _occlusion_hung(self) -> bool:
-        """Give up on an AO call past the bound (time numba spends compiling, which a first
-        call may do for a minute, apart): the method is marked hung, so the fresh thread
-        draws without AO and its frames carry the one line the app tells (Frame.ao_error)."""
+        """Give up on an AO call past the bound (longer on more triangles; time numba spends
+        compiling, which a first call may do for a minute, apart): the method is marked hung,
+        so the fresh thread draws without AO, its frames carrying the line the app tells."""
         call = occlusion.current_call(self._thread)
         if call is None:
             return False
         now = time.monotonic()
         if _compiling():
             self._compiled_at = now
-        if now - max(call[0], self._compiled_at) < self.hang_seconds:
+        bound = self.hang_seconds * (1.0 + call[2] / HANG_TRIANGLES)
+        if now - max(call[0], self._compiled_at) < bound:
             return False
-        occlusion.mark_hung(call[1], self.hang_seconds)
+        occlusion.mark_hung(call[1], bound)
         self._fresh_thread()
         self._submit()  # the fresh thread has no state yet (a hung shader's redraw gives one)
         return True
