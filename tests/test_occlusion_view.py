@@ -9,8 +9,11 @@ occlusion_term of the same scene at the view's size.
 from __future__ import annotations
 
 import asyncio
+import copy
 import functools
+import re
 import sys
+import threading
 import time
 
 import numpy as np
@@ -21,6 +24,7 @@ from textual.widgets import RadioButton
 import termphong
 from screen import cell_colors, read_screen_cell
 from termphong import pipeline, raytrace
+from termphong.tui import live_occlusion
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Choice
@@ -236,6 +240,30 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
 
 
 @run_async
+async def test_a_still_view_refines_in_steps_its_ray_budget_pays_for(box_scene, monkeypatch):
+    """With a frame's rays bounded (FRAME_RAYS, a big pixel view's case), each frame adds the
+    same few rays per pixel, the last step ends on the goal, and the picture is export's."""
+    monkeypatch.setattr(live_occlusion, "FRAME_RAYS", 10 * 80 * 48)  # >= 10 rays a pixel
+    box_scene.ambient_occlusion.method = "raytraced"
+    box_scene.ambient_occlusion.samples = 32
+    app = make_app(box_scene, show_panel=False)
+    shown = []
+    add = app.stats.add
+    app.stats.add = lambda frame: (shown.append(frame), add(frame))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_for(pilot, lambda: app.view.frame is not None, "no frame")
+        await settle(pilot, app)
+        goal = raytrace.samples_goal(32)
+        done = [f.ao_progress[0] for f in shown if f.ao_progress is not None]
+        steps = {b - a for a, b in zip([0, *done[:-2]], done[:-1], strict=True)}
+        assert len(steps) == 1 and 10 <= steps.pop() < 32, done
+        assert done[-1] == goal and goal - done[-2] <= done[0]
+        w, h = view_size(app)
+        want = termphong.render(app.scene, w, h, converged=True)
+        np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
+
+
+@run_async
 async def test_ctrl_s_saves_the_edited_ao_settings(box_scene, tmp_path):
     source = tmp_path / "box.toml"
     app = make_app(box_scene)
@@ -372,6 +400,55 @@ async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the
         np.testing.assert_array_equal(screen_pixels(app),
                                       termphong.to_rgb8(termphong.render(box_scene, w, h)))
         assert "AO failed" in status(app)
+
+
+def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, monkeypatch):
+    """A plugin whose call never returns: the watchdog reports it in one escaped line, a
+    fresh render thread draws without AO, and q ends the viewer."""
+    release = threading.Event()
+
+    def stuck(frame, settings, state):
+        release.wait()
+        return np.ones((frame.height, frame.width), np.float32)
+
+    found, errors = termphong.occlusion.discover()
+    fake = termphong.occlusion.OcclusionMethod("stuck", "Stuck", stuck, order=99,
+                                               distribution="tp-\x1b[2Jstuck")
+    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "stuck": fake}, errors))
+    monkeypatch.setattr(termphong.occlusion, "_hung", {})
+    box_scene.ambient_occlusion.method = "stuck"
+    app, seen = make_app(box_scene, show_panel=False), []
+
+    async def go() -> None:
+        async with app.run_test(size=(80, 24)) as pilot:
+            app.view.hang_seconds = 0.5
+            seen.append(app.view._thread)  # noqa: SLF001
+            await wait_for(pilot, lambda: termphong.occlusion.current_call(seen[0]),
+                           "the stuck call")
+            hung = seen[0]
+            await wait_for(pilot, lambda: app.view.frame is not None, "a frame without AO")
+            await settle(pilot, app)
+            notices = [n.message for n in app._notifications]  # noqa: SLF001
+            said = r"occlusion plugin 'stuck' \(tp-\\x1b\[2Jstuck\) hung: no answer within 0\.5"
+            assert any(re.search(said, n) for n in notices), notices
+            assert not any("\x1b" in n for n in notices)
+            assert app.view._thread is not hung and hung.is_alive()  # noqa: SLF001
+            assert app.shaders[0] == "phong"
+            assert "AO failed" in status(app)
+            w, h = view_size(app)
+            off = copy.deepcopy(box_scene)
+            off.ambient_occlusion.method = "off"
+            want = termphong.render(off, w, h)
+            np.testing.assert_array_equal(screen_pixels(app), termphong.to_rgb8(want))
+            await pilot.press("q")
+
+    try:
+        asyncio.run(go())
+    finally:
+        release.set()
+    assert app.return_code == 0
+    seen[0].join(timeout=30.0)  # released: it sees it was given up on and ends
+    assert not seen[0].is_alive()
 
 
 @run_async
