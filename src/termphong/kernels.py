@@ -44,7 +44,8 @@ from termphong.shading import ShadingModel, Stage, expect_model
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 # What the template calls besides the plugin: part of the generated module's hash, since numba's
 # cache checks only the module's own file (a changed helper would leave stale machine code).
-HELPERS = (Path(__file__).with_name("texturing.py"), Path(__file__).with_name("borrow.py"))
+HELPERS = tuple(Path(__file__).with_name(name)
+                for name in ("texturing.py", "borrow.py", "surfaces.py"))
 LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"

@@ -15,6 +15,7 @@ from termphong.borrow import borrowed
 
 # placeholder: kernels.py replaces this exact line with the plugin's import
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
+from termphong.surfaces import surface_point
 from termphong.texturing import albedo
 
 EPS = 1e-12
@@ -75,21 +76,7 @@ def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals
                 continue
             b1 = bary[y, x, 0]
             b2 = bary[y, x, 1]
-            b0 = 1.0 - b1 - b2
-            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
-            p = (
-                b0 * positions[i0, 0] + b1 * positions[i1, 0] + b2 * positions[i2, 0],
-                b0 * positions[i0, 1] + b1 * positions[i1, 1] + b2 * positions[i2, 1],
-                b0 * positions[i0, 2] + b1 * positions[i1, 2] + b2 * positions[i2, 2],
-            )
-            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
-            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
-            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
-            length = math.sqrt(nx * nx + ny * ny + nz * nz)
-            if length > EPS:
-                n = (nx / length, ny / length, nz / length)
-            else:  # opposite normals cancelled: fall back to the face normal
-                n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
+            p, n = surface_point(t, b1, b2, positions, normals, faces, face_normals)
             v = _unit_towards(eye, p)
             out[y, x, 0], out[y, x, 1], out[y, x, 2] = illuminate(p, n, v, materials[o], lights)
 
@@ -125,20 +112,7 @@ def shade_pixels_textured(tri_id, bary, y0, positions, normals, faces, face_obj,
             b1 = bary[y, x, 0]
             b2 = bary[y, x, 1]
             b0 = 1.0 - b1 - b2
-            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
-            p = (
-                b0 * positions[i0, 0] + b1 * positions[i1, 0] + b2 * positions[i2, 0],
-                b0 * positions[i0, 1] + b1 * positions[i1, 1] + b2 * positions[i2, 1],
-                b0 * positions[i0, 2] + b1 * positions[i1, 2] + b2 * positions[i2, 2],
-            )
-            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
-            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
-            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
-            length = math.sqrt(nx * nx + ny * ny + nz * nz)
-            if length > EPS:
-                n = (nx / length, ny / length, nz / length)
-            else:
-                n = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
+            p, n = surface_point(t, b1, b2, positions, normals, faces, face_normals)
             v = _unit_towards(eye, p)
             a = albedo(t, x, y0 + y, b0, b1, b2, faces, face_obj, uvs, colors, obj_texture,
                        tex_first, texels, levels, inv, width, height)

@@ -1,8 +1,8 @@
 """The visible surfaces of a frame, per pixel: what ambient occlusion works from.
 
 From the visibility buffer (triangle ids and barycentrics) each pixel gets its world position
-and unit normal, interpolated exactly as `shade_kernels.shade_pixels` interpolates them for
-Stage.PIXEL shading, and whether it shows a lit surface at all (not the background, not a lamp).
+and unit normal, interpolated by the same `surface_point` that Stage.PIXEL shading uses, and
+whether it shows a lit surface at all (not the background, not a lamp).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from numba import njit
 from termphong import threads
 from termphong.borrow import borrowed
 
-EPS = 1e-12  # as shade_kernels: below this the interpolated normal has cancelled out
+EPS = 1e-12  # below this length the interpolated normal has cancelled out
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -34,23 +34,32 @@ def surface_rows(tri_id, bary, positions, normals, faces, face_obj, face_normals
                     normal[y, x, k] = 0.0
                 continue
             covered[y, x] = True
-            b1 = bary[y, x, 0]
-            b2 = bary[y, x, 1]
-            b0 = 1.0 - b1 - b2
-            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            p, n = surface_point(t, bary[y, x, 0], bary[y, x, 1], positions, normals, faces,
+                                 face_normals)
             for k in range(3):
-                position[y, x, k] = (b0 * positions[i0, k] + b1 * positions[i1, k]
-                                     + b2 * positions[i2, k])
-            nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
-            ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
-            nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
-            length = math.sqrt(nx * nx + ny * ny + nz * nz)
-            if length > EPS:
-                normal[y, x, 0], normal[y, x, 1], normal[y, x, 2] = (
-                    nx / length, ny / length, nz / length)
-            else:  # opposite normals cancelled: the face normal, as shading falls back to
-                for k in range(3):
-                    normal[y, x, k] = face_normals[t, k]
+                position[y, x, k] = p[k]
+                normal[y, x, k] = n[k]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def surface_point(t, b1, b2, positions, normals, faces, face_normals):
+    """World position and unit normal at barycentrics (b1, b2) of triangle `t`: the one
+    interpolation that Stage.PIXEL shading (shade_kernels) and ambient occlusion share; where
+    the vertex normals cancel out, the face normal."""
+    b0 = 1.0 - b1 - b2
+    i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+    p = (
+        b0 * positions[i0, 0] + b1 * positions[i1, 0] + b2 * positions[i2, 0],
+        b0 * positions[i0, 1] + b1 * positions[i1, 1] + b2 * positions[i2, 1],
+        b0 * positions[i0, 2] + b1 * positions[i1, 2] + b2 * positions[i2, 2],
+    )
+    nx = b0 * normals[i0, 0] + b1 * normals[i1, 0] + b2 * normals[i2, 0]
+    ny = b0 * normals[i0, 1] + b1 * normals[i1, 1] + b2 * normals[i2, 1]
+    nz = b0 * normals[i0, 2] + b1 * normals[i1, 2] + b2 * normals[i2, 2]
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if length > EPS:
+        return p, (nx / length, ny / length, nz / length)
+    return p, (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
 
 
 def surfaces(tri_id: np.ndarray, bary: np.ndarray, positions: np.ndarray, normals: np.ndarray,
