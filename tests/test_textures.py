@@ -263,6 +263,7 @@ def test_a_textured_frame_is_bit_identical_on_any_thread_count(tmp_path, monkeyp
     monkeypatch.setattr(threads, "MIN_BAND_PIXELS", 64)  # many bands and vertex pieces
     monkeypatch.setattr(threads, "MIN_BAND_ROWS", 1)
     monkeypatch.setattr(threads, "MIN_FACES", 8)
+    monkeypatch.setattr(threads, "MIN_SETUP", 8)
     scene = spot_copy(tmp_path)
     frames = []
     try:

@@ -28,6 +28,7 @@ def small_pieces(monkeypatch):
     monkeypatch.setattr(threads, "MIN_BAND_PIXELS", 64)
     monkeypatch.setattr(threads, "MIN_BAND_ROWS", 1)
     monkeypatch.setattr(threads, "MIN_FACES", 8)
+    monkeypatch.setattr(threads, "MIN_SETUP", 8)
     yield
     threads.use(None)
 

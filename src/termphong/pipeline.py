@@ -138,7 +138,7 @@ def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray
     model = np.ascontiguousarray(model, dtype=np.float64)
     normal = np.ascontiguousarray(camera.normal_matrix(model))
     n = threads.count()
-    parts = threads.pieces(nv, threads.MIN_FACES, n)
+    parts = threads.pieces(nv, threads.MIN_SETUP, n)
 
     def world_piece(i: int) -> None:
         raster.place(mesh.positions, mesh.normals, model, normal, positions, normals,
@@ -293,7 +293,7 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     """Geometric normals, flipped to agree with the triangle's vertex normals."""
     out = np.empty((len(faces), 3))
     n = threads.count()
-    parts = threads.pieces(len(faces), threads.MIN_FACES, n)
+    parts = threads.pieces(len(faces), threads.MIN_SETUP, n)
 
     def normals_piece(i: int) -> None:  # one signature for any count: none to load mid-view
         raster.face_normals(positions, normals, faces, out, *threads.bounds(len(faces), parts, i))
@@ -342,8 +342,8 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
     nf = faces.shape[0]
     nv = len(packed.positions)
     mvp = setup.proj @ setup.view
-    parts = threads.pieces(nv, threads.MIN_FACES, n)
-    chunks = threads.pieces(nf, threads.MIN_FACES, n)
+    parts = threads.pieces(nv, threads.MIN_SETUP, n)
+    chunks = threads.pieces(nf, threads.MIN_SETUP, n)
     bands = threads.bands(w, h, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,

@@ -139,7 +139,10 @@ if hasattr(os, "register_at_fork"):  # a forked child has none of its parent's h
 PIECES_PER_THREAD = 4  # pieces per thread: a core slowed by another process takes fewer
 MIN_BAND_PIXELS = 32768
 MIN_BAND_ROWS = 4
-MIN_FACES = 2048  # faces (or vertices) per piece
+MIN_FACES = 2048  # faces (or vertices) per piece of per-face or per-vertex shading
+# per piece of the rasterizer's per-vertex and per-face set-up, ~30 ns an item: below this,
+# handing a piece to the other thread costs more than it saves (a 9k-triangle torus at 200x120)
+MIN_SETUP = 16384
 
 
 def pieces(items: int, least: int, threads: int) -> int:
