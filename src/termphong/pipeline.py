@@ -200,13 +200,10 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
                                       part.uvs if texture is not None else None, part.colors,
                                       texture))
             continue
-        if obj.material.kind == "file" and mesh.colors is not None:
-            p, n = _place(mesh, placed)
-            items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name,
-                                  colors=mesh.colors))
-            continue
+        colors = mesh.colors if obj.material.kind == "file" else None  # a PLY's, unless overridden
         p, n = _place(mesh, placed)
-        items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name))
+        items.append(DrawItem(p, n, mesh.faces, scene.material_array(obj), None, obj.name,
+                              colors=colors))
     for i, (model, colour) in enumerate(lamps(scene, time)):
         p, n = _place(meshes.cube(), model)
         items.append(DrawItem(p, n, meshes.cube().faces, np.zeros(10), colour, f"lamp {i}"))
@@ -462,13 +459,12 @@ def render_setup(setup: FrameSetup, model: ShadingModel, ao: Occlusion | None = 
     each pixel's albedo (see `shade`)."""
     packed = pack(setup.items)
     depth, tri_id, bary = rasterize(setup, packed, scratch=True)  # used here, then dropped
-    if ao is not None and albedo is None:
-        albedo = np.empty((setup.height, setup.width, 3), np.float32)
+    if ao is not None and albedo is None and packed.surface is not None:
+        albedo = np.empty((setup.height, setup.width, 3), np.float32)  # a plain frame's is 1
     frame = shade(setup, packed, tri_id, bary, model, albedo)
     if ao is None:
         return frame
-    surfaces_in = occlusion_input(setup, packed, depth, tri_id, bary)
-    term = converge(surfaces_in, ao, progress) if converged else occlude(surfaces_in, ao)
+    term = _occlude(setup, packed, depth, tri_id, bary, ao, converged, progress)
     taken = ambient_term(setup, packed, tri_id, albedo)
     taken *= (1.0 - term)[..., None]  # in place: a frame-sized temporary costs page faults
     frame -= taken
@@ -522,5 +518,12 @@ def occlusion_setup(setup: FrameSetup, ao: Occlusion, converged: bool = False,
     prepares its own frames, at its pixel aspect), kept in `ao.term` too."""
     packed = pack(setup.items)
     depth, tri_id, bary = rasterize(setup, packed)
+    return _occlude(setup, packed, depth, tri_id, bary, ao, converged, progress)
+
+
+def _occlude(setup: FrameSetup, packed: Packed, depth: np.ndarray, tri_id: np.ndarray,
+             bary: np.ndarray, ao: Occlusion, converged: bool,
+             progress: Progress | None) -> np.ndarray:
+    """The AO term of a rasterized frame: one call of the method, or refined to its goal."""
     frame = occlusion_input(setup, packed, depth, tri_id, bary)
     return converge(frame, ao, progress) if converged else occlude(frame, ao)
