@@ -1,4 +1,5 @@
-"""Fake shading-plugin distributions, for tests/test_plugins.py and test_hardening_plugins.py.
+"""Fake plugin distributions, for tests/test_plugins.py, test_hardening_plugins.py and
+test_occlusion.py.
 
 A module plus a `NAME-VERSION.dist-info/` folder (METADATA, entry_points.txt) in a folder on
 sys.path is all `importlib.metadata` needs to see a distribution and its entry points: nothing
@@ -14,8 +15,9 @@ from termphong.plugins import GROUP
 
 
 def make_distribution(root: Path, name: str, version: str, entry: dict[str, str],
-                      modules: dict[str, str]) -> None:
-    """A distribution as an installer would leave it: modules plus a dist-info folder."""
+                      modules: dict[str, str], group: str = GROUP) -> None:
+    """A distribution as an installer would leave it: modules plus a dist-info folder whose
+    entry points are in `group` (shading plugins by default)."""
     for module, source in modules.items():
         (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
     info = root / f"{name.replace('-', '_')}-{version}.dist-info"
@@ -23,7 +25,7 @@ def make_distribution(root: Path, name: str, version: str, entry: dict[str, str]
     (info / "METADATA").write_text(
         f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n", encoding="utf-8"
     )
-    lines = [f"[{GROUP}]"] + [f"{ep} = {target}" for ep, target in entry.items()]
+    lines = [f"[{group}]"] + [f"{ep} = {target}" for ep, target in entry.items()]
     (info / "entry_points.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 

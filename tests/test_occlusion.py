@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import termphong
+from plugin_files import make_distribution
 from termphong import bvh, meshes, occlusion, pipeline, raytrace, threads
 from termphong.occlusion import Occlusion, UnknownOcclusion, get_method
 from termphong.plugins import get_shader
@@ -323,13 +324,7 @@ MODULES = ("tp_ao_constant", "tp_ao_broken")
 
 def _distribution(root: Path, name: str, entry: dict[str, str], module: str,
                   source: str) -> None:
-    (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
-    info = root / f"{name.replace('-', '_')}-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n",
-                                   encoding="utf-8")
-    lines = [f"[{occlusion.GROUP}]"] + [f"{k} = {v}" for k, v in entry.items()]
-    (info / "entry_points.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    make_distribution(root, name, "0.1", entry, {module: source}, group=occlusion.GROUP)
 
 
 @pytest.fixture

@@ -20,7 +20,6 @@ step stays short; the method then refines in smaller steps to the same goal and 
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import hashlib
 import threading
@@ -28,10 +27,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from importlib.metadata import entry_points
 
 import numpy as np
 
+from termphong.plugins import load_group
 from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
 
 GROUP = "termphong.occlusion"
@@ -133,38 +132,24 @@ class OcclusionFailed(RuntimeError):
 _cache: tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]] | None = None
 
 
+def _check_method(value: str, method: object) -> None:
+    if not isinstance(method, OcclusionMethod):
+        raise TypeError(f"{value} is a {type(method).__name__}, not an OcclusionMethod")
+    if not callable(method.occlusion):
+        raise TypeError("occlusion must be a function")
+    if method.name == AO_OFF:
+        raise ValueError(f'"{AO_OFF}" is reserved: it means no occlusion')
+
+
 def discover(refresh: bool = False
              ) -> tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]]:
-    """Load every entry point once; methods ordered by (order, name). A plugin that raises
-    anything at import, even SystemExit, is listed as broken (only Ctrl-C goes through)."""
+    """Load every entry point once (as shading plugins are: plugins.load_group); methods
+    ordered by (order, name)."""
     global _cache
     if _cache is not None and not refresh:
         return _cache
-    found: list[OcclusionMethod] = []
-    errors: list[OcclusionPluginError] = []
-    for ep in entry_points(group=GROUP):
-        dist = ep.dist.name if ep.dist is not None else "?"
-        try:
-            method = ep.load()
-            if not isinstance(method, OcclusionMethod):
-                raise TypeError(f"{ep.value} is a {type(method).__name__}, "
-                                "not an OcclusionMethod")
-            if not callable(method.occlusion):
-                raise TypeError("occlusion must be a function")
-            if method.name == AO_OFF:
-                raise ValueError(f'"{AO_OFF}" is reserved: it means no occlusion')
-        except KeyboardInterrupt:
-            raise
-        except BaseException as exc:  # sys.exit(3) at import must not take the others down
-            errors.append(OcclusionPluginError(ep.name, dist, f"{type(exc).__name__}: {exc}"))
-            continue
-        if any(m.name == method.name for m in found):
-            errors.append(OcclusionPluginError(ep.name, dist,
-                                               f"duplicate method name {method.name!r}"))
-            continue
-        found.append(dataclasses.replace(method, distribution=dist))
-    found.sort(key=lambda m: (m.order, m.name))
-    _cache = ({m.name: m for m in found}, errors)
+    found, broken = load_group(GROUP, _check_method, "method")
+    _cache = ({m.name: m for m in found}, [OcclusionPluginError(*b) for b in broken])
     return _cache
 
 

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
+from typing import Any
 
 from termphong.shading import ShadingModel, Stage
 
@@ -76,32 +78,47 @@ def report_broken(model: ShadingModel, error: str, stage: str = "compile",
 _cache: tuple[dict[str, ShadingModel], list[PluginError]] | None = None
 
 
+def load_group(group: str, check: Callable[[str, Any], None], what: str
+               ) -> tuple[list[Any], list[tuple[str, str, str]]]:
+    """Every entry point of `group`, loaded and checked: the plugins ordered by (order, name),
+    `distribution` filled in, and (entry name, distribution, error) of each broken one. A
+    plugin that raises anything at import, even SystemExit, is broken (only Ctrl-C goes
+    through); `check(value, plugin)` raises for one that is not what the group holds; a second
+    plugin of a name (`what`: "shader", "method") already taken is broken too."""
+    found: list[Any] = []
+    errors: list[tuple[str, str, str]] = []
+    for ep in entry_points(group=group):
+        dist = ep.dist.name if ep.dist is not None else "?"
+        try:
+            plugin = ep.load()
+            check(ep.value, plugin)
+        except KeyboardInterrupt:  # the user's Ctrl-C, not the plugin's doing
+            raise
+        except BaseException as exc:  # sys.exit(3) at import must not take the others down
+            errors.append((ep.name, dist, f"{type(exc).__name__}: {exc}"))
+            continue
+        if any(f.name == plugin.name for f in found):
+            errors.append((ep.name, dist, f"duplicate {what} name {plugin.name!r}"))
+            continue
+        found.append(dataclasses.replace(plugin, distribution=dist))
+    found.sort(key=lambda f: (f.order, f.name))
+    return found, errors
+
+
+def _check_model(value: str, model: Any) -> None:
+    if not isinstance(model, ShadingModel):
+        raise TypeError(f"{value} is a {type(model).__name__}, not a ShadingModel")
+    if not isinstance(model.stage, Stage) or not callable(model.illuminate):
+        raise TypeError("stage must be a Stage and illuminate a function")
+
+
 def discover(refresh: bool = False) -> tuple[dict[str, ShadingModel], list[PluginError]]:
     """Load every entry point once; models ordered by (order, name)."""
     global _cache
     if _cache is not None and not refresh:
         return _cache
-    found: list[ShadingModel] = []
-    errors: list[PluginError] = []
-    for ep in entry_points(group=GROUP):
-        dist = ep.dist.name if ep.dist is not None else "?"
-        try:
-            model = ep.load()
-            if not isinstance(model, ShadingModel):
-                raise TypeError(f"{ep.value} is a {type(model).__name__}, not a ShadingModel")
-            if not isinstance(model.stage, Stage) or not callable(model.illuminate):
-                raise TypeError("stage must be a Stage and illuminate a function")
-        except KeyboardInterrupt:  # the user's Ctrl-C, not the plugin's doing
-            raise
-        except BaseException as exc:  # sys.exit(3) at import must not take the others down
-            errors.append(PluginError(ep.name, dist, f"{type(exc).__name__}: {exc}"))
-            continue
-        if any(m.name == model.name for m in found):
-            errors.append(PluginError(ep.name, dist, f"duplicate shader name {model.name!r}"))
-            continue
-        found.append(dataclasses.replace(model, distribution=dist))
-    found.sort(key=lambda m: (m.order, m.name))
-    _cache = ({m.name: m for m in found}, errors)
+    found, broken = load_group(GROUP, _check_model, "shader")
+    _cache = ({m.name: m for m in found}, [PluginError(*b) for b in broken])
     return _cache
 
 
