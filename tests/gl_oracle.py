@@ -111,8 +111,9 @@ void main() {
 }
 """
 
-# The lighting equations of docs/lighting.md, shared by every model (BLINN selects the specular).
-_LIGHTING = """
+# The lights, the material and the specular power of docs/lighting.md (the texture oracle's
+# shaders declare them with this too).
+UNIFORMS = """
 #define MAX_LIGHTS @MAX_LIGHTS@
 uniform int n_lights;
 uniform vec3 light_pos[MAX_LIGHTS];
@@ -130,7 +131,10 @@ float spec_pow(float x) {
     if (x <= 0.0) return shininess == 0.0 ? 1.0 : 0.0;
     return pow(x, shininess);
 }
+""".replace("@MAX_LIGHTS@", str(MAX_LIGHTS))
 
+# The lighting equations of docs/lighting.md, shared by every model (BLINN selects the specular).
+_LIGHTING = UNIFORMS + """
 vec3 shade(vec3 P, vec3 N) {
     vec3 V = normalize(eye - P);
     vec3 c = vec3(0.0);
@@ -153,7 +157,7 @@ vec3 shade(vec3 P, vec3 N) {
     }
     return c;
 }
-""".replace("@MAX_LIGHTS@", str(MAX_LIGHTS))
+"""
 
 # One geometry shader for all models: it has the whole triangle, so it can build the oriented
 # face normal (flat shading, and the fallback for zero-length vertex normals).

@@ -19,24 +19,7 @@ import gl_oracle
 
 MODELS = ("gouraud", "phong", "blinn")
 
-_LIGHTS = """
-#define MAX_LIGHTS @MAX_LIGHTS@
-uniform int n_lights;
-uniform vec3 light_pos[MAX_LIGHTS];
-uniform vec3 light_amb[MAX_LIGHTS];
-uniform vec3 light_dif[MAX_LIGHTS];
-uniform vec3 light_spe[MAX_LIGHTS];
-uniform vec3 eye;
-uniform vec3 ka;
-uniform vec3 kd;
-uniform vec3 ks;
-uniform float shininess;
-
-float spec_pow(float x) {
-    if (x <= 0.0) return shininess == 0.0 ? 1.0 : 0.0;
-    return pow(x, shininess);
-}
-
+_LIGHTS = gl_oracle.UNIFORMS + """
 // ambient + diffuse into ad, specular into sp
 void light(vec3 P, vec3 N, out vec3 ad, out vec3 sp) {
     vec3 V = normalize(eye - P);
@@ -58,7 +41,7 @@ void light(vec3 P, vec3 N, out vec3 ad, out vec3 sp) {
         }
     }
 }
-""".replace("@MAX_LIGHTS@", str(gl_oracle.MAX_LIGHTS))
+"""
 
 _VS = """
 #version 450 core
