@@ -13,7 +13,6 @@ import os
 import shlex
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -22,6 +21,7 @@ import termphong
 from graphics_decode import APC, kitty_events
 from termphong.terminal import kitty
 from termphong.terminal.presenters import Kitty
+from xvfb import read_tty_size, tty_size_command
 
 RNG = np.random.default_rng(9)
 
@@ -127,19 +127,12 @@ def _best_match(shot: np.ndarray, expected: np.ndarray, search: int = 8):
 def test_real_kitty_shows_render_pixel_for_pixel(xdisplay, still_seed, tmp_path, how):
     path, scene = still_seed
     size_file = tmp_path / "size"
-    # The view's pixel size is what the viewer renders: read it from the viewer's own tty.
-    probe = ("import fcntl, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("
-             "1, termios.TIOCGWINSZ, b'0' * 8)); "
-             f"open({str(size_file)!r}, 'w').write(f'{{c}} {{r}} {{x // c}} {{y // r}}')")
     ssh = "SSH_CONNECTION='127.0.0.1 1 127.0.0.1 22' " if how == "direct" else ""
     viewer = shlex.join([sys.executable, "-m", "termphong", str(path), "--exit-after", "40"])
-    command = f"{shlex.join([sys.executable, '-c', probe])}; {ssh}{viewer}"
+    command = f"{tty_size_command(size_file)}; {ssh}{viewer}"
     kitty_proc = _start_kitty(xdisplay, command, {"PYTHONPATH": os.environ.get("PYTHONPATH")})
     try:
-        deadline = time.monotonic() + 20
-        while not size_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        cols, rows, cw, ch = map(int, size_file.read_text().split())
+        cols, rows, cw, ch = read_tty_size(size_file)
         view = (cols * cw, (rows - 2) * ch)  # every row but the status bar and the footer
         expected = termphong.to_rgb8(termphong.render(scene, *view, shader=scene.shader),
                                      scene.gamma).astype(np.int16)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import shlex
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from graphics_decode import sixel_images
 from termphong.terminal import sixel
 from termphong.terminal.presenters import Sixel
 from test_kitty import _best_match, xdisplay  # noqa: F401 (a fixture)
+from xvfb import read_tty_size, tty_size_command
 
 PERCENT = 2  # colours travel in whole percent: up to 1.3/255 off
 
@@ -75,19 +75,12 @@ def test_real_xterm_sixel_mean_error(xdisplay, still_seed, tmp_path):  # noqa: F
         pytest.skip("xterm is not installed")
     path, scene = still_seed
     size_file = tmp_path / "size"
-    probe = ("import fcntl, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("
-             "1, termios.TIOCGWINSZ, b'0' * 8)); "
-             f"open({str(size_file)!r}, 'w').write(f'{{c}} {{r}} {{x // c}} {{y // r}}')")
     viewer = shlex.join([sys.executable, "-m", "termphong", str(path), "--exit-after", "40"])
-    command = f"{shlex.join([sys.executable, '-c', probe])}; {viewer}"
+    command = f"{tty_size_command(size_file)}; {viewer}"
     proc = xdisplay.run(["xterm", "-ti", "vt340", "-geometry", "120x40+0+0", "-e", "sh", "-c",
                          command], {"COLORTERM": "truecolor"})
     try:
-        deadline = time.monotonic() + 20
-        while not size_file.exists() or not size_file.read_text():
-            assert time.monotonic() < deadline, "the terminal did not start"
-            time.sleep(0.1)
-        cols, rows, cw, ch = map(int, size_file.read_text().split())
+        cols, rows, cw, ch = read_tty_size(size_file)
         view = (cols * cw, (rows - 2) * ch)
         expected = termphong.to_rgb8(termphong.render(scene, *view, shader=scene.shader),
                                      scene.gamma).astype(np.int16)

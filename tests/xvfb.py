@@ -10,10 +10,13 @@ stopped by its own PID.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,3 +154,24 @@ def xdisplay_fixture(*tools: str, scope: str = "module") -> Callable[..., Iterat
             yield display
 
     return xdisplay
+
+
+def tty_size_command(path: Path) -> str:
+    """A shell command that writes "cols rows cell_width cell_height" of its own tty to `path`,
+    to run in the terminal before the viewer: the view's pixel size is what the viewer renders.
+    Written to a side file and renamed, so a reader never sees it half written."""
+    probe = ("import fcntl, os, struct, termios; r, c, x, y = struct.unpack('HHHH', fcntl.ioctl("
+             "1, termios.TIOCGWINSZ, b'0' * 8)); "
+             f"open({str(path)!r} + '.part', 'w').write(f'{{c}} {{r}} {{x // c}} {{y // r}}'); "
+             f"os.replace({str(path)!r} + '.part', {str(path)!r})")
+    return shlex.join([sys.executable, "-c", probe])
+
+
+def read_tty_size(path: Path, timeout: float = 20.0) -> tuple[int, int, int, int]:
+    """(cols, rows, cell width, cell height) once `tty_size_command` has written them."""
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        assert time.monotonic() < deadline, "the terminal did not start"
+        time.sleep(0.1)
+    cols, rows, cw, ch = map(int, path.read_text().split())
+    return cols, rows, cw, ch
