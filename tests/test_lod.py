@@ -128,7 +128,11 @@ def test_the_chain_halves_and_its_errors_grow():
     mesh = meshes.load_file(mesh_file("stanford-bunny.obj"))
     chain = lod.chain(mesh_file("stanford-bunny.obj"))
     counts = [lv.mesh.triangles for lv in chain.levels]
-    assert chain.levels[0].mesh is mesh and chain.file_triangles == 69451
+    # level 0 is the file's own mesh (the same object unless load_file's cache let it go:
+    # other tests' meshes and limits key it too)
+    first = chain.levels[0].mesh
+    assert np.array_equal(first.positions, mesh.positions)
+    assert np.array_equal(first.faces, mesh.faces) and chain.file_triangles == 69451
     assert counts[-1] < 2 * lod.MIN_TRIANGLES
     for fine, coarse in zip(chain.levels, chain.levels[1:], strict=False):
         assert 0.4 < coarse.mesh.triangles / fine.mesh.triangles < 0.6

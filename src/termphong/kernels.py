@@ -67,6 +67,17 @@ def kernel_source(template: str, plugin_import: str) -> str:
     return template.replace(MARKER, plugin_import)
 
 
+class Shading:
+    """One frame's shading after `ShadingPass.begin`: `rows(y0, y1, tri_id, bary)` colours
+    frame rows y0..y1-1 of `out` from the visibility buffer's same rows; bands on different
+    threads write different rows. Run the bands inside `timed()`: a plugin's kernel may hang."""
+
+    def __init__(self, out: np.ndarray, rows: Callable[..., None], owner: ShadingPass) -> None:
+        self.out = out
+        self.rows = rows
+        self.timed = owner._timed
+
+
 class ShadingPass:
     """One `illuminate` at one stage: the generated kernels, checked once, called per frame.
 
@@ -97,16 +108,36 @@ class ShadingPass:
     def shade(self, setup, packed, tri_id, bary, albedo: np.ndarray | None = None) -> np.ndarray:
         """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
         buffers): float32 (height, width, 3). `albedo`, float32 (height, width, 3) if given,
-        is filled with each pixel's albedo (ones where nothing is textured or coloured)."""
+        is filled with each pixel's albedo (ones where nothing is textured or coloured).
+        Rows are shared out in bands of about equal lighting work."""
+        shading = self.begin(setup, packed, albedo)
+        h = setup.height
+        n = threads.count()
+        bands = threads.bands(setup.width, h, n)
+        if bands > 1 and self.stage is Stage.PIXEL:  # the lit pixels cost, the background hardly
+            cuts = threads.balanced(raster.coverage(tri_id, 8, 16) * LIT_PIXEL + setup.width,
+                                    bands)
+        else:
+            cuts = np.array([threads.bounds(h, bands, b)[0] for b in range(bands)] + [h])
+        with shading.timed():
+            threads.run(lambda b: shading.rows(cuts[b], cuts[b + 1], tri_id, bary),
+                        len(cuts) - 1, n)
+        return shading.out
+
+    def begin(self, setup, packed, albedo: np.ndarray | None = None) -> Shading:
+        """One frame's shading, up to its pixels: the kernels compiled (or found so), the
+        per-vertex or per-face colours lit (on the thread pool), the output allocated. What
+        is left, `Shading.rows`, reads the visibility buffer one band of rows at a time, so
+        the pipeline can shade each band right after filling it, while it is in cache."""
         self._raise_if_broken()
         module = self.module
         try:
             if packed.surface is None:
-                frame = self._run(module, setup, packed, tri_id, bary)
+                shading = self._begin(module, setup, packed)
                 if albedo is not None:
                     albedo.fill(1.0)
             else:
-                frame = self._run_textured(module, setup, packed, tri_id, bary, albedo)
+                shading = self._begin_textured(module, setup, packed, albedo)
         except NumbaError as exc:
             text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip()
             self._broken = report_broken(self.model, f"{type(exc).__name__}: {first_line(text)}",
@@ -114,7 +145,7 @@ class ShadingPass:
             self._settled.set()
             raise ShaderCompileError(self._broken) from None
         self.checked = True  # it compiled: a warm-up need not check it again
-        return frame
+        return shading
 
     def mark_hung(self, seconds: float) -> PluginError:
         """Give up on this pass: a frame of it ran `seconds` without coming back. Later frames
@@ -165,37 +196,25 @@ class ShadingPass:
             if self.checked or self._broken is not None:
                 self._settled.set()
 
-    def _run(self, k: types.ModuleType, setup, packed, tri_id, bary) -> np.ndarray:
-        """The stage's kernels in row bands (and vertex or face ranges) on `threads.count()`
-        threads; each pixel is one thread's alone, so the frame does not depend on the count."""
-        h = setup.height
-        out = np.empty((h, setup.width, 3), dtype=np.float32)
+    def _begin(self, k: types.ModuleType, setup, packed) -> Shading:
+        """`begin` for a plain frame. Kernels are compiled on whole-frame arguments: the
+        bands are slices of the same types, so they find them compiled."""
+        h, w = setup.height, setup.width
+        out = np.empty((h, w, 3), dtype=np.float32)
         lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
         n = threads.count()
-        bands = threads.bands(setup.width, h, n)
-
-        def rows(b: int) -> tuple[int, int]:
-            return threads.bounds(h, bands, b)
-
         if self.stage is Stage.PIXEL:
-            self._compile(k.shade_pixels, tri_id, bary, packed.positions, packed.normals,
+            self._compile(k.shade_pixels, *_VISIBILITY_TYPES, packed.positions, packed.normals,
                           packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                           packed.materials, packed.unlit, lights, setup.background, out)
 
-            # Bands of about equal lighting work: the lit pixels cost, the background hardly.
-            cuts = threads.balanced(raster.coverage(tri_id, 8, 16) * LIT_PIXEL + setup.width,
-                                    bands) if bands > 1 else np.array([0, h])
-
-            def pixels(b: int) -> None:
-                y0, y1 = cuts[b], cuts[b + 1]
+            def pixels(y0: int, y1: int, tri_id, bary) -> None:
                 k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
                                packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                                packed.materials, packed.unlit, lights, setup.background,
                                out[y0:y1])
 
-            with self._timed():
-                threads.run(pixels, len(cuts) - 1, n)
-            return out
+            return Shading(out, pixels, self)
         if self.stage is Stage.VERTEX:
             count = len(packed.positions)
             colours = np.empty((count, 3))
@@ -208,8 +227,7 @@ class ShadingPass:
                                  packed.vertex_obj[a:b], setup.eye, packed.materials,
                                  packed.unlit, lights, colours[a:b])
 
-            def resolve(b: int) -> None:
-                y0, y1 = rows(b)
+            def resolve(y0: int, y1: int, tri_id, bary) -> None:
                 raster.resolve_vertices(tri_id[y0:y1], bary[y0:y1], packed.faces, colours,
                                         setup.background, out[y0:y1])
         else:
@@ -224,18 +242,16 @@ class ShadingPass:
                               packed.face_normals[a:b], setup.eye, packed.materials,
                               packed.unlit, lights, colours[a:b])
 
-            def resolve(b: int) -> None:
-                y0, y1 = rows(b)
+            def resolve(y0: int, y1: int, tri_id, bary) -> None:
                 raster.resolve_faces(tri_id[y0:y1], colours, setup.background, out[y0:y1])
         parts = threads.pieces(count, threads.MIN_FACES, n)
         with self._timed():
             threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
-        threads.run(resolve, bands, n)
-        return out
+        return Shading(out, resolve, self)
 
-    def _run_textured(self, k: types.ModuleType, setup, packed, tri_id, bary,
-                      albedo: np.ndarray | None) -> np.ndarray:
-        """`_run` for a frame with textures or vertex colours (pipeline.Surface): the albedo
+    def _begin_textured(self, k: types.ModuleType, setup, packed,
+                        albedo: np.ndarray | None) -> Shading:
+        """`begin` for a frame with textures or vertex colours (pipeline.Surface): the albedo
         multiplies ambient + diffuse and the specular is added after, at every stage."""
         h, w = setup.height, setup.width
         out = np.empty((h, w, 3), dtype=np.float32)
@@ -248,21 +264,17 @@ class ShadingPass:
         texturing.face_inverse(packed.positions, mvp, packed.faces, packed.face_obj,
                                sf.obj_texture, inv)
         n = threads.count()
-        bands = threads.bands(w, h, n)
         texture_args = (sf.uvs, sf.colors, sf.obj_texture, atlas.first, atlas.texels,
                         atlas.levels, inv, w, h)
         if self.stage is Stage.PIXEL:
-            def args(y0: int, y1: int) -> tuple:
+            def args(y0: int, y1: int, tri_id, bary) -> tuple:
                 return (tri_id[y0:y1], bary[y0:y1], y0, packed.positions, packed.normals,
                         packed.faces, packed.face_obj, packed.face_normals, setup.eye,
                         sf.lit_materials, sf.spec_materials, packed.unlit, lights,
                         setup.background, *texture_args, out[y0:y1], albedo[y0:y1])
 
-            self._compile(k.shade_pixels_textured, *args(0, h))
-            with self._timed():
-                threads.run(lambda b: k.shade_pixels_textured(*args(*threads.bounds(h, bands, b))),
-                            bands, n)
-            return out
+            self._compile(k.shade_pixels_textured, *args(0, h, *_VISIBILITY_TYPES))
+            return Shading(out, lambda *band: k.shade_pixels_textured(*args(*band)), self)
         per_vertex = self.stage is Stage.VERTEX
         count = len(packed.positions) if per_vertex else len(packed.faces)
         lit, spec = np.empty((count, 3)), np.empty((count, 3))
@@ -294,14 +306,12 @@ class ShadingPass:
         with self._timed():
             threads.run(both, parts, n)
 
-        def resolve(b: int) -> None:
-            y0, y1 = threads.bounds(h, bands, b)
+        def resolve(y0: int, y1: int, tri_id, bary) -> None:
             texturing.resolve(tri_id[y0:y1], bary[y0:y1], y0, packed.faces, packed.face_obj,
                               lit, spec, per_vertex, *texture_args, setup.background,
                               out[y0:y1], albedo[y0:y1])
 
-        threads.run(resolve, bands, n)
-        return out
+        return Shading(out, resolve, self)
 
     @staticmethod
     def _compile(kernel, *args) -> None:
@@ -342,6 +352,9 @@ def _layout(a) -> tuple:
 
 
 _compiled: set[tuple] = set()  # (kernel, argument layouts) found compiled
+# Stand-ins of the visibility buffer's types (triangle ids, barycentrics) for compiling a pass
+# before the frame is rasterized: what numba compiles for depends on types, not sizes.
+_VISIBILITY_TYPES = (np.full((1, 1), -1, np.int32), np.zeros((1, 1, 2)))
 
 
 def first_line(text: str) -> str:

@@ -324,10 +324,16 @@ def _visibility(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.nda
     return have
 
 
-def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
+Rows = Callable[[int, int, np.ndarray, np.ndarray], None]  # (y0, y1, tri_id, bary)
+
+
+def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Rows | None = None):
     """Visibility buffer (depth, triangle id, barycentrics) for the packed triangles; with
     `scratch`, drawn into buffers the calling thread's next `scratch` frame overwrites, and
     barycentrics defined only where a triangle id is (>= 0; elsewhere left as they were).
+    `then(y0, y1, tri_id, bary)`, if given, is called for every band of rows once it is
+    filled, on the thread that filled it (kernels.Shading.rows: a frame's fill and shading
+    are one pass of the thread pool, and each band is shaded while it is in cache).
 
     Triangles are set up in parallel pieces, binned into row bands in submission order, and
     each band is filled by one thread: every pixel sees its triangles in the same order on
@@ -339,19 +345,24 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
     nf = faces.shape[0]
     nv = len(packed.positions)
     mvp = setup.proj @ setup.view
+    bands = threads.bands(w, h, n)
     parts = threads.pieces(nv, threads.MIN_SETUP, n)
     chunks = threads.pieces(nf, threads.MIN_SETUP, n)
-    bands = threads.bands(w, h, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
                          *_records(nf, nf), not scratch)
+        if then is not None:
+            then(0, h, tri_id, bary)
         return depth, tri_id, bary
     clip = np.empty((nv, 4))
     codes = np.empty(nv, np.int32)
+    xy = np.empty((nv, 2), np.int64)
+    zq = np.empty((nv, 2))
 
     def clip_piece(i: int) -> None:  # in numba, not numpy: BLAS threads spin on a busy core
         v0, v1 = threads.bounds(nv, parts, i)
         raster.to_clip(packed.positions, mvp, v0, v1, clip, codes)
+        raster.project_vertices(clip, codes, v0, v1, w, h, xy, zq)
 
     threads.run(clip_piece, parts, n)
     crossing = raster.crossing_faces(codes, faces)
@@ -359,42 +370,54 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False):
 
     def setup_piece(i: int) -> None:
         f0, f1 = threads.bounds(nf, chunks, i)
-        raster.setup_faces(clip, codes, faces, f0, f1, w, h, TOP_LEFT_RULE, rec_i, rec_f,
+        raster.setup_faces(xy, zq, codes, faces, f0, f1, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                            rec_face, first, count)
 
     threads.run(setup_piece, chunks, n)
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
                              rec_face, first, count)
-    # Bands of about equal fill work (not equal height), binned by the setup pieces in parallel:
-    # piece i's records go to run (band, i) of `items`, so each band keeps submission order.
+    # Bands of about equal fill work (not equal height), binned in submission order. Their
+    # shading (`then`) follows the fill's work: weighing it more balanced the torus no better.
     cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
-    bands = len(cuts) - 1
-    band = raster.band_of_rows(cuts)
-    runs = np.empty((chunks, bands), np.int64)
-
-    def count_piece(i: int) -> None:
-        raster.bin_count(first, count, rec_i, *threads.bounds(nf, chunks, i), band, runs[i])
-
-    threads.run(count_piece, chunks, n)
-    offsets = np.concatenate(([0], np.cumsum(runs.T)))  # band-major: band b's runs in order
-    fill = offsets[:-1].reshape(bands, chunks).T.copy()  # where piece i writes into band b
-    starts = offsets[::chunks]
-    items = np.empty(offsets[-1], np.int64)
-
-    def place_piece(i: int) -> None:
-        raster.bin_place(first, count, rec_i, *threads.bounds(nf, chunks, i), band, fill[i],
-                         items)
-
-    threads.run(place_piece, chunks, n)
+    starts, items = _bin(first, count, rec_i, cuts, threads.pieces(nf, threads.MIN_SETUP, n), n)
 
     def fill_piece(b: int) -> None:
         y0, y1 = cuts[b], cuts[b + 1]
         raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
                          bary[y0:y1], rec_i, rec_f, rec_face, not scratch)
+        if then is not None:
+            then(y0, y1, tri_id, bary)
 
-    threads.run(fill_piece, bands, n)
+    threads.run(fill_piece, len(cuts) - 1, n)
     return depth, tri_id, bary
+
+
+def _bin(first, count, rec_i, cuts, pieces: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The records per band (bounds `cuts`), in submission order: (starts, items), band b's at
+    items[starts[b]:starts[b + 1]]. A large mesh is binned by pieces of its faces in parallel:
+    piece i's records go to run (band, i) of `items`, so each band keeps submission order."""
+    nf = len(first)
+    if pieces == 1:
+        return raster.bin_rows(first, count, rec_i, cuts)
+    bands = len(cuts) - 1
+    band = raster.band_of_rows(cuts)
+    runs = np.empty((pieces, bands), np.int64)
+
+    def count_piece(i: int) -> None:
+        raster.bin_count(first, count, rec_i, *threads.bounds(nf, pieces, i), band, runs[i])
+
+    threads.run(count_piece, pieces, n)
+    offsets = np.concatenate(([0], np.cumsum(runs.T)))  # band-major: band b's runs in order
+    fill = offsets[:-1].reshape(bands, pieces).T.copy()  # where piece i writes into band b
+    items = np.empty(offsets[-1], np.int64)
+
+    def place_piece(i: int) -> None:
+        raster.bin_place(first, count, rec_i, *threads.bounds(nf, pieces, i), band, fill[i],
+                         items)
+
+    threads.run(place_piece, pieces, n)
+    return offsets[::pieces], items
 
 
 def shade(setup: FrameSetup, packed: Packed, tri_id, bary, model: ShadingModel,
@@ -458,10 +481,12 @@ def render_setup(setup: FrameSetup, model: ShadingModel, ao: Occlusion | None = 
     when `converged`). `ao.term` keeps the AO term of this frame; `albedo`, if given, gets
     each pixel's albedo (see `shade`)."""
     packed = pack(setup.items)
-    depth, tri_id, bary = rasterize(setup, packed, scratch=True)  # used here, then dropped
     if ao is not None and albedo is None and packed.surface is not None:
         albedo = np.empty((setup.height, setup.width, 3), np.float32)  # a plain frame's is 1
-    frame = shade(setup, packed, tri_id, bary, model, albedo)
+    shading = kernels.pass_for(model).begin(setup, packed, albedo)
+    with shading.timed():  # each band shaded right after it is filled; buffers dropped after
+        depth, tri_id, bary = rasterize(setup, packed, scratch=True, then=shading.rows)
+    frame = shading.out
     if ao is None:
         return frame
     term = _occlude(setup, packed, depth, tri_id, bary, ao, converged, progress)

@@ -11,11 +11,12 @@ triangle (clipping included), so any shading model can be applied afterwards, on
 visible pixel ("deferred" shading: no work is wasted on hidden surfaces).
 
 A frame goes in stages that threads can share without changing a bit of it: vertices to clip
-space (`to_clip`), each triangle set up once as a record (`setup_faces`, `setup_clipped`), the
-rows cut into bands of about equal work (`row_work`, then `threads.balanced`), the records
-binned by band in submission order (`bin_count` and `bin_place` per piece of faces, or
-`bin_rows` at once), and each band filled by one thread (`fill_band`). A pixel sees its
-triangles in the order they were submitted, whatever the bands, so depth ties resolve as
+space (`to_clip`) and onto the screen (`project_vertices`), each triangle set up once as a
+record (`setup_faces`, `setup_clipped`), the rows cut into bands of about equal work
+(`row_work`, then `threads.balanced`), the records binned by band in submission order
+(`bin_count` and `bin_place` per piece of faces, or `bin_rows` at once), and each band filled
+by one thread (`fill_band`). A pixel sees its triangles in the order they were submitted,
+whatever the bands, so depth ties resolve as
 OpenGL resolves them. `rasterize` runs it all in one call.
 """
 
@@ -205,14 +206,13 @@ def _fill_rows(rec_i, rec_f, t, face, ra, rb, y0, depth, tri_id, bary):
             e2 += d2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _edge_bias(dx, dy, top_rule):
-    """0 if the edge owns pixel centres exactly on it (top-left rule), else -1."""
-    if dy < 0:  # a left edge (interior to its right, y pointing down)
-        return 0
-    if dy == 0 and ((dx > 0) if top_rule else (dx < 0)):
-        return 0
-    return -1
+    """0 if the edge owns pixel centres exactly on it (top-left rule), else -1. A left edge
+    (interior to its right, y pointing down) owns them, and a top edge. Computed without a
+    branch: a mesh's edges point every way, in no order a branch predictor could learn."""
+    top = (dx > 0) if top_rule else (dx < 0)
+    return np.int64((dy < 0) | ((dy == 0) & top)) - 1
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -230,6 +230,18 @@ def to_clip(positions, mvp, v0, v1, clip, codes):
             if not d >= 0.0:
                 c |= 1 << p
         codes[i] = c
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def project_vertices(clip, codes, v0, v1, width, height, xy, zq):
+    """Vertices v0..v1-1 inside every clip plane to the screen, once each (`_project`): their
+    snapped position `xy` and (window depth, 1/w) `zq`. A vertex is shared by about six
+    triangles; projecting it per corner was most of a triangle's set-up."""
+    for i in range(v0, v1):
+        if codes[i] == 0:
+            x, y, z, q, _, _ = _project(clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3], 0.0, 0.0,
+                                        width, height)
+            xy[i, 0], xy[i, 1], zq[i, 0], zq[i, 1] = x, y, z, q
 
 
 @njit(cache=True, nogil=True)
@@ -265,10 +277,11 @@ def _corner(poly, k, width, height):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def setup_faces(clip, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_f, rec_face,
+def setup_faces(xy, zq, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_f, rec_face,
                 first, count):
-    """Set up faces f0..f1-1 that need no clipping, face f as record f (count 1, or 0 when it
-    is culled or covers nothing). Faces that cross a plane get count -1: `setup_clipped`."""
+    """Set up faces f0..f1-1 that need no clipping (their corners projected by
+    `project_vertices`), face f as record f (count 1, or 0 when it is culled or covers
+    nothing). Faces that cross a plane get count -1: `setup_clipped`."""
     for f in range(f0, f1):
         i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
         a, b, c = codes[i], codes[j], codes[k]
@@ -279,9 +292,9 @@ def setup_faces(clip, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_
         if a | b | c:
             count[f] = -1
             continue
-        v0 = _project(clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3], 0.0, 0.0, width, height)
-        v1 = _project(clip[j, 0], clip[j, 1], clip[j, 2], clip[j, 3], 1.0, 0.0, width, height)
-        v2 = _project(clip[k, 0], clip[k, 1], clip[k, 2], clip[k, 3], 0.0, 1.0, width, height)
+        v0 = (xy[i, 0], xy[i, 1], zq[i, 0], zq[i, 1], 0.0, 0.0)
+        v1 = (xy[j, 0], xy[j, 1], zq[j, 0], zq[j, 1], 1.0, 0.0)
+        v2 = (xy[k, 0], xy[k, 1], zq[k, 0], zq[k, 1], 0.0, 1.0)
         ok = _setup(v0, v1, v2, f, width, height, top_rule, rec_i, rec_f, rec_face, f)
         count[f] = 1 if ok else 0
 
@@ -426,13 +439,16 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
     clip = np.empty((nv, 4))
     codes = np.empty(nv, dtype=np.int32)
     to_clip(positions, mvp, 0, nv, clip, codes)
+    xy = np.empty((nv, 2), dtype=np.int64)
+    zq = np.empty((nv, 2))
+    project_vertices(clip, codes, 0, nv, width, height, xy, zq)
     crossing = crossing_faces(codes, faces)
     need = nf + MAX_FANS * crossing.shape[0]
     if rec_i.shape[0] < need:  # clipping made more triangles than the scratch holds
         rec_i = np.empty((need, REC_INTS), dtype=np.int64)
         rec_f = np.empty((need, REC_FLOATS))
         rec_face = np.empty(need, dtype=np.int32)
-    setup_faces(clip, codes, faces, 0, nf, width, height, top_rule, rec_i, rec_f, rec_face,
+    setup_faces(xy, zq, codes, faces, 0, nf, width, height, top_rule, rec_i, rec_f, rec_face,
                 first, count)
     setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
                   first, count)
