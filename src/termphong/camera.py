@@ -53,13 +53,14 @@ def normal_matrix(model: np.ndarray) -> np.ndarray:
 
 
 def safe_up(position, target, up) -> tuple[float, float, float]:
-    """An up vector that is not parallel to the view direction (lookAt would give NaN)."""
-    d = np.asarray(target, float) - np.asarray(position, float)
-    u = np.asarray(up, float)
-    if np.linalg.norm(np.cross(d, u)) > 1e-9 * max(np.linalg.norm(d), 1e-300):
-        return tuple(u)
+    """An up vector that is not parallel to the view direction (lookAt would give NaN). With
+    pyglm, not numpy: numpy's cross on three floats cost 0.1 ms of every frame."""
+    d = _v(target) - _v(position)
+    u = _v(up)
+    if glm.length(glm.cross(d, u)) > 1e-9 * max(glm.length(d), 1e-300):
+        return (u.x, u.y, u.z)
     for alt in ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)):
-        if np.linalg.norm(np.cross(d, alt)) > 1e-6 * np.linalg.norm(d):
+        if glm.length(glm.cross(d, glm.dvec3(*alt))) > 1e-6 * glm.length(d):
             return alt
     return (0.0, 1.0, 0.0)
 

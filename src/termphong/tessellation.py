@@ -141,8 +141,8 @@ def _nearest_and_focal(scene, obj, centre: np.ndarray, radius: float, height: in
     pixels in the finer of the two pixel directions; `pixel_aspect` is width / height)."""
     cam = scene.camera
     size = float(max(obj.scale))
-    reach = size * (float(np.linalg.norm(centre)) + radius)  # the spin cannot carry it further
-    dist = float(np.linalg.norm(np.asarray(obj.position) - np.asarray(cam.position)))
+    reach = size * (math.hypot(*centre) + radius)  # the spin cannot carry it further
+    dist = math.dist(obj.position, cam.position)
     focal = 0.5 * height / math.tan(math.radians(cam.fov) / 2.0) * max(1.0, 1.0 / pixel_aspect)
     return dist - reach, size * radius, focal
 
