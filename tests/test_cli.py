@@ -147,6 +147,7 @@ def test_bad_arguments(tmp_path):
     out = str(tmp_path / "x.png")
     assert_user_error(run("render", SEED, "-o", out, "--size", "0x10"), "--size")
     assert_user_error(run("render", SEED, "-o", out, "--size", "100000x100000"), "--size")
+    assert_user_error(run("render", SEED, "-o", out, "--size", "2000000x1"), "--size")  # a side
     assert_user_error(run("render", SEED, "-o", out, "--shader", "phongg"), "phong")
     assert_user_error(run("render", SEED, "-o", str(tmp_path / "x.jpg")), ".png or .npy")
     assert_user_error(run("render", SEED, "-o", out, "--time", "nan"), "--time")

@@ -20,6 +20,11 @@ DEFAULTS: dict[str, tuple[int, str]] = {
 }
 
 
+# Pixels a frame's side may have: the rasterizer's fixed-point x and y of the guard band
+# (2.5 widths at 1/256 pixel) fit 32-bit integers.
+MAX_FRAME_SIDE = 1 << 20
+
+
 class LimitError(ValueError):
     """An environment override that is not a positive whole number."""
 

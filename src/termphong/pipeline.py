@@ -269,9 +269,13 @@ def pack(items: list[DrawItem]) -> Packed:
         return Packed(z3, z3, np.zeros((0, 3), np.int32), np.zeros(0, np.int32),
                       np.zeros(0, np.int32), z3, np.zeros((1, 10)), np.zeros((1, 4)))
     offsets = np.cumsum([0] + [len(i.positions) for i in items])
-    positions = np.concatenate([i.positions for i in items])
-    normals = np.concatenate([i.normals for i in items])
-    faces = np.concatenate([i.faces + offsets[j] for j, i in enumerate(items)]).astype(np.int32)
+    positions = _join([i.positions for i in items])
+    normals = _join([i.normals for i in items])
+    if k == 1:  # one copy (the mesh's own faces are read-only), not an offset one and a cast
+        faces = np.array(items[0].faces, dtype=np.int32)
+    else:
+        faces = np.concatenate([i.faces + offsets[j] for j, i in enumerate(items)]).astype(
+            np.int32)
     face_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.faces) for i in items])
     vertex_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.positions) for i in items])
     materials = np.stack([i.material for i in items]).astype(np.float64)
@@ -284,6 +288,15 @@ def pack(items: list[DrawItem]) -> Packed:
         surface = _surface(items, materials, unlit)
     return Packed(positions, normals, faces, face_obj, vertex_obj,
                   face_normals(positions, normals, faces), materials, unlit, surface)
+
+
+def _join(arrays: list[np.ndarray]) -> np.ndarray:
+    """The arrays end to end; a lone one as it is when the kernels can take it as it is (a
+    placed item's own arrays: the bunny's were 1.6 MB copied every frame)."""
+    a = arrays[0]
+    if len(arrays) == 1 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.concatenate(arrays)
 
 
 def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -308,11 +321,11 @@ def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
     """Triangle records and per-face (first, count), kept per calling thread from frame to
     frame: fresh pages cost more to touch than setting up the triangles written into them."""
     have = getattr(_scratch, "records", None)
-    if have is None or len(have[0]) < capacity or len(have[3]) < faces:
+    if have is None or len(have[0]) < capacity or len(have[4]) < faces:
         recs = raster.new_records(max(capacity, len(have[0]) if have else 0))
-        counts = max(faces, len(have[3]) if have else 0)
+        counts = max(faces, len(have[4]) if have else 0)
         have = _scratch.records = (*recs, np.empty(counts, np.int64), np.empty(counts, np.int64))
-    return have[0], have[1], have[2], have[3][:faces], have[4][:faces]
+    return have[0], have[1], have[2], have[3], have[4][:faces], have[5][:faces]
 
 
 def _visibility(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -339,6 +352,8 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     each band is filled by one thread: every pixel sees its triangles in the same order on
     any number of threads, so the frame is bit-identical for every count."""
     w, h = setup.width, setup.height
+    if max(w, h) > raster.MAX_SIDE:
+        raise ValueError(f"a frame side may be at most {raster.MAX_SIDE} pixels, not {max(w, h)}")
     n = threads.count()
     depth, tri_id, bary = _visibility(w, h) if scratch else raster.empty_buffers(w, h)
     faces = packed.faces
@@ -366,17 +381,18 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
 
     threads.run(clip_piece, parts, n)
     crossing = raster.crossing_faces(codes, faces)
-    rec_i, rec_f, rec_face, first, count = _records(nf + raster.MAX_FANS * len(crossing), nf)
+    rec_i, rec_f, rec_g, rec_face, first, count = _records(nf + raster.MAX_FANS * len(crossing),
+                                                           nf)
 
     def setup_piece(i: int) -> None:
         f0, f1 = threads.bounds(nf, chunks, i)
         raster.setup_faces(xy, zq, codes, faces, f0, f1, w, h, TOP_LEFT_RULE, rec_i, rec_f,
-                           rec_face, first, count)
+                           rec_g, rec_face, first, count)
 
     threads.run(setup_piece, chunks, n)
     if len(crossing):
         raster.setup_clipped(clip, faces, crossing, nf, w, h, TOP_LEFT_RULE, rec_i, rec_f,
-                             rec_face, first, count)
+                             rec_g, rec_face, first, count)
     # Bands of about equal fill work (not equal height), binned in submission order. Their
     # shading (`then`) follows the fill's work: weighing it more balanced the torus no better.
     cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
@@ -385,7 +401,7 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     def fill_piece(b: int) -> None:
         y0, y1 = cuts[b], cuts[b + 1]
         raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
-                         bary[y0:y1], rec_i, rec_f, rec_face, not scratch)
+                         bary[y0:y1], rec_i, rec_f, rec_g, rec_face, not scratch)
         if then is not None:
             then(y0, y1, tri_id, bary)
 

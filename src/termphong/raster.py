@@ -27,6 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
+from termphong.limits import MAX_FRAME_SIDE
+
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport
 MAX_POLY = 12  # a triangle clipped by 6 planes has at most 9 vertices
@@ -47,11 +49,19 @@ CLIP_PLANES = np.array(
 WIDE = 8  # columns from which a row's span is solved for instead of tested pixel by pixel
 MAX_FANS = MAX_POLY - 2  # triangles a clipped polygon fans into, at most
 # Per-triangle records, one row each, written by the setup pass and read by every band:
-# integers [x0, y0, x1, y1, x2, y2, bias0, bias1, bias2, c0, c1, r0, r1] (positive winding,
-# fixed point; the pixel box c0..c1 x r0..r1), floats [1/area, z0, z1, z2, 1/w0, 1/w1, 1/w2,
-# then the original triangle's barycentrics b1 and b2 at each of the three corners].
-REC_INTS = 13
-REC_FLOATS = 13
+# int32 [x0, y0, x1, y1, x2, y2, bias0, bias1, bias2, c0, c1, r0, r1, kind] (positive winding,
+# fixed point; the pixel box c0..c1 x r0..r1), floats [1/area, z0, z1, z2, 1/w0, 1/w1, 1/w2].
+# The original triangle's barycentrics (b1, b2) at the three corners are (0, 0), (1, 0), (0, 1)
+# for a triangle that was not clipped, the last two swapped where its winding was turned
+# (`kind` UNCLIPPED or TURNED); only a clipped one (CLIPPED) keeps them, in its row of the
+# third array [b1 at each corner, b2 at each corner]. A mesh of many triangles is set up
+# mostly by writing its records: 208 bytes a record took the 69k-triangle bunny 3.9 ms, these
+# 112 bytes 2.8 ms (the 9k-triangle torus: 0.36 and 0.33 ms).
+REC_INTS = 14
+REC_FLOATS = 7
+REC_CLIPPED = 6
+UNCLIPPED, TURNED, CLIPPED = 0, 1, 2
+MAX_SIDE = MAX_FRAME_SIDE  # pixels a frame side may have: fixed-point x, y fit int32
 
 
 def empty_buffers(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -62,10 +72,11 @@ def empty_buffers(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.n
     return depth, tri_id, bary
 
 
-def new_records(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Room for `capacity` triangle records (integers, floats, face index)."""
-    return (np.empty((capacity, REC_INTS), np.int64), np.empty((capacity, REC_FLOATS)),
-            np.empty(capacity, np.int32))
+def new_records(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Room for `capacity` triangle records (integers, floats, a clipped triangle's
+    barycentrics, face index)."""
+    return (np.empty((capacity, REC_INTS), np.int32), np.empty((capacity, REC_FLOATS)),
+            np.empty((capacity, REC_CLIPPED)), np.empty(capacity, np.int32))
 
 
 @njit(cache=True, nogil=True)
@@ -93,7 +104,8 @@ def _clip_polygon(poly, n, plane, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _setup(v0, v1, v2, face, width, height, top_rule, rec_i, rec_f, rec_face, slot):
+def _setup(v0, v1, v2, face, width, height, top_rule, rec_i, rec_f, rec_g, rec_face, slot,
+           clipped):
     """Set up one screen-space triangle (already clipped) as record `slot`; False if it
     covers no pixel centre's box (zero area, or off screen). Each corner is `_project`'s
     (x, y, z, 1/w, b1, b2): snapped fixed-point position, window depth, and barycentrics
@@ -102,7 +114,8 @@ def _setup(v0, v1, v2, face, width, height, top_rule, rec_i, rec_f, rec_face, sl
     area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
     if area == 0:
         return False
-    if area < 0:  # make the winding positive so "inside" means all edges >= 0
+    turned = area < 0
+    if turned:  # make the winding positive so "inside" means all edges >= 0
         x1, y1, x2, y2 = x2, y2, x1, y1
         v1, v2 = v2, v1
         area = -area
@@ -123,14 +136,17 @@ def _setup(v0, v1, v2, face, width, height, top_rule, rec_i, rec_f, rec_face, sl
           _edge_bias(x2 - x1, y2 - y1, top_rule),  # edge v1->v2, weight of v0
           _edge_bias(x0 - x2, y0 - y2, top_rule),  # edge v2->v0, weight of v1
           _edge_bias(x1 - x0, y1 - y0, top_rule),  # edge v0->v1, weight of v2
-          c0, c1, r0, r1)
-    rf = (1.0 / area, v0[2], v1[2], v2[2], v0[3], v1[3], v2[3],
-          v0[4], v1[4], v2[4], v0[5], v1[5], v2[5])
+          c0, c1, r0, r1, CLIPPED if clipped else (TURNED if turned else UNCLIPPED))
+    rf = (1.0 / area, v0[2], v1[2], v2[2], v0[3], v1[3], v2[3])
     # Element by element: a row view would cost an atomic reference count per triangle.
     for k in range(REC_INTS):
         rec_i[slot, k] = ri[k]
     for k in range(REC_FLOATS):
         rec_f[slot, k] = rf[k]
+    if clipped:
+        rg = (v0[4], v1[4], v2[4], v0[5], v1[5], v2[5])
+        for k in range(REC_CLIPPED):
+            rec_g[slot, k] = rg[k]
     rec_face[slot] = face
     return True
 
@@ -146,17 +162,24 @@ def _span(e, d, bias, c0, c1):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _fill_rows(rec_i, rec_f, t, face, ra, rb, y0, depth, tri_id, bary):
+def _fill_rows(rec_i, rec_f, rec_g, t, face, ra, rb, y0, depth, tri_id, bary):
     """Fill rows ra..rb of record t into a band whose first row is frame row y0."""
-    x0, y0_, x1, y1, x2, y2 = (rec_i[t, 0], rec_i[t, 1], rec_i[t, 2], rec_i[t, 3], rec_i[t, 4],
-                               rec_i[t, 5])
-    bias0, bias1, bias2 = rec_i[t, 6], rec_i[t, 7], rec_i[t, 8]
-    c0, c1 = rec_i[t, 9], rec_i[t, 10]
+    x0, y0_, x1, y1 = np.int64(rec_i[t, 0]), np.int64(rec_i[t, 1]), np.int64(rec_i[t, 2]), \
+        np.int64(rec_i[t, 3])
+    x2, y2 = np.int64(rec_i[t, 4]), np.int64(rec_i[t, 5])
+    bias0, bias1, bias2 = np.int64(rec_i[t, 6]), np.int64(rec_i[t, 7]), np.int64(rec_i[t, 8])
+    c0, c1 = np.int64(rec_i[t, 9]), np.int64(rec_i[t, 10])
+    kind = rec_i[t, 13]
     inv_area = rec_f[t, 0]
     z0, z1, z2 = rec_f[t, 1], rec_f[t, 2], rec_f[t, 3]
     q0, q1, q2 = rec_f[t, 4], rec_f[t, 5], rec_f[t, 6]
-    a1, a2, a3 = rec_f[t, 7], rec_f[t, 8], rec_f[t, 9]
-    g1, g2, g3 = rec_f[t, 10], rec_f[t, 11], rec_f[t, 12]
+    if kind == CLIPPED:
+        a1, a2, a3 = rec_g[t, 0], rec_g[t, 1], rec_g[t, 2]
+        g1, g2, g3 = rec_g[t, 3], rec_g[t, 4], rec_g[t, 5]
+    else:  # the corners' own barycentrics, the same values a clipped record holds
+        turned = kind == TURNED
+        a1, a2, a3 = 0.0, 0.0 if turned else 1.0, 1.0 if turned else 0.0
+        g1, g2, g3 = 0.0, 1.0 if turned else 0.0, 0.0 if turned else 1.0
     half = SUBPIXEL // 2
     d0 = -(y2 - y1) * SUBPIXEL
     d1 = -(y0_ - y2) * SUBPIXEL
@@ -277,8 +300,8 @@ def _corner(poly, k, width, height):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def setup_faces(xy, zq, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_f, rec_face,
-                first, count):
+def setup_faces(xy, zq, codes, faces, f0, f1, width, height, top_rule, rec_i, rec_f, rec_g,
+                rec_face, first, count):
     """Set up faces f0..f1-1 that need no clipping (their corners projected by
     `project_vertices`), face f as record f (count 1, or 0 when it is culled or covers
     nothing). Faces that cross a plane get count -1: `setup_clipped`."""
@@ -295,12 +318,13 @@ def setup_faces(xy, zq, codes, faces, f0, f1, width, height, top_rule, rec_i, re
         v0 = (xy[i, 0], xy[i, 1], zq[i, 0], zq[i, 1], 0.0, 0.0)
         v1 = (xy[j, 0], xy[j, 1], zq[j, 0], zq[j, 1], 1.0, 0.0)
         v2 = (xy[k, 0], xy[k, 1], zq[k, 0], zq[k, 1], 0.0, 1.0)
-        ok = _setup(v0, v1, v2, f, width, height, top_rule, rec_i, rec_f, rec_face, f)
+        ok = _setup(v0, v1, v2, f, width, height, top_rule, rec_i, rec_f, rec_g, rec_face, f,
+                    False)
         count[f] = 1 if ok else 0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, rec_f,
+def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, rec_f, rec_g,
                   rec_face, first, count):
     """Clip each face in `crossing` and fan the polygon into records from `base` on
     (MAX_FANS slots per face, in the order OpenGL would draw them)."""
@@ -327,7 +351,7 @@ def setup_clipped(clip, faces, crossing, base, width, height, top_rule, rec_i, r
         for t in range(1, n - 1):  # fan-triangulate the (convex) clipped polygon
             if _setup(_corner(poly, 0, width, height), _corner(poly, t, width, height),
                       _corner(poly, t + 1, width, height), f, width, height, top_rule,
-                      rec_i, rec_f, rec_face, slot + m):
+                      rec_i, rec_f, rec_g, rec_face, slot + m, True):
                 m += 1
         count[f] = m
 
@@ -407,7 +431,7 @@ def bin_rows(first, count, rec_i, cuts):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary=True):
+def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_g, rec_face, clear_bary=True):
     """Clear a band (views of the buffers from frame row y0 on), then fill its records in
     order: depth LESS keeps the first of equal depths, as OpenGL does. Without `clear_bary`
     the barycentrics of pixels no triangle covers keep what they held (no shading reads them
@@ -425,12 +449,12 @@ def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary
         t = items[j]
         ra = max(rec_i[t, 11], y0)
         rb = min(rec_i[t, 12], y0 + rows - 1)
-        _fill_rows(rec_i, rec_f, t, rec_face[t], ra, rb, y0, depth, tri_id, bary)
+        _fill_rows(rec_i, rec_f, rec_g, t, rec_face[t], ra, rb, y0, depth, tri_id, bary)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
-              rec_face, first, count, clear_bary=True):
+              rec_g, rec_face, first, count, clear_bary=True):
     """Every stage above, on the calling thread, in one call: the same records, filled in the
     same order, as the pieces that threads run. One call releases and re-takes the GIL once
     per frame; a UI thread holding it can make each re-take wait its switch interval."""
@@ -445,15 +469,16 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
     crossing = crossing_faces(codes, faces)
     need = nf + MAX_FANS * crossing.shape[0]
     if rec_i.shape[0] < need:  # clipping made more triangles than the scratch holds
-        rec_i = np.empty((need, REC_INTS), dtype=np.int64)
+        rec_i = np.empty((need, REC_INTS), dtype=np.int32)
         rec_f = np.empty((need, REC_FLOATS))
+        rec_g = np.empty((need, REC_CLIPPED))
         rec_face = np.empty(need, dtype=np.int32)
-    setup_faces(xy, zq, codes, faces, 0, nf, width, height, top_rule, rec_i, rec_f, rec_face,
-                first, count)
-    setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_face,
-                  first, count)
+    setup_faces(xy, zq, codes, faces, 0, nf, width, height, top_rule, rec_i, rec_f, rec_g,
+                rec_face, first, count)
+    setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_g,
+                  rec_face, first, count)
     _, items = bin_rows(first, count, rec_i, np.array([0, height], dtype=np.int64))
-    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_face, clear_bary)
+    fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_g, rec_face, clear_bary)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
