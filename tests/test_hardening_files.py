@@ -394,3 +394,97 @@ def test_a_frame_written_through_a_link_reads_back(tmp_path, seed_scene, warm_sh
     termphong.save_image(termphong.render(seed_scene, 8, 6, shader="flat"),
                          tmp_path / "link.npy")
     assert np.array_equal(np.load(target), termphong.render(seed_scene, 8, 6, shader="flat"))
+
+
+# --- glTF references: external buffers and images -------------------------------------------
+
+
+def gltf_box(folder: Path, name: str = "box.gltf", **uris: str) -> Path:
+    """trimesh's box as a .gltf with external buffers (gltf_buffer_0.bin, _1.bin beside it);
+    `buffer=` renames the second buffer's URI, `image=` adds an image by URI."""
+    import json
+
+    import trimesh
+
+    files = trimesh.exchange.gltf.export_gltf(trimesh.Scene(trimesh.creation.box()))
+    tree = json.loads(files.pop("model.gltf"))
+    for file, data in files.items():
+        (folder / file).write_bytes(data)
+    if "buffer" in uris:
+        tree["buffers"][1]["uri"] = uris["buffer"]
+    if "image" in uris:
+        tree["images"] = [{"uri": uris["image"]}]
+    path = folder / name
+    path.write_text(json.dumps(tree))
+    return path
+
+
+def gltf_error(path: Path) -> str:
+    with pytest.raises(MeshError) as info:
+        load_file(path)
+    assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
+    return info.value.reason
+
+
+def test_a_gltf_with_external_buffers_loads(tmp_path):
+    (tmp_path / "models").mkdir()
+    mesh = load_file(gltf_box(tmp_path / "models"))
+    assert mesh.triangles == 12 and mesh.warnings == ()
+    assert sorted(map(tuple, mesh.positions.round(6))) == sorted(
+        (x, y, z) for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5))
+    # a reference out of the glTF's folder (a user's own ../textures layout) is read too
+    (tmp_path / "models" / "up").mkdir()
+    path = gltf_box(tmp_path / "models" / "up", buffer="../shared.bin")
+    (path.parent / "gltf_buffer_1.bin").rename(tmp_path / "models" / "shared.bin")
+    assert load_file(path).triangles == 12
+
+
+@pytest.mark.parametrize("kind, uri, reason", [
+    ("missing", "nope.bin", "references nope.bin, which is missing"),
+    ("missing", "x\x1b]0;y.bin", "references x\\x1b]0;y.bin, which is missing"),
+    ("directory", "sub", "references sub, which is a directory, not a regular file"),
+    ("absolute", "/dev/zero", "references /dev/zero, which is not a relative path"),
+    ("absolute", "file:///etc/passwd", "references file:///etc/passwd, which is not a relative"),
+])
+def test_a_bad_gltf_buffer_is_one_line(tmp_path, kind, uri, reason):
+    (tmp_path / "sub").mkdir()
+    assert gltf_error(gltf_box(tmp_path, buffer=uri)).startswith(reason)
+
+
+def test_gltf_references_count_toward_the_byte_limit(tmp_path, monkeypatch):
+    path = gltf_box(tmp_path)
+    total = sum(os.path.getsize(tmp_path / n) for n in
+                ("box.gltf", "gltf_buffer_0.bin", "gltf_buffer_1.bin"))
+    monkeypatch.setenv("TERMPHONG_MAX_MESH_BYTES", str(total - 1))
+    assert gltf_error(path) == (
+        f"references gltf_buffer_1.bin, which is 96 bytes: {total} bytes with the file, over "
+        f"the limit of {total - 1} (raise it with TERMPHONG_MAX_MESH_BYTES)")
+    monkeypatch.setenv("TERMPHONG_MAX_MESH_BYTES", str(total))
+    assert load_file(path).triangles == 12
+
+
+def test_a_gltf_image_is_checked_and_a_missing_one_warned(tmp_path):
+    (tmp_path / "sub").mkdir()
+    assert gltf_error(gltf_box(tmp_path, "a.gltf", image="sub")) == (
+        "references sub, which is a directory, not a regular file")  # trimesh would go on
+    mesh = load_file(gltf_box(tmp_path, "b.gltf", image="gone.png"))
+    assert mesh.triangles == 12 and mesh.warnings == ("image gone.png not found: drawn without it",)
+
+
+def test_a_gltf_that_is_not_json_never_reads_model_gltf_beside_it(tmp_path):
+    gltf_box(tmp_path, "model.gltf")  # trimesh's second guess would load this box
+    bad = tmp_path / "bad.gltf"
+    bad.write_text("{not json")
+    assert gltf_error(bad).startswith("cannot read mesh: not glTF: invalid JSON: Expecting")
+
+
+@pytest.mark.parametrize("field", ["buffer", "image"])
+def test_a_gltf_referencing_a_fifo_is_refused_without_opening_it(tmp_path, field):
+    os.mkfifo(tmp_path / "fifo.bin")
+    path = gltf_box(tmp_path, **{field: "fifo.bin"})
+    try:  # opening the FIFO would wait for a writer: a subprocess, bounded
+        proc = run("render", str(path), "-o", str(tmp_path / "x.png"), timeout=120)
+    except subprocess.TimeoutExpired:
+        pytest.fail("termphong opened the FIFO and waited for a writer")
+    one_line_error(proc, f"{path}: references fifo.bin, which is a FIFO, not a regular file")
+    assert not (tmp_path / "x.png").exists()

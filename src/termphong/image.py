@@ -39,12 +39,13 @@ class NotRegularFile(OSError):
 
     def __init__(self, path: str | Path, target: Path, mode: int) -> None:
         link = f" ({target})" if Path(os.path.abspath(path)) != target else ""
-        super().__init__(errno.EEXIST, f"it is {_kind(mode)}{link}, not a regular file; "
+        super().__init__(errno.EEXIST, f"it is {kind_of(mode)}{link}, not a regular file; "
                                        "only regular files are replaced")
         self.filename = str(path)
 
 
-def _kind(mode: int) -> str:
+def kind_of(mode: int) -> str:
+    """What a file that is not regular is ("a FIFO"), for messages (meshes' too)."""
     for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
                        (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
                        (stat.S_ISSOCK, "a socket")):

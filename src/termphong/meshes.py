@@ -173,10 +173,11 @@ def load_file(path: str | Path, smooth: bool = True) -> Mesh:
 
     The type comes from the name as given, so a link `bunny.obj` to an extensionless blob
     works. Only a regular file is read (never a device or FIFO), and at most MAX_MESH_BYTES of
-    it. Cached by path, `smooth` and the file's modification time and size, so the scene
-    loader's check and the renderer's first frame read a file once, and an edited file is read
-    again.
-    """
+    it; a glTF's external buffers and images likewise, the file and they together within
+    MAX_MESH_BYTES (gltf_files.py states the rules). Cached by path, `smooth` and the file's
+    modification time and size, so the scene loader's check and the renderer's first frame
+    read a file once, and an edited file is read again (a glTF's edited .bin alone is not
+    noticed: only the file itself keys the cache)."""
     path = Path(path)
     try:
         info = path.stat()
@@ -307,7 +308,8 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
             positions, faces, file_normals, face_material, materials, warnings, uvs = _load_obj(
                 path, data)
         elif suffix in (".glb", ".gltf"):
-            positions, faces, file_normals, face_material, materials, uvs = _load_gltf(path, data)
+            positions, faces, file_normals, face_material, materials, uvs, warnings = \
+                _load_gltf(path, data, max_bytes)
         else:
             if suffix in _TEXT_HEADED:
                 data = _utf8_text(data, _TEXT_HEADED[suffix])
@@ -467,13 +469,29 @@ def _pbr_material(tm, key: str = "") -> FileMaterial | None:
                         float(base[3]) if len(base) > 3 else 1.0, texture, texture_path)
 
 
-def _load_gltf(path: Path, data: bytes):
+def _load_gltf(path: Path, data: bytes, max_bytes: int):
     """glTF/GLB: every mesh of the file's scene, placed by its node transform, each with its
-    own metallic-roughness material (trimesh's force="mesh" would merge them into one)."""
+    own metallic-roughness material (trimesh's force="mesh" would merge them into one).
+    The files it references are read through gltf_files.CheckedResolver: relative paths only
+    (`..` allowed), regular files only, the file and all of them within `max_bytes`. A missing
+    buffer is an error; a missing image a warning (drawn without it)."""
     import trimesh
 
-    loaded = trimesh.load(io.BytesIO(data), file_type=path.suffix.lower()[1:], process=False,
-                          resolver=trimesh.resolvers.FilePathResolver(path))
+    from termphong.gltf_files import CheckedResolver
+
+    resolver = CheckedResolver(path, len(data), max_bytes)
+    try:
+        loaded = trimesh.load(io.BytesIO(data), file_type=path.suffix.lower()[1:],
+                              process=False, resolver=resolver)
+    except Exception:
+        if resolver.text and resolver.asked[:1] == ["model.gltf"]:  # see CheckedResolver.get
+            raise MeshError(path, f"cannot read mesh: not glTF: {_json_error(data)}") from None
+        if resolver.refusal is not None:  # trimesh may have wrapped it
+            raise resolver.refusal from None
+        raise
+    if resolver.refusal is not None:  # an image's: trimesh went on without it
+        raise resolver.refusal
+    warnings = [f"image {name} not found: drawn without it" for name in resolver.missing]
     parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
     parts = [g for g in parts if isinstance(g, trimesh.Trimesh) and len(g.faces)]
     if not parts:
@@ -502,7 +520,18 @@ def _load_gltf(path: Path, data: bytes):
     return (np.concatenate(positions), np.concatenate(faces),
             np.concatenate(normals) if normals else None,
             np.concatenate(face_material) if materials else None, materials,
-            np.concatenate(uvs) if uvs else None)
+            np.concatenate(uvs) if uvs else None, warnings)
+
+
+def _json_error(data: bytes) -> str:
+    """Why trimesh could not read a .gltf's text (its own json.loads, decoded as it does)."""
+    from trimesh.util import decode_text
+
+    try:
+        json.loads(decode_text(data))
+    except Exception as exc:
+        return f"invalid JSON: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+    return "invalid JSON"
 
 
 def _load_obj(path: Path, data: bytes):
