@@ -38,6 +38,7 @@ COLS, ROWS = 120, 40  # the issue's SSH goal: 120x40 cells of 8x16 pixels
 VIEW = (COLS * CELL[0], (ROWS - 2) * CELL[1])
 ENV = {"COLORTERM": "truecolor"}
 STATUS_ALLOWANCE = 20_000  # bytes/s the status bar and footer may add to a pixel budget
+FRAME_WAIT = 180.0  # s for a spinning view's frames (a busy machine once showed 3 in 4 s)
 
 ssh_server = ssh_server_fixture()
 
@@ -77,6 +78,41 @@ def _rate(s: TermSession, seconds: float) -> float:
     return s.byte_rate(start, start + seconds)
 
 
+def _arrival(s: TermSession, offset: int) -> float:
+    """When (monotonic) the byte just before stream position ``offset`` arrived: its read."""
+    total = 0
+    for when, n in s.chunks():
+        total += n
+        if total >= offset:
+            return when
+    raise ValueError(f"byte {offset} has not arrived ({total} so far)")
+
+
+def _spin_rate(s: TermSession, frames: int, span: float) -> tuple[int, float]:
+    """Wait, however slowly they come, for ``frames`` kitty frames after the first one to end
+    from now, spanning at least ``span`` s; return how many came and the bytes/s from the first
+    one's last byte to the last one's.
+
+    A condition, not a window: a slow machine only makes the wait longer, a viewer that stops
+    sending fails it (FRAME_WAIT). ``span`` is a least length, never a deadline: the window is
+    frame-aligned, and the meter may start a frame one frame interval early (LinkMeter.ready),
+    so a short window could read above a budget that is kept; over 4 s that is under 1 %."""
+    ends: list[int] = []  # stream positions where frames ended
+    cursor = s.bytes_received
+
+    def enough(t: TermSession) -> bool:
+        nonlocal cursor
+        new = _images(t.raw_since(cursor))  # each frame decoded once, not on every poll
+        if new:
+            ends.extend(cursor + e.offset for e in new)
+            cursor = ends[-1]
+        return len(ends) > frames and _arrival(t, ends[-1]) - _arrival(t, ends[0]) >= span
+
+    s.wait_for(enough, FRAME_WAIT, what=f"{frames} kitty frames over {span} s")
+    seconds = _arrival(s, ends[-1]) - _arrival(s, ends[0])
+    return len(ends) - 1, (ends[-1] - ends[0]) / seconds
+
+
 def test_kitty_through_ssh_decodes_to_render(ssh_server, tmp_path):
     require_viewer()
     warm_kernels()
@@ -102,11 +138,9 @@ def _spinning_within(ssh_server, budget: float, *args: str) -> None:
     s = _session(ssh_server, "seed", *args)
     try:
         s.wait_for(lambda t: _images(t.raw()), START_TIMEOUT, what="a kitty image")
-        mark = len(s.raw())
-        rate = _rate(s, 4.0)
-        shown = len(_images(s.raw_since(mark)))
-        assert shown >= 8, f"only {shown} frames in 4 s"  # it spins: frames keep coming
-        assert rate <= budget + STATUS_ALLOWANCE, f"{rate / 1e3:.0f} KB/s over {budget / 1e3:.0f}"
+        shown, rate = _spin_rate(s, frames=8, span=4.0)  # it spins: frames keep coming
+        assert rate <= budget + STATUS_ALLOWANCE, (
+            f"{rate / 1e3:.0f} KB/s over {budget / 1e3:.0f} ({shown} frames)")
         s.send("p")  # paused: the last frame, the status bar settles, then nothing at all
         s.wait_for(lambda t: "PAUSED" in t.text(), 20, what="PAUSED")
         for _ in range(3):  # a late frame paced by the budget may still come: settle again
