@@ -362,7 +362,9 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     mvp = setup.proj @ setup.view
     bands = threads.bands(w, h, n)
     parts = threads.pieces(nv, threads.MIN_SETUP, n)
-    chunks = threads.pieces(nf, threads.MIN_SETUP, n)
+    # A frame cut into bands has the pool at work anyway: its set-up is shared out in smaller
+    # pieces (on many cores a serial set-up would soon cost more than a band).
+    chunks = threads.pieces(nf, threads.MIN_SETUP if bands == 1 else threads.MIN_BANDED_SETUP, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
                          *_records(nf, nf), not scratch)
