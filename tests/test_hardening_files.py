@@ -434,8 +434,8 @@ def test_a_gltf_with_external_buffers_loads(tmp_path):
         (x, y, z) for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5))
     # a reference out of the glTF's folder (a user's own ../textures layout) is read too
     (tmp_path / "models" / "up").mkdir()
-    path = gltf_box(tmp_path / "models" / "up", buffer="../shared.bin")
-    (path.parent / "gltf_buffer_1.bin").rename(tmp_path / "models" / "shared.bin")
+    path = gltf_box(tmp_path / "models" / "up", buffer="../common.bin")
+    (path.parent / "gltf_buffer_1.bin").rename(tmp_path / "models" / "common.bin")
     assert load_file(path).triangles == 12
 
 
