@@ -119,6 +119,17 @@ def test_a_missing_mtl_is_a_warning_and_the_mesh_draws(tmp_path, caplog):
     assert (np.abs(frame - np.asarray(scene.background)).max(axis=2) > 1e-6).any()
 
 
+def test_transparency_is_a_warning_and_draws_opaque(tmp_path, caplog):
+    """MTL's `d` below 1 is kept (FileMaterial.opacity) but not drawn: the user is told."""
+    path = two(tmp_path)
+    with caplog.at_level(logging.WARNING, logger="termphong"):
+        termphong.load_scene(path)
+    assert "material blue: d 0.5 (transparency) is not drawn: opaque" in caplog.text
+    assert "material red" not in caplog.text  # d 1: opaque, as drawn
+    opacity = {m.name: m.opacity for m in meshes.load_file(path).materials}
+    assert opacity == {"red": 1.0, "blue": 0.5}
+
+
 def test_a_missing_texture_is_a_warning(tmp_path, caplog):
     path = two(tmp_path, mtl=MTL + "map_Kd wood.png\n")
     with caplog.at_level(logging.WARNING, logger="termphong"):

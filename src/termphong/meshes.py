@@ -420,11 +420,20 @@ def _mtl_material(name: str, kw: dict, folder: Path, warnings: list[str]) -> Fil
         warnings.append(f"texture {texture} (map_Kd of {name}) not found: drawn without it")
     elif texture:
         found = str((folder / texture).absolute())
-    return FileMaterial(name, _rgb(kw.get("ka", ()), (0.0, 0.0, 0.0)),
-                        _rgb(kw.get("kd", ()), (0.8, 0.8, 0.8)),
-                        _rgb(kw.get("ks", ()), (0.0, 0.0, 0.0)),
-                        min(max(number("ns", 1.0), 0.0), 1e5),
-                        min(max(number("d", 1.0), 0.0), 1.0), texture, found)
+    material = FileMaterial(name, _rgb(kw.get("ka", ()), (0.0, 0.0, 0.0)),
+                            _rgb(kw.get("kd", ()), (0.8, 0.8, 0.8)),
+                            _rgb(kw.get("ks", ()), (0.0, 0.0, 0.0)),
+                            min(max(number("ns", 1.0), 0.0), 1e5),
+                            min(max(number("d", 1.0), 0.0), 1.0), texture, found)
+    _warn_opacity(material, "d", warnings)
+    return material
+
+
+def _warn_opacity(material: FileMaterial, key: str, warnings: list[str]) -> None:
+    """Every face is drawn opaque: a file that asks for transparency is told so."""
+    if material.opacity < 1.0:
+        warnings.append(f"material {material.name}: {key} {material.opacity:g} (transparency) "
+                        "is not drawn: opaque")
 
 
 def _mtl_textures(mtl: Path) -> dict[str, str]:
@@ -514,6 +523,7 @@ def _load_gltf(path: Path, data: bytes, max_bytes: int):
         material = _pbr_material(g, f"{path}#{len(materials)}")
         index = -1
         if material is not None:
+            _warn_opacity(material, "baseColorFactor alpha", warnings)
             materials.append(material)
             index = len(materials) - 1
         face_material.append(np.full(len(g.faces), index))
