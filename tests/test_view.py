@@ -246,3 +246,33 @@ async def test_the_compositor_gets_the_encoders_own_strips():
         assert not any(a is b for a, b in zip(lines, view.frame.strips, strict=True))
         np.testing.assert_array_equal(screen_pixels(app, 1, view.content_size.width),
                                       expected(app, "blinn"))
+
+
+def test_the_hang_watch_does_not_count_time_numba_spends_compiling(monkeypatch):
+    """A frame's bands are filled inside the shading pass's timed window, so a raster kernel's
+    first use can compile there: the watch gives up on a frame only after hang_seconds of its
+    run with numba not compiling."""
+    from types import SimpleNamespace
+
+    from termphong.tui import view as view_module
+
+    marked = []
+    shading_pass = SimpleNamespace(mark_hung=lambda s: marked.append(s) or SimpleNamespace(
+        error="hung"))
+    monkeypatch.setattr(view_module.kernels, "current_run", lambda thread: (10.0, shading_pass))
+    watcher = SimpleNamespace(_occlusion_hung=lambda: False, hang_seconds=3.0,
+                              _compiled_at=0.0, _thread=SimpleNamespace(rendering=None))
+    watcher._thread.rendering = SimpleNamespace(shaders=[get_shader("flat")])
+    watcher._fresh_thread = lambda: None
+    watcher.post_message = lambda message: None
+    watcher.Failed = view_module.ShadedView.Failed
+
+    monkeypatch.setattr(view_module, "_compiling", lambda: True)  # compiling right now
+    view_module.ShadedView._watch(watcher)
+    assert not marked
+    monkeypatch.setattr(view_module, "_compiling", lambda: False)
+    view_module.ShadedView._watch(watcher)  # 10 s into the run, but compiling just now
+    assert not marked
+    watcher._compiled_at = time.monotonic() - 5.0  # the compile ended 5 s ago
+    view_module.ShadedView._watch(watcher)
+    assert marked == [3.0]

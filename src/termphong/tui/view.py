@@ -620,7 +620,12 @@ class ShadedView(Widget, can_focus=True):
         if self._occlusion_hung():
             return
         run, state = kernels.current_run(self._thread), self._thread.rendering
-        if run is None or state is None or run[0] < self.hang_seconds:
+        if run is None or state is None:
+            return
+        now = time.monotonic()
+        if _compiling():  # a frame's bands are filled inside the shading's timed pass: a raster
+            self._compiled_at = now  # kernel's first use may compile there, which is not a hang
+        if min(run[0], now - self._compiled_at) < self.hang_seconds:
             return
         error = run[1].mark_hung(self.hang_seconds)
         self._fresh_thread()
