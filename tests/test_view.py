@@ -264,6 +264,7 @@ def test_the_hang_watch_does_not_count_time_numba_spends_compiling(monkeypatch):
                               _compiled_at=0.0, _thread=SimpleNamespace(rendering=None))
     watcher._thread.rendering = SimpleNamespace(shaders=[get_shader("flat")])
     watcher._fresh_thread = lambda: None
+    watcher._running_for = lambda started: view_module.ShadedView._running_for(watcher, started)
     watcher.post_message = lambda message: None
     watcher.Failed = view_module.ShadedView.Failed
 

@@ -620,12 +620,10 @@ class ShadedView(Widget, can_focus=True):
         if self._occlusion_hung():
             return
         run, state = kernels.current_run(self._thread), self._thread.rendering
-        if run is None or state is None:
-            return
-        now = time.monotonic()
-        if _compiling():  # a frame's bands are filled inside the shading's timed pass: a raster
-            self._compiled_at = now  # kernel's first use may compile there, which is not a hang
-        if min(run[0], now - self._compiled_at) < self.hang_seconds:
+        # A frame's bands are filled inside the shading's timed pass: a raster kernel's first
+        # use may compile there, which is not a hang.
+        if run is None or state is None or \
+                self._running_for(time.monotonic() - run[0]) < self.hang_seconds:
             return
         error = run[1].mark_hung(self.hang_seconds)
         self._fresh_thread()
@@ -641,16 +639,21 @@ class ShadedView(Widget, can_focus=True):
         call = occlusion.current_call(self._thread)
         if call is None:
             return False
-        now = time.monotonic()
-        if _compiling():
-            self._compiled_at = now
         bound = self.hang_seconds * (1.0 + call[2] / HANG_TRIANGLES)
-        if now - max(call[0], self._compiled_at) < bound:
+        if self._running_for(call[0]) < bound:
             return False
         occlusion.mark_hung(call[1], bound)
         self._fresh_thread()
         self._submit()  # the fresh thread has no state yet (a hung shader's redraw gives one)
         return True
+
+    def _running_for(self, started: float) -> float:
+        """Seconds since `started` (monotonic), or since numba was last seen compiling if that
+        is later: a first call may compile for a minute, which no watch counts as a hang."""
+        now = time.monotonic()
+        if _compiling():
+            self._compiled_at = now
+        return now - max(started, self._compiled_at)
 
     def _fresh_thread(self) -> None:
         """Leave the stuck thread to spin (it ends if its call ever returns) and start anew."""
