@@ -9,7 +9,8 @@ import pytest
 from PIL import Image
 
 import termphong
-from termphong import pipeline, raster
+from termphong import pipeline
+from termphong.limits import MAX_FRAME_SIDE
 from termphong.plugins import get_shader
 from termphong.scene import Light
 
@@ -123,6 +124,6 @@ def test_failed_write_leaves_no_partial_file(tmp_path, monkeypatch):
 
 
 def test_a_frame_side_beyond_the_fixed_point_range_is_refused(seed_scene, warm_shaders):
-    """Records keep fixed-point corners in 32 bits: a side past raster.MAX_SIDE would wrap."""
+    """Records keep fixed-point corners in 32 bits: a side past limits.MAX_FRAME_SIDE would wrap."""
     with pytest.raises(ValueError, match="at most"):
-        termphong.render(seed_scene, raster.MAX_SIDE + 1, 1)
+        termphong.render(seed_scene, MAX_FRAME_SIDE + 1, 1)

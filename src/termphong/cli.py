@@ -11,8 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-from termphong.limits import MAX_FRAME_SIDE as MAX_SIDE
-from termphong.limits import LimitError
+from termphong.limits import MAX_FRAME_SIDE, LimitError
 from termphong.text import safe_text
 
 COMMANDS = ("render", "shaders", "materials", "scenes", "bench")
@@ -44,10 +43,10 @@ def _size(text: str) -> tuple[int, int]:
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected WIDTHxHEIGHT such as 640x480, not {text!r}") from None
-    if w < 1 or h < 1 or w * h > MAX_PIXELS or max(w, h) > MAX_SIDE:
+    if w < 1 or h < 1 or w * h > MAX_PIXELS or max(w, h) > MAX_FRAME_SIDE:
         raise argparse.ArgumentTypeError(
-            f"{text}: width and height must be 1 to {MAX_SIDE} and at most {MAX_PIXELS} pixels "
-            "in all")
+            f"{text}: width and height must be 1 to {MAX_FRAME_SIDE} and at most {MAX_PIXELS} "
+            "pixels in all")
     return w, h
 
 

@@ -197,8 +197,9 @@ class ShadingPass:
                 self._settled.set()
 
     def _begin(self, k: types.ModuleType, setup, packed) -> Shading:
-        """`begin` for a plain frame. Kernels are compiled on whole-frame arguments: the
-        bands are slices of the same types, so they find them compiled."""
+        """`begin` for a plain frame. Kernels are compiled for the arguments' types (the
+        visibility buffer's stand-ins, `_VISIBILITY_TYPES`): the bands are slices of those
+        types, so they find them compiled."""
         h, w = setup.height, setup.width
         out = np.empty((h, w, 3), dtype=np.float32)
         lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)

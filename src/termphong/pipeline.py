@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from termphong import camera, kernels, lod, meshes, raster, surfaces, textures, threads
+from termphong.limits import MAX_FRAME_SIDE
 from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
 from termphong.plugins import get_shader
 from termphong.scene import Scene, SceneObject
@@ -352,8 +353,8 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     each band is filled by one thread: every pixel sees its triangles in the same order on
     any number of threads, so the frame is bit-identical for every count."""
     w, h = setup.width, setup.height
-    if max(w, h) > raster.MAX_SIDE:
-        raise ValueError(f"a frame side may be at most {raster.MAX_SIDE} pixels, not {max(w, h)}")
+    if max(w, h) > MAX_FRAME_SIDE:
+        raise ValueError(f"a frame side may be at most {MAX_FRAME_SIDE} pixels, not {max(w, h)}")
     n = threads.count()
     depth, tri_id, bary = _visibility(w, h) if scratch else raster.empty_buffers(w, h)
     faces = packed.faces

@@ -27,8 +27,6 @@ import math
 import numpy as np
 from numba import njit
 
-from termphong.limits import MAX_FRAME_SIDE
-
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport
 MAX_POLY = 12  # a triangle clipped by 6 planes has at most 9 vertices
@@ -61,7 +59,7 @@ REC_INTS = 14
 REC_FLOATS = 7
 REC_CLIPPED = 6
 UNCLIPPED, TURNED, CLIPPED = 0, 1, 2
-MAX_SIDE = MAX_FRAME_SIDE  # pixels a frame side may have: fixed-point x, y fit int32
+# int32 fixed-point x and y bound a frame's side: limits.MAX_FRAME_SIDE, checked by the pipeline
 
 
 def empty_buffers(width: int, height: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
