@@ -127,3 +127,24 @@ def test_a_frame_side_beyond_the_fixed_point_range_is_refused(seed_scene, warm_s
     """Records keep fixed-point corners in 32 bits: a side past limits.MAX_FRAME_SIDE would wrap."""
     with pytest.raises(ValueError, match="at most"):
         termphong.render(seed_scene, MAX_FRAME_SIDE + 1, 1)
+
+
+def test_a_still_object_is_placed_once_and_a_moved_one_again(seed_scene, warm_shaders):
+    """World-space vertices and the packed geometry are kept from one frame to the next
+    (pipeline._FrameMemo) only while the objects' meshes and model matrices are the same: an
+    edit or a spin is drawn."""
+    scene = copy.deepcopy(seed_scene)
+    phong = get_shader("phong")
+    first = pipeline.prepare(scene, 200, 120, phong, time=0.0)
+    still = pipeline.prepare(scene, 200, 120, phong, time=0.0)
+    assert all(a.positions is b.positions for a, b in zip(first.items, still.items, strict=True))
+    assert pipeline.pack(still.items).face_normals is pipeline.pack(first.items).face_normals
+    before = termphong.render(scene, 200, 120, shader="phong")
+    scene.objects[0].position = tuple(v + 0.25 for v in scene.objects[0].position)
+    moved = pipeline.prepare(scene, 200, 120, phong, time=0.0)
+    assert moved.items[0].positions is not first.items[0].positions
+    assert np.allclose(moved.items[0].positions, first.items[0].positions + 0.25)
+    after = termphong.render(scene, 200, 120, shader="phong")
+    assert np.abs(after - before).max() > 0.1
+    pipeline._scratch.memo = None  # nothing kept: the same frame from scratch
+    assert termphong.render(scene, 200, 120, shader="phong").tobytes() == after.tobytes()

@@ -105,6 +105,7 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
 
 
 _parts: dict[int, tuple[meshes.Mesh, list]] = {}
+_scratch = threading.local()  # per thread: buffers and arrays kept from frame to frame
 
 
 def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMaterial | None]]:
@@ -130,13 +131,48 @@ def by_material(mesh: meshes.Mesh) -> list[tuple[meshes.Mesh, meshes.FileMateria
     return parts
 
 
+class _FrameMemo:
+    """Arrays made for one frame, kept for the next on the same thread while what they were
+    made from is the same: a still object's world-space vertices, its face normals. Meshes are
+    read-only, so the inputs' identities (held here, so no id is reused) and the model matrix
+    say it. Only what the last two frames used is kept: a view moving its camera round a still
+    scene (its commonest frame) places and packs nothing again, and nothing piles up."""
+
+    def __init__(self) -> None:
+        self.now: dict[tuple, tuple[tuple, object]] = {}
+        self.last: dict[tuple, tuple[tuple, object]] = {}
+
+    def next_frame(self) -> None:
+        self.last, self.now = self.now, {}
+
+    def get(self, key: tuple, inputs: tuple, make: Callable[[], object]):
+        hit = self.now.get(key) or self.last.get(key)
+        if hit is None or any(a is not b for a, b in zip(hit[0], inputs, strict=True)):
+            hit = (inputs, make())
+        self.now[key] = hit
+        return hit[1]
+
+
+def _memo() -> _FrameMemo:
+    memo = getattr(_scratch, "memo", None)
+    if memo is None:
+        memo = _scratch.memo = _FrameMemo()
+    return memo
+
+
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Object space to world space: positions by `model`, normals by its inverse transpose
-    (unit again). In numba pieces: numpy's matmul and norm took half a millisecond a frame
-    for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
+    (unit again); kept from the last frame while mesh and matrix are the same (_FrameMemo)."""
+    model = np.ascontiguousarray(model, dtype=np.float64)
+    return _memo().get(("place", id(mesh), model.tobytes()), (mesh,),
+                       lambda: _placed(mesh, model))
+
+
+def _placed(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_place` done. In numba pieces: numpy's matmul and norm took half a millisecond a
+    frame for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
     nv = len(mesh.positions)
     positions, normals = np.empty((nv, 3)), np.empty((nv, 3))
-    model = np.ascontiguousarray(model, dtype=np.float64)
     normal = np.ascontiguousarray(camera.normal_matrix(model))
     n = threads.count()
     parts = threads.pieces(nv, threads.MIN_SETUP, n)
@@ -184,6 +220,7 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
     `segments = "auto"` are tessellated for this view size and the `model` that draws them,
     mesh files drawn at the level of detail this size can show (object_mesh)."""
     expect_model(model)
+    _memo().next_frame()
     items = []
     for obj in scene.objects:
         mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait, playing)
@@ -269,6 +306,24 @@ def pack(items: list[DrawItem]) -> Packed:
         z3 = np.zeros((0, 3))
         return Packed(z3, z3, np.zeros((0, 3), np.int32), np.zeros(0, np.int32),
                       np.zeros(0, np.int32), z3, np.zeros((1, 10)), np.zeros((1, 4)))
+    arrays = tuple(a for i in items for a in (i.positions, i.normals, i.faces))
+    geometry = _memo().get(("pack", *map(id, arrays)), arrays, lambda: _geometry(items))
+    materials = np.stack([i.material for i in items]).astype(np.float64)
+    unlit = np.zeros((k, 4))
+    for j, i in enumerate(items):
+        if i.unlit is not None:
+            unlit[j] = (1.0, *i.unlit)
+    surface = None
+    if any(i.texture is not None or i.colors is not None for i in items):
+        surface = _surface(items, materials, unlit)
+    return Packed(*geometry, materials, unlit, surface)
+
+
+def _geometry(items: list[DrawItem]) -> tuple[np.ndarray, ...]:
+    """The items' vertices and faces end to end: (positions, normals, faces, face_obj,
+    vertex_obj, face_normals); kept from the last frame while the items' arrays are the same
+    (_FrameMemo: the items of still objects are)."""
+    k = len(items)
     offsets = np.cumsum([0] + [len(i.positions) for i in items])
     positions = _join([i.positions for i in items])
     normals = _join([i.normals for i in items])
@@ -279,16 +334,8 @@ def pack(items: list[DrawItem]) -> Packed:
             np.int32)
     face_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.faces) for i in items])
     vertex_obj = np.repeat(np.arange(k, dtype=np.int32), [len(i.positions) for i in items])
-    materials = np.stack([i.material for i in items]).astype(np.float64)
-    unlit = np.zeros((k, 4))
-    for j, i in enumerate(items):
-        if i.unlit is not None:
-            unlit[j] = (1.0, *i.unlit)
-    surface = None
-    if any(i.texture is not None or i.colors is not None for i in items):
-        surface = _surface(items, materials, unlit)
-    return Packed(positions, normals, faces, face_obj, vertex_obj,
-                  face_normals(positions, normals, faces), materials, unlit, surface)
+    return (positions, normals, faces, face_obj, vertex_obj,
+            face_normals(positions, normals, faces))
 
 
 def _join(arrays: list[np.ndarray]) -> np.ndarray:
@@ -313,9 +360,6 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     return out
 
 
-# Below these sizes a piece costs more to hand out than it saves; a frame of fewer pixels than
-# one band (the viewer's 200x120 half-blocks) is drawn on the calling thread alone.
-_scratch = threading.local()
 
 
 def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:

@@ -72,16 +72,16 @@ def shading_threshold(radius_px: float) -> float:
 
 
 def _intensity(scene, obj) -> float:
-    """Max channel of sum over lights of kd * Ld + ks * Ls (what the tessellation can get wrong)."""
+    """Max channel of sum over lights of kd * Ld + ks * Ls (what the tessellation can get wrong).
+    In plain floats: numpy on three-element rows cost more than the sum, every frame."""
     try:
-        m = scene.material_array(obj)
-        lights = scene.lights_array()
+        m = obj.material.resolve()
+        kd, ks = m.diffuse, m.specular
+        varying = [sum(li.diffuse[c] * kd[c] + li.specular[c] * ks[c] for li in scene.lights)
+                   for c in range(3)]
     except Exception:  # an incomplete material while the panel edits it: assume the fit's
         return FIT_INTENSITY
-    if len(lights) == 0:
-        return 0.0
-    varying = (lights[:, 6:9] * m[3:6] + lights[:, 9:12] * m[6:9]).sum(axis=0)
-    return float(np.max(np.abs(varying)))
+    return float(max(abs(v) for v in varying)) if scene.lights else 0.0
 
 
 def silhouette_sectors(radius_px: float) -> int:
