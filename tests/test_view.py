@@ -248,6 +248,33 @@ async def test_the_compositor_gets_the_encoders_own_strips():
                                       expected(app, "blinn"))
 
 
+def test_the_hang_watch_hears_numbas_compiler_lock_in_any_thread():
+    """Through numba's event API: the lock numba compiles under, held by another thread (as
+    when another plugin compiles), counts while it is held and not once it is released."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    from termphong.tui import view as view_module
+
+    assert view_module._compiler.listening
+    held, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        with global_compiler_lock:
+            held.set()
+            release.wait()
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    held.wait()
+    assert view_module._compiling()
+    release.set()
+    holder.join()
+    end = time.monotonic() + 60.0  # a compile of another test's thread may still be running
+    while view_module._compiling():
+        assert time.monotonic() < end, "numba's compiler lock seen held after its release"
+        time.sleep(0.01)
+
+
 def test_the_hang_watch_does_not_count_time_numba_spends_compiling(monkeypatch):
     """A frame's bands are filled inside the shading pass's timed window, so a raster kernel's
     first use can compile there: the watch gives up on a frame only after hang_seconds of its

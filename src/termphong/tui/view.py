@@ -839,15 +839,53 @@ class ShadedView(Widget, can_focus=True):
         self.post_message(self.Zoom(1))
 
 
-def _compiling() -> bool:
-    """Whether some thread holds numba's compiler lock (compiling, or loading cached code)."""
-    from numba.core.compiler_lock import global_compiler_lock
+class _CompilerWatch:
+    """How many threads are inside numba's compiler lock (compiling, loading cached code, or
+    waiting to), heard through numba's documented event API ("numba:compiler_lock" events,
+    numba >= 0.53) rather than read from the lock's private attributes."""
 
-    lock = getattr(global_compiler_lock, "_lock", None)
-    if lock is None or not lock.acquire(blocking=False):
-        return lock is not None
-    lock.release()
-    return False
+    def __init__(self) -> None:
+        self.inside = 0
+        self._lock = threading.Lock()
+        self.listening = _listen(self)
+
+    def entered(self) -> None:
+        with self._lock:
+            self.inside += 1
+
+    def left(self) -> None:
+        with self._lock:  # not below 0: a lock entered before the listener was, left after
+            self.inside = max(0, self.inside - 1)
+
+    def compiling(self) -> bool:
+        return self.inside > 0
+
+
+def _listen(watch: _CompilerWatch) -> bool:
+    """Register `watch` for numba's compiler lock events; False on a numba without them (then
+    compiling is never seen, and a first compile longer than the hang bound counts as one)."""
+    try:
+        from numba.core import event
+    except ImportError:
+        return False
+
+    class Listener(event.Listener):
+        def on_start(self, ev) -> None:
+            watch.entered()
+
+        def on_end(self, ev) -> None:
+            watch.left()
+
+    event.register("numba:compiler_lock", Listener())
+    return True
+
+
+_compiler = _CompilerWatch()  # at import: before the app starts any compile
+
+
+def _compiling() -> bool:
+    """Whether some thread is inside numba's compiler lock (compiling, or loading cached code)."""
+    return _compiler.compiling()
 
 
 def write_raw(app: App, data: str) -> None:
