@@ -393,9 +393,10 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     filled, on the thread that filled it (kernels.Shading.rows: a frame's fill and shading
     are one pass of the thread pool, and each band is shaded while it is in cache).
 
-    Triangles are set up in parallel pieces, binned into row bands in submission order, and
-    each band is filled by one thread: every pixel sees its triangles in the same order on
-    any number of threads, so the frame is bit-identical for every count."""
+    Triangles are set up (a small mesh's in one call, `raster.binned`; a large one's in
+    parallel pieces), binned into row bands in submission order, and each band is filled by
+    one thread: every pixel sees its triangles in the same order on any number of threads,
+    so the frame is bit-identical for every count."""
     w, h = setup.width, setup.height
     if max(w, h) > MAX_FRAME_SIDE:
         raise ValueError(f"a frame side may be at most {MAX_FRAME_SIDE} pixels, not {max(w, h)}")
@@ -407,8 +408,8 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     mvp = setup.proj @ setup.view
     bands = threads.bands(w, h, n)
     parts = threads.pieces(nv, threads.MIN_SETUP, n)
-    # A frame cut into bands has the pool at work anyway: its set-up is shared out in smaller
-    # pieces (on many cores a serial set-up would soon cost more than a band).
+    # A frame cut into bands has the pool at work anyway: a large mesh's set-up is shared out
+    # in smaller pieces (on many cores a serial set-up would soon cost more than a band).
     chunks = threads.pieces(nf, threads.MIN_SETUP if bands == 1 else threads.MIN_BANDED_SETUP, n)
     if parts == chunks == bands == 1:  # nothing to share out: one call does it all
         raster.rasterize(packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, depth, tri_id, bary,
@@ -416,6 +417,30 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
         if then is not None:
             then(0, h, tri_id, bary)
         return depth, tri_id, bary
+    if max(nf, nv) < threads.MIN_SETUP:  # one call: waking the pool would cost more
+        rec_i, rec_f, rec_g, rec_face, cuts, starts, items = raster.binned(
+            packed.positions, mvp, faces, w, h, TOP_LEFT_RULE, bands, *_records(nf, nf))
+    else:
+        rec_i, rec_f, rec_g, rec_face, cuts, starts, items = _set_up(
+            packed, mvp, w, h, bands, parts, chunks, n)
+
+    def fill_piece(b: int) -> None:
+        y0, y1 = cuts[b], cuts[b + 1]
+        raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
+                         bary[y0:y1], rec_i, rec_f, rec_g, rec_face, not scratch)
+        if then is not None:
+            then(y0, y1, tri_id, bary)
+
+    threads.run(fill_piece, len(cuts) - 1, n)
+    return depth, tri_id, bary
+
+
+def _set_up(packed: Packed, mvp: np.ndarray, w: int, h: int, bands: int, parts: int,
+            chunks: int, n: int) -> tuple[np.ndarray, ...]:
+    """`raster.binned` for a large mesh, its vertices and faces in pieces on the pool: the
+    records, the bands' row bounds and the records per band."""
+    faces = packed.faces
+    nf, nv = faces.shape[0], len(packed.positions)
     clip = np.empty((nv, 4))
     codes = np.empty(nv, np.int32)
     xy = np.empty((nv, 2), np.int64)
@@ -445,15 +470,7 @@ def rasterize(setup: FrameSetup, packed: Packed, scratch: bool = False, then: Ro
     cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
     starts, items = _bin(first, count, rec_i, cuts, threads.pieces(nf, threads.MIN_SETUP, n), n)
 
-    def fill_piece(b: int) -> None:
-        y0, y1 = cuts[b], cuts[b + 1]
-        raster.fill_band(items[starts[b]:starts[b + 1]], y0, depth[y0:y1], tri_id[y0:y1],
-                         bary[y0:y1], rec_i, rec_f, rec_g, rec_face, not scratch)
-        if then is not None:
-            then(y0, y1, tri_id, bary)
-
-    threads.run(fill_piece, len(cuts) - 1, n)
-    return depth, tri_id, bary
+    return rec_i, rec_f, rec_g, rec_face, cuts, starts, items
 
 
 def _bin(first, count, rec_i, cuts, pieces: int, n: int) -> tuple[np.ndarray, np.ndarray]:

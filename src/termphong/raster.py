@@ -17,7 +17,7 @@ record (`setup_faces`, `setup_clipped`), the rows cut into bands of about equal 
 (`bin_count` and `bin_place` per piece of faces, or `bin_rows` at once), and each band filled
 by one thread (`fill_band`). A pixel sees its triangles in the order they were submitted,
 whatever the bands, so depth ties resolve as
-OpenGL resolves them. `rasterize` runs it all in one call.
+OpenGL resolves them. `rasterize` runs it all in one call, `binned` all but the fill.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from termphong.threads import balanced
 
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport
@@ -451,11 +453,13 @@ def fill_band(items, y0, depth, tri_id, bary, rec_i, rec_f, rec_g, rec_face, cle
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
-              rec_g, rec_face, first, count, clear_bary=True):
-    """Every stage above, on the calling thread, in one call: the same records, filled in the
-    same order, as the pieces that threads run. One call releases and re-takes the GIL once
-    per frame; a UI thread holding it can make each re-take wait its switch interval."""
+def binned(positions, mvp, faces, width, height, top_rule, bands, rec_i, rec_f, rec_g, rec_face,
+           first, count):
+    """Every stage above up to the fill, on the calling thread, in one call, for a frame cut
+    into up to `bands` bands of about equal fill work: the records (in new arrays where
+    clipping made more triangles than the scratch holds), the bands' row bounds `cuts`, and
+    band b's records at items[starts[b]:starts[b + 1]]. For a small mesh one call costs less
+    than sharing its set-up out: the pool's helper would take longer to wake than the work."""
     nv = positions.shape[0]
     nf = faces.shape[0]
     clip = np.empty((nv, 4))
@@ -475,7 +479,23 @@ def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bar
                 rec_face, first, count)
     setup_clipped(clip, faces, crossing, nf, width, height, top_rule, rec_i, rec_f, rec_g,
                   rec_face, first, count)
-    _, items = bin_rows(first, count, rec_i, np.array([0, height], dtype=np.int64))
+    if bands > 1:
+        cuts = balanced(row_work(first, count, rec_i, width, height), bands)
+    else:
+        cuts = np.array([0, height], dtype=np.int64)
+    starts, items = bin_rows(first, count, rec_i, cuts)
+    return rec_i, rec_f, rec_g, rec_face, cuts, starts, items
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rasterize(positions, mvp, faces, width, height, top_rule, depth, tri_id, bary, rec_i, rec_f,
+              rec_g, rec_face, first, count, clear_bary=True):
+    """Every stage above, on the calling thread, in one call: the same records, filled in the
+    same order, as the pieces that threads run. One call releases and re-takes the GIL once
+    per frame; a UI thread holding it can make each re-take wait its switch interval."""
+    rec_i, rec_f, rec_g, rec_face, _, _, items = binned(positions, mvp, faces, width, height,
+                                                        top_rule, 1, rec_i, rec_f, rec_g,
+                                                        rec_face, first, count)
     fill_band(items, 0, depth, tri_id, bary, rec_i, rec_f, rec_g, rec_face, clear_bary)
 
 

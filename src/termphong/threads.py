@@ -143,8 +143,9 @@ MIN_FACES = 2048  # faces (or vertices) per piece of per-face or per-vertex shad
 # per piece of the rasterizer's per-vertex and per-face set-up, ~30 ns an item: below this,
 # handing a piece to the other thread costs more than it saves (a 9k-triangle torus at 200x120)
 MIN_SETUP = 16384
-# ... of a frame cut into bands (the pool is woken for it anyway): the torus's 9k triangles
-# set up in two pieces took 0.31 ms, not 0.44 ms, on this project's 2-core VM
+# ... of a mesh of at least MIN_SETUP faces in a frame cut into bands (the pool is woken for
+# it anyway); a smaller mesh is set up in one call (raster.binned): the torus's 9k triangles,
+# 0.12-0.16 ms a frame sooner than in two pieces, which had to wait for the helper to wake
 MIN_BANDED_SETUP = 4096
 
 
