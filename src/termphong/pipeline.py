@@ -360,8 +360,6 @@ def face_normals(positions: np.ndarray, normals: np.ndarray, faces: np.ndarray) 
     return out
 
 
-
-
 def _records(capacity: int, faces: int) -> tuple[np.ndarray, ...]:
     """Triangle records and per-face (first, count), kept per calling thread from frame to
     frame: fresh pages cost more to touch than setting up the triangles written into them."""
@@ -469,7 +467,6 @@ def _set_up(packed: Packed, mvp: np.ndarray, w: int, h: int, bands: int, parts: 
     # shading (`then`) follows the fill's work: weighing it more balanced the torus no better.
     cuts = threads.balanced(raster.row_work(first, count, rec_i, w, h), bands)
     starts, items = _bin(first, count, rec_i, cuts, threads.pieces(nf, threads.MIN_SETUP, n), n)
-
     return rec_i, rec_f, rec_g, rec_face, cuts, starts, items
 
 
