@@ -866,17 +866,17 @@ def _listen(watch: _CompilerWatch) -> bool:
     compiling is never seen, and a first compile longer than the hang bound counts as one)."""
     try:
         from numba.core import event
-    except ImportError:
+
+        class Listener(event.Listener):
+            def on_start(self, ev) -> None:
+                watch.entered()
+
+            def on_end(self, ev) -> None:
+                watch.left()
+
+        event.register("numba:compiler_lock", Listener())
+    except Exception:  # no such module or event kind in this numba
         return False
-
-    class Listener(event.Listener):
-        def on_start(self, ev) -> None:
-            watch.entered()
-
-        def on_end(self, ev) -> None:
-            watch.left()
-
-    event.register("numba:compiler_lock", Listener())
     return True
 
 
