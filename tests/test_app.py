@@ -396,3 +396,19 @@ async def test_a_file_material_edited_in_the_panel_is_saved(tmp_path, monkeypatc
     saved = termphong.load_scene(tmp_path / "two.toml")
     assert saved == app.scene
     assert saved.objects[0].material.file_edits["red"].diffuse == (0.8, 1.0, 0.1)
+
+
+@run_async
+async def test_a_detail_chain_finishing_as_the_app_closes_is_no_error(monkeypatch):
+    """The status timer notices a mesh's detail chain becoming ready (lod.progress() empties)
+    and redraws. The chain may be any earlier view's, finishing at any moment: also once the
+    app's widgets are gone, which must change nothing and raise nothing."""
+    from termphong import lod
+
+    app = make_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot, app)
+    monkeypatch.setattr(lod, "progress", lambda: [])
+    app._building_detail = True  # a chain was being built at the last look
+    app._update_status()  # ... and is ready now, with the app closed
+    assert not app._building_detail

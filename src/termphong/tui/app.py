@@ -317,6 +317,8 @@ class TermphongApp(App[int]):
         # markup=False here and in the labels below: they show plugin and file names, whose
         # "[" must stay a "[" (Textual would parse "[bold]" as a style and drop it)
         self.status = Static(id="status", markup=False)
+        self.titles = (Label(id="left-label", markup=False),  # the shaders' titles, compare mode
+                       Label(id="right-label", markup=False))
         self._ao_error: str | None = None  # the AO plugin failure last told
         self.view = ShadedView(id="view", mode=options.color_mode, bits=options.bits,
                                fps=options.fps,
@@ -334,8 +336,7 @@ class TermphongApp(App[int]):
         with Horizontal(id="main"):
             with Vertical(id="viewport"):
                 with Horizontal(id="compare-bar"):
-                    yield Label(id="left-label", markup=False)  # shader titles
-                    yield Label(id="right-label", markup=False)
+                    yield from self.titles
                 yield self.view
             yield self.panel
         yield self.status
@@ -439,11 +440,15 @@ class TermphongApp(App[int]):
         return left
 
     def _redraw(self) -> None:
-        """Hand the view a copy of the scene as it is now."""
+        """Hand the view a copy of the scene as it is now (nothing once the app has closed: a
+        status tick may still come, when some detail chain gets ready)."""
+        if not self.view.is_attached:
+            return
         shown = self.drawing if self.compare else self.drawing[:1]
         self.view.show(self.scene, tuple(shown))
-        self.query_one("#left-label", Label).update(f"◀ {safe_text(self.drawing[0].title)}")
-        self.query_one("#right-label", Label).update(f"{safe_text(self.drawing[1].title)} ▶")
+        left, right = self.titles
+        left.update(f"◀ {safe_text(self.drawing[0].title)}")
+        right.update(f"{safe_text(self.drawing[1].title)} ▶")
         self._update_status()
 
     def set_shader(self, model: ShadingModel, index: int = 0) -> None:
