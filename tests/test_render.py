@@ -146,5 +146,18 @@ def test_a_still_object_is_placed_once_and_a_moved_one_again(seed_scene, warm_sh
     assert np.allclose(moved.items[0].positions, first.items[0].positions + 0.25)
     after = termphong.render(scene, 200, 120, shader="phong")
     assert np.abs(after - before).max() > 0.1
-    pipeline._scratch.memo = None  # nothing kept: the same frame from scratch
+    pipeline._scratch.memos = None  # nothing kept: the same frame from scratch
     assert termphong.render(scene, 200, 120, shader="phong").tobytes() == after.tobytes()
+
+
+def test_packing_items_made_without_prepare_keeps_two_frames_at_most(seed_scene, warm_shaders):
+    """A caller may pack draw items of its own, frame after frame, with no `prepare` to turn
+    the memo over: each `pack` does, so nothing piles up."""
+    setup = pipeline.prepare(seed_scene, 64, 48, get_shader("phong"))
+    for _ in range(5):
+        fresh = [pipeline.DrawItem(i.positions.copy(), i.normals.copy(), i.faces, i.material)
+                 for i in setup.items]
+        packed = pipeline.pack(fresh)
+        assert packed.positions.shape[0] == sum(len(i.positions) for i in fresh)
+    memo = pipeline._memo("pack")
+    assert len(memo.now) + len(memo.last) <= 2

@@ -136,7 +136,10 @@ class _FrameMemo:
     made from is the same: a still object's world-space vertices, its face normals. Meshes are
     read-only, so the inputs' identities (held here, so no id is reused) and the model matrix
     say it. Only what the last two frames used is kept: a view moving its camera round a still
-    scene (its commonest frame) places and packs nothing again, and nothing piles up."""
+    scene (its commonest frame) places and packs nothing again, and nothing piles up. A
+    frame is what turns the memo over (`next_frame`): `prepare` for the placements, each
+    `pack` for the packed geometry (a caller may pack items it made itself, with no
+    `prepare`), so each memo holds at most two frames' worth."""
 
     def __init__(self) -> None:
         self.now: dict[tuple, tuple[tuple, object]] = {}
@@ -153,18 +156,21 @@ class _FrameMemo:
         return hit[1]
 
 
-def _memo() -> _FrameMemo:
-    memo = getattr(_scratch, "memo", None)
-    if memo is None:
-        memo = _scratch.memo = _FrameMemo()
-    return memo
+def _memo(name: str) -> _FrameMemo:
+    """This thread's memo of `name` ("place" or "pack")."""
+    memos = getattr(_scratch, "memos", None)
+    if memos is None:
+        memos = _scratch.memos = {}
+    if name not in memos:
+        memos[name] = _FrameMemo()
+    return memos[name]
 
 
 def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Object space to world space: positions by `model`, normals by its inverse transpose
     (unit again); kept from the last frame while mesh and matrix are the same (_FrameMemo)."""
     model = np.ascontiguousarray(model, dtype=np.float64)
-    return _memo().get(("place", id(mesh), model.tobytes()), (mesh,),
+    return _memo("place").get((id(mesh), model.tobytes()), (mesh,),
                        lambda: _placed(mesh, model))
 
 
@@ -220,7 +226,7 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
     `segments = "auto"` are tessellated for this view size and the `model` that draws them,
     mesh files drawn at the level of detail this size can show (object_mesh)."""
     expect_model(model)
-    _memo().next_frame()
+    _memo("place").next_frame()
     items = []
     for obj in scene.objects:
         mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait, playing)
@@ -307,7 +313,9 @@ def pack(items: list[DrawItem]) -> Packed:
         return Packed(z3, z3, np.zeros((0, 3), np.int32), np.zeros(0, np.int32),
                       np.zeros(0, np.int32), z3, np.zeros((1, 10)), np.zeros((1, 4)))
     arrays = tuple(a for i in items for a in (i.positions, i.normals, i.faces))
-    geometry = _memo().get(("pack", *map(id, arrays)), arrays, lambda: _geometry(items))
+    memo = _memo("pack")
+    memo.next_frame()
+    geometry = memo.get(tuple(map(id, arrays)), arrays, lambda: _geometry(items))
     materials = np.stack([i.material for i in items]).astype(np.float64)
     unlit = np.zeros((k, 4))
     for j, i in enumerate(items):
