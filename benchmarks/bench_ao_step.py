@@ -15,8 +15,10 @@ import statistics
 import time
 
 import termphong
-from termphong import pipeline, raytrace, threads
+from termphong.occlusion import raytrace
+from termphong.renderer import pipeline
 from termphong.tui.live_occlusion import FRAME_RAYS
+from termphong.util import threads
 
 
 def main() -> None:

@@ -25,7 +25,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 import termphong  # noqa: E402
 from scene_files import torus_scene  # noqa: E402
-from termphong import threads  # noqa: E402
+from termphong.util import threads  # noqa: E402
 
 _pool_run = threads.run
 _events: list[tuple] = []

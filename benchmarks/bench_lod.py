@@ -50,7 +50,7 @@ print(t1 - t0, t2 - t1, len(chain.levels))
 
 
 def big_bunny(folder: Path) -> Path:
-    mesh = termphong.meshes.load_file(BUNNY)
+    mesh = termphong.mesh.meshes.load_file(BUNNY)
     tm = trimesh.Trimesh(np.array(mesh.positions), np.array(mesh.faces), process=False)
     tm = tm.subdivide().subdivide()
     path = folder / "bunny-1.1m.ply"
@@ -89,8 +89,8 @@ def viewer(scene: Path, seconds: float, env: dict) -> dict:
 
 
 def _frame(scene, w: int, h: int, playing: bool):
-    from termphong import pipeline
-    from termphong.plugins import get_shader
+    from termphong.renderer import pipeline
+    from termphong.shading.registry import get_shader
 
     model = get_shader("blinn")
     setup = pipeline.prepare(scene, w, h, model, playing=playing)

@@ -23,10 +23,12 @@ from pathlib import Path
 import numpy as np
 
 import termphong
-from termphong import bvh, meshes, pipeline, threads
-from termphong.occlusion import Occlusion, get_method
-from termphong.plugins import get_shader
+from termphong.mesh import meshes
+from termphong.occlusion import Occlusion, bvh, get_method
+from termphong.renderer import pipeline
 from termphong.scene.model import AmbientOcclusion, Camera, Light, Scene, SceneObject
+from termphong.shading.registry import get_shader
+from termphong.util import threads
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNNY = ROOT / "tests" / "meshes" / "stanford-bunny.obj"

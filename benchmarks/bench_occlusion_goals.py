@@ -25,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong import bvh, meshes, pipeline
 from termphong.bench import occlusion as ao
-from termphong.occlusion import occlude
+from termphong.mesh import meshes
+from termphong.occlusion import bvh, occlude
+from termphong.renderer import pipeline
 
 BUNNY = Path(__file__).resolve().parent.parent / "tests" / "meshes" / "stanford-bunny.obj"
 RING_GOAL_RAYTRACED, RING_GOAL_SSAO = 0.02, 0.12

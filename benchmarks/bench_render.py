@@ -40,8 +40,9 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 import gl_oracle  # noqa: E402
 import termphong  # noqa: E402
 from scene_files import torus_scene  # noqa: E402
-from termphong import pipeline, threads  # noqa: E402
-from termphong.plugins import get_shader  # noqa: E402
+from termphong.renderer import pipeline  # noqa: E402
+from termphong.shading.registry import get_shader  # noqa: E402
+from termphong.util import threads  # noqa: E402
 
 SCENES = termphong.scene.scenes_dir()
 BUNNY = HERE.parent / "tests" / "meshes" / "stanford-bunny.obj"

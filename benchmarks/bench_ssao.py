@@ -1,4 +1,5 @@
-"""Benchmark termphong.ssao: milliseconds per call and the error against the analytic case.
+"""Benchmark termphong.occlusion.ssao: milliseconds per call and the error against the analytic
+case.
 
 The input is the sphere-on-plane G-buffer of tests/ssao_scenes.py (a sphere of radius 1 on
 y = 0, seen from 55 degrees up, 9 units away; AO radius 4 so every ray that hits the sphere
@@ -28,7 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from ssao_scenes import render, ring_errors, sphere_on_plane  # noqa: E402
-from termphong import ssao, threads  # noqa: E402
+from termphong.occlusion import ssao  # noqa: E402
+from termphong.util import threads  # noqa: E402
 
 SIZES = ((200, 120, None), (200, 120, 10**9), (640, 480, None))  # (w, h, HALF_ABOVE override)
 SAMPLES = (4, 8, 16, 32, 64)

@@ -22,8 +22,9 @@ import time
 import numpy as np
 
 import termphong
-from termphong import pipeline, textures
-from termphong.plugins import get_shader
+from termphong.mesh import textures
+from termphong.renderer import pipeline
+from termphong.shading.registry import get_shader
 
 SIZES = ((200, 120), (640, 480))
 

@@ -4,7 +4,7 @@ Why this exists: our numba rasterizer claims to follow OpenGL (pixel centres, to
 perspective-correct varyings, depth LESS, near-plane clipping) and the lighting of docs/lighting.md
 contract. This module renders the same world-space triangles with a real OpenGL and GLSL
 shaders written straight from docs/lighting.md, so tests can diff the two images. It deliberately
-shares no code with ``termphong.raster`` or ``termphong.pipeline``.
+shares no code with ``termphong.renderer.raster`` or ``termphong.renderer.pipeline``.
 
 Conventions: ``view`` and ``proj`` are math-convention 4x4 matrices (column vectors,
 ``clip = proj @ view @ [x, y, z, 1]``). Clip coordinates are computed here in float64 and

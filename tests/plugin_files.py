@@ -11,7 +11,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from termphong.plugins import GROUP
+from termphong.shading.registry import GROUP
 
 
 def make_distribution(root: Path, name: str, version: str, entry: dict[str, str],

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from termphong.camera import projection_matrix, view_matrix
+from termphong.scene.camera import projection_matrix, view_matrix
 
 
 @dataclass(frozen=True)

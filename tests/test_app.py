@@ -17,8 +17,8 @@ from PIL import Image
 
 import termphong
 from screen import cell_colors, read_screen_cell
-from termphong.plugins import discover
 from termphong.shading import ShadingModel, Stage
+from termphong.shading.registry import discover
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 
@@ -328,7 +328,7 @@ async def test_a_still_scene_is_drawn_once_per_change():
 
 
 def test_animated_is_what_moves_with_time():
-    from termphong.pipeline import animated
+    from termphong.renderer.pipeline import animated
 
     scene = seed()
     assert animated(scene)
@@ -403,7 +403,7 @@ async def test_a_detail_chain_finishing_as_the_app_closes_is_no_error(monkeypatc
     """The status timer notices a mesh's detail chain becoming ready (lod.progress() empties)
     and redraws. The chain may be any earlier view's, finishing at any moment: also once the
     app's widgets are gone, which must change nothing and raise nothing."""
-    from termphong import lod
+    from termphong.mesh import lod
 
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:

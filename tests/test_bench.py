@@ -133,12 +133,12 @@ def test_reference_agrees_with_gl_where_the_mesh_is_exact(gl, seed_scene, model)
 
     import numpy as np
 
-    from termphong import pipeline
+    from termphong.renderer import pipeline
 
     scene = copy.deepcopy(seed_scene)
     scene.objects = [o for o in scene.objects if o.mesh != "sphere"]
     w, h = 320, 240
-    shader = termphong.plugins.get_shader(model)
+    shader = termphong.shading.registry.get_shader(model)
     setup = pipeline.prepare(scene, w, h, shader, 0.7)
     ref = sweep.references.reference_frame(scene, w, h, shader, 0.7)
     rgb, mask = gl.render_gl(setup.items, setup.view, setup.proj, setup.eye, setup.lights,
@@ -152,10 +152,10 @@ def test_reference_agrees_with_gl_where_the_mesh_is_exact(gl, seed_scene, model)
 
 def test_a_coarse_sphere_is_the_mesh_not_the_rasterizer(gl):
     """Against GL on the same triangles we are ~1e-6 off; against the true sphere ~1e-3."""
-    from termphong import pipeline
+    from termphong.renderer import pipeline
 
     scene = sweep.bench_scene(16)
-    phong = termphong.plugins.get_shader("phong")
+    phong = termphong.shading.registry.get_shader("phong")
     setup = pipeline.prepare(scene, 320, 240, phong)
     frame, covered = sweep.references.render_with_coverage(setup, phong)
     ours_vs_gl = sweep.references.gl_difference(gl, setup, phong, frame, covered)

@@ -10,9 +10,9 @@ import math
 
 import pytest
 
-from termphong import pipeline
 from termphong.bench import references, sweep
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
+from termphong.shading.registry import get_shader
 
 W, H = 640, 480
 RINGS = (8, 16, 32, 64, 128)

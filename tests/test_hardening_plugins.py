@@ -26,8 +26,8 @@ import pytest
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
 from ptyterm import spawn
-from termphong import kernels
-from termphong.plugins import PluginError, ShaderError, discover, get_shader
+from termphong.renderer import kernels
+from termphong.shading.registry import PluginError, ShaderError, discover, get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 
@@ -332,8 +332,8 @@ from pathlib import Path
 
 import termphong
 import termphong.tui.app
-from termphong.kernels import current_run
-from termphong.plugins import get_shader
+from termphong.renderer.kernels import current_run
+from termphong.shading.registry import get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
 

@@ -132,7 +132,7 @@ STUCK_VIEWER = textwrap.dedent("""
 
     app.SIGNAL_GRACE = 1.0
     view.RenderThread.stop = lambda self: threading.Event().wait()
-    from termphong.cli import main
+    from termphong.cli.main import main
     sys.exit(main(sys.argv[1:]))
 """)
 
@@ -232,7 +232,7 @@ HELD_RENDER = textwrap.dedent("""
             signal.pause()
 
     Image.Image.save = save
-    from termphong.cli import main
+    from termphong.cli.main import main
     sys.exit(main(sys.argv[3:]))
 """)
 

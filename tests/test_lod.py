@@ -16,9 +16,10 @@ import trimesh
 
 import termphong
 from conftest import BUILTIN, mesh_file
-from termphong import lod, meshes, pipeline
-from termphong.plugins import get_shader
+from termphong.mesh import lod, meshes
+from termphong.renderer import pipeline
 from termphong.scene import SceneError
+from termphong.shading.registry import get_shader
 from termphong.tui.view import Stats
 
 SIZES = ((200, 120), (640, 480))

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest import DOCS
-from termphong.materials import PRESETS, Material, mix
+from termphong.scene.materials import PRESETS, Material, mix
 
 
 def demo_table() -> dict[str, tuple]:

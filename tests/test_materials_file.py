@@ -12,9 +12,10 @@ import pytest
 import trimesh
 
 import termphong
-from termphong import lod, meshes, pipeline
-from termphong.plugins import get_shader
+from termphong.mesh import lod, meshes
+from termphong.renderer import pipeline
 from termphong.scene import SceneError
+from termphong.shading.registry import get_shader
 
 TWO = """mtllib two.mtl
 v -1 -0.5 0

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from termphong.meshes import MeshError, load_file
+from termphong.mesh.meshes import MeshError, load_file
 
 QUAD = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
 

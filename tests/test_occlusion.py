@@ -21,9 +21,10 @@ import pytest
 
 import termphong
 from plugin_files import make_distribution
-from termphong import bvh, meshes, occlusion, pipeline, raytrace, threads
-from termphong.occlusion import Occlusion, UnknownOcclusion, get_method
-from termphong.plugins import get_shader
+from termphong import occlusion
+from termphong.mesh import meshes
+from termphong.occlusion import Occlusion, UnknownOcclusion, bvh, get_method, raytrace
+from termphong.renderer import pipeline
 from termphong.scene import SceneError, load_scene, save_scene
 from termphong.scene.model import (
     AmbientOcclusion,
@@ -34,6 +35,8 @@ from termphong.scene.model import (
     SceneObject,
 )
 from termphong.scene.save import scene_to_toml
+from termphong.shading.registry import get_shader
+from termphong.util import threads
 
 R = 1.0
 BUILTIN = ("flat", "gouraud", "phong", "blinn")
@@ -576,7 +579,8 @@ def test_the_ssao_wrapper_hands_the_kernel_the_frame_and_its_view(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The ssao plugin hands the kernel the frame's world-space surfaces with the view matrix
     (the kernel moves them to view space: tests/test_ssao.py) and a buffer kept in the view's
-    state; the kernel is termphong.ssao's (stood in for here, so this tests the wrapper alone)."""
+    state; the kernel is termphong.occlusion.ssao's (stood in for here, so this tests the
+    wrapper alone)."""
     import types
 
     seen: list[dict] = []
@@ -587,7 +591,7 @@ def test_the_ssao_wrapper_hands_the_kernel_the_frame_and_its_view(
         out[:] = 0.25
         return out
 
-    monkeypatch.setitem(sys.modules, "termphong.ssao", types.SimpleNamespace(ssao=kernel))
+    monkeypatch.setitem(sys.modules, "termphong.occlusion.ssao", types.SimpleNamespace(ssao=kernel))
     scene = sphere_on_plane(OBLIQUE, radius=0.7, method="ssao")
     frame = frame_input(scene, 40, 30)
     ao = pipeline.scene_occlusion(scene)

@@ -23,7 +23,8 @@ from textual.widgets import RadioButton
 
 import termphong
 from screen import cell_colors, read_screen_cell
-from termphong import pipeline, raytrace
+from termphong.occlusion import raytrace
+from termphong.renderer import pipeline
 from termphong.tui import live_occlusion
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
@@ -290,7 +291,7 @@ async def test_plugin_titles_show_literally_and_an_unknown_method_is_kept(box_sc
     found, errors = termphong.occlusion.discover()
     fake = termphong.occlusion.OcclusionMethod(
         "fake", "[red]Fake[/red]\x1b[31m", lambda frame, settings, state: None, order=99)
-    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "fake": fake}, errors))
+    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "fake": fake}, errors))
     box_scene.ambient_occlusion.method = "nope"
     app = make_app(box_scene)
     async with app.run_test(size=SIZE) as pilot:
@@ -388,7 +389,7 @@ async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the
 
     found, errors = termphong.occlusion.discover()
     fake = termphong.occlusion.OcclusionMethod("broken", "Broken", broken, order=99)
-    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "broken": fake}, errors))
+    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "broken": fake}, errors))
     box_scene.ambient_occlusion.method = "broken"
     app = make_app(box_scene, show_panel=False)
     async with app.run_test(size=(80, 24)) as pilot:
@@ -414,8 +415,8 @@ def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, mon
     found, errors = termphong.occlusion.discover()
     fake = termphong.occlusion.OcclusionMethod("stuck", "Stuck", stuck, order=99,
                                                distribution="tp-\x1b[2Jstuck")
-    monkeypatch.setattr(termphong.occlusion, "_cache", ({**found, "stuck": fake}, errors))
-    monkeypatch.setattr(termphong.occlusion, "_hung", {})
+    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "stuck": fake}, errors))
+    monkeypatch.setattr(termphong.occlusion.api, "_hung", {})
     box_scene.ambient_occlusion.method = "stuck"
     app, seen = make_app(box_scene, show_panel=False), []
 

@@ -13,9 +13,9 @@ import pytest
 
 import termphong
 from conftest import BUILTIN, SCENES, mesh_file
-from termphong import pipeline
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
 from termphong.scene import Light, SceneObject
+from termphong.shading.registry import get_shader
 
 gl_oracle = pytest.importorskip("gl_oracle")
 

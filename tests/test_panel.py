@@ -18,9 +18,9 @@ from textual.widget import Widget
 from textual.widgets import Button, Checkbox, Input, OptionList, RadioButton, Select
 
 import termphong
-from termphong.camera import FOV_RANGE
-from termphong.materials import PRESETS, Material, mix
 from termphong.scene import Light, MaterialSpec, Scene, SceneObject
+from termphong.scene.camera import FOV_RANGE
+from termphong.scene.materials import PRESETS, Material, mix
 from termphong.tui.color_editor import ColorEditor
 from termphong.tui.panel import (
     SCALARS,
@@ -620,8 +620,8 @@ def two_materials(tmp_path, monkeypatch) -> Scene:
 
 def drawn_materials(scene: Scene) -> dict[str, list[float]]:
     """What the next frame draws each part with: [ka, kd, ks, exponent] by item name."""
-    from termphong import pipeline
-    from termphong.plugins import get_shader
+    from termphong.renderer import pipeline
+    from termphong.shading.registry import get_shader
 
     setup = pipeline.prepare(scene, 40, 30, get_shader("blinn"))
     return {item.name: item.material.tolist() for item in setup.items

@@ -21,8 +21,10 @@ import pytest
 
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
-from termphong import kernels, pipeline
-from termphong.plugins import (
+from termphong.renderer import kernels, pipeline
+from termphong.scene import Camera, Light, Scene, SceneObject
+from termphong.shading import ShadingModel, Stage
+from termphong.shading.registry import (
     GROUP,
     ShaderCompileError,
     ShaderError,
@@ -30,8 +32,6 @@ from termphong.plugins import (
     discover,
     get_shader,
 )
-from termphong.scene import Camera, Light, Scene, SceneObject
-from termphong.shading import ShadingModel, Stage
 
 ROOT = Path(__file__).resolve().parents[1]
 TOON_DIR = ROOT / "plugins" / "termphong-toon"

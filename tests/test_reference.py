@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from termphong.reference import GBuffer, Primitive, raycast, shade
+from termphong.bench.reference import GBuffer, Primitive, raycast, shade
 from termphong.shading import blinn_lighting, phong_lighting
 
 MATERIAL = np.array([0.1, 0.05, 0.02, 0.6, 0.4, 0.2, 0.9, 0.8, 0.7, 32.0])
@@ -442,7 +442,7 @@ def test_plain_python_illuminate_gives_the_same_image():
 )
 def test_screen_rectangle_culling_drops_no_pixel(monkeypatch, prims):
     """Objects cut by the image border, or reaching behind the eye, match the unculled cast."""
-    import termphong.reference as reference
+    import termphong.bench.reference as reference
 
     view = look_at((0, 0, 6), (0, 0, 0), (0, 1, 0))
     proj = perspective(45.0, 1.4, 0.1, 100.0)

@@ -9,10 +9,10 @@ import pytest
 from PIL import Image
 
 import termphong
-from termphong import pipeline
-from termphong.limits import MAX_FRAME_SIDE
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
 from termphong.scene import Light
+from termphong.shading.registry import get_shader
+from termphong.util.limits import MAX_FRAME_SIDE
 
 
 def test_frame_shape_dtype_and_background(seed_scene, warm_shaders):

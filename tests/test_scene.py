@@ -15,7 +15,6 @@ from hypothesis import strategies as st
 from pyglm import glm
 
 from conftest import mesh_file
-from termphong.materials import PRESETS, Material, mix
 from termphong.scene import (
     Camera,
     Light,
@@ -31,6 +30,7 @@ from termphong.scene import (
     scene_from_mesh,
     scenes_dir,
 )
+from termphong.scene.materials import PRESETS, Material, mix
 from termphong.scene.validate import normalise
 
 BUNDLED = ["seed", "mix", "materials", "spot", "lights", "ao"]

@@ -1,5 +1,5 @@
-"""termphong.ssao against analytic scenes: an open plane is exactly 1, the sphere on a plane
-follows 1 - (R/D)^3, a corner follows the finite-radius formula, occluders beyond the radius
+"""termphong.occlusion.ssao against analytic scenes: an open plane is exactly 1, the sphere on a
+plane follows 1 - (R/D)^3, a corner follows the finite-radius formula, occluders beyond the radius
 leave no halo, and the result is the same on any thread count."""
 
 from __future__ import annotations
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from ssao_scenes import GBuffer, render, ring_errors, sphere_on_plane
-from termphong import ssao, threads
-from termphong.ssao import ssao as occlusion
+from termphong.occlusion import ssao
+from termphong.occlusion.ssao import ssao as occlusion
+from termphong.util import threads
 
 FLOOR = [((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))]
 

@@ -11,13 +11,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import termphong
-from termphong import pipeline
 from termphong.bench import references, sweep
-from termphong.materials import Material
-from termphong.pipeline import DrawItem, FrameSetup
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
+from termphong.renderer.pipeline import DrawItem, FrameSetup
 from termphong.scene import Camera, Light, MaterialSpec, Scene, SceneObject
+from termphong.scene.materials import Material
 from termphong.shading import blinn_lighting, phong_lighting
+from termphong.shading.registry import get_shader
 
 W, H = 320, 240
 MAT = np.array([0.05, 0.05, 0.05, 0.5, 0.3, 0.2, 0.45, 0.45, 0.45, 32.0])

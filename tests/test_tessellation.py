@@ -11,10 +11,10 @@ import math
 import pytest
 
 import termphong
-from termphong import pipeline, tessellation
 from termphong.bench import references, sweep
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline, tessellation
 from termphong.shading import Stage
+from termphong.shading.registry import get_shader
 
 W, H = 320, 240
 MODELS = ("flat", "gouraud", "phong", "blinn")

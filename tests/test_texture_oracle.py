@@ -16,8 +16,9 @@ from PIL import Image
 
 import termphong
 from conftest import SCENES
-from termphong import pipeline, textures, texturing
-from termphong.plugins import get_shader
+from termphong.mesh import textures
+from termphong.renderer import pipeline, texturing
+from termphong.shading.registry import get_shader
 
 gl_oracle = pytest.importorskip("gl_oracle")
 gto = pytest.importorskip("gl_texture_oracle")
@@ -129,7 +130,7 @@ def _coloured_ball(path):
 def test_ply_vertex_colours_multiply_ambient_and_diffuse_as_gl(tmp_path, model):
     path = tmp_path / "ball.ply"
     rgb = _coloured_ball(path)
-    mesh = termphong.meshes.load_file(path)
+    mesh = termphong.mesh.meshes.load_file(path)
     np.testing.assert_allclose(mesh.colors, rgb[:, :3] / 255.0)
     scene = termphong.load_scene(path)
     ours, gl, inner, *_ = frames(scene, 320, 240, model)
@@ -146,7 +147,7 @@ def test_gltf_base_color_texture_draws_as_gl(tmp_path):
                                                    roughnessFactor=0.6)
     ball.visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     ball.export(tmp_path / "ball.glb")
-    mesh = termphong.meshes.load_file(tmp_path / "ball.glb")
+    mesh = termphong.mesh.meshes.load_file(tmp_path / "ball.glb")
     assert mesh.uvs is not None and mesh.materials[0].texture == "baseColorTexture"
     scene = termphong.load_scene(tmp_path / "ball.glb")
     ours, gl, inner, setup, *_ = frames(scene, 320, 240, "phong", mipmaps=False)

@@ -12,8 +12,9 @@ import pytest
 
 import termphong
 from conftest import BUILTIN, SCENES
-from termphong import lod, meshes, pipeline, textures, texturing
-from termphong.plugins import get_shader
+from termphong.mesh import lod, meshes, textures
+from termphong.renderer import pipeline, texturing
+from termphong.shading.registry import get_shader
 
 
 @pytest.fixture(autouse=True)
@@ -258,7 +259,7 @@ def test_mipmaps_cut_the_shimmer_of_a_minified_texture(tmp_path):
 
 @pytest.mark.parametrize("model", BUILTIN)
 def test_a_textured_frame_is_bit_identical_on_any_thread_count(tmp_path, monkeypatch, model):
-    from termphong import threads
+    from termphong.util import threads
 
     monkeypatch.setattr(threads, "MIN_BAND_PIXELS", 64)  # many bands and vertex pieces
     monkeypatch.setattr(threads, "MIN_BAND_ROWS", 1)

@@ -14,9 +14,10 @@ from hypothesis import strategies as st
 
 import termphong
 from conftest import BUILTIN, SCENES, mesh_file
-from termphong import pipeline, threads
-from termphong.pipeline import DrawItem, FrameSetup
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
+from termphong.renderer.pipeline import DrawItem, FrameSetup
+from termphong.shading.registry import get_shader
+from termphong.util import threads
 
 COUNTS = (1, 2, 4)
 

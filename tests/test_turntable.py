@@ -14,9 +14,9 @@ from PIL import Image, ImageSequence
 
 import termphong
 from scene_files import torus_scene
-from termphong.camera import turntable
-from termphong.image import save_animation
+from termphong.renderer.image import save_animation
 from termphong.scene import Camera
+from termphong.scene.camera import turntable
 from test_app import make_app, run_async, settle
 from test_cli import SEED, assert_user_error, run
 
@@ -104,7 +104,7 @@ def test_bad_animation_requests_exit_2_and_write_nothing(tmp_path):
 
 
 def test_the_viewer_takes_the_turntable_length_and_size():
-    from termphong.cli import _viewer_parser
+    from termphong.cli.main import _viewer_parser
 
     args = _viewer_parser().parse_args(["--turntable-frames", "12", "--turntable-size", "40x30"])
     assert (args.turntable_frames, args.turntable_size) == (12, (40, 30))

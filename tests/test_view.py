@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import termphong
-from termphong.plugins import get_shader
+from termphong.shading.registry import get_shader
 from termphong.terminal.link import LinkMeter
 from termphong.tui.app import FOV_RANGE, export_names, fly, orbit, zoom
 from termphong.tui.view import Clock, RenderThread, ViewState, export_size, render_state

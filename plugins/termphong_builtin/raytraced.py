@@ -1,7 +1,7 @@
 """Ray-traced ambient occlusion: rays against the scene's triangles (a BVH), the reference."""
 
 from termphong.occlusion import OcclusionMethod
-from termphong.raytrace import occlusion
+from termphong.occlusion.raytrace import occlusion
 
 method = OcclusionMethod(
     name="raytraced",

@@ -1,8 +1,8 @@
 """Screen-space ambient occlusion: from the frame's depth and normals alone, live.
 
 A thin wrapper: it hands the frame's world-space surfaces and view matrix (the camera looks
-down -z) to the kernel, `termphong.ssao.ssao`, which moves them into view space in its first
-pass; the kernel is imported only when a frame asks for it.
+down -z) to the kernel, `termphong.occlusion.ssao.ssao`, which moves them into view space in
+its first pass; the kernel is imported only when a frame asks for it.
 """
 
 import numpy as np
@@ -11,7 +11,7 @@ from termphong.occlusion import OcclusionMethod
 
 
 def occlusion(frame, settings, state: dict) -> np.ndarray:
-    from termphong.ssao import ssao
+    from termphong.occlusion.ssao import ssao
 
     buffer = state.get("ssao_out")  # reused frame after frame: no page faults per frame
     if buffer is None or buffer.shape != (frame.height, frame.width):

@@ -5,15 +5,15 @@ The public API is a scene loader, `render` (scene -> float32 linear frame), `to_
 built on these alone.
 """
 
-from termphong.cache import configure as _configure_cache
+from termphong.util.cache import configure as _configure_cache
 
 _configure_cache()  # before anything imports numba
 
-from termphong.image import save_image, to_rgb8  # noqa: E402
-from termphong.materials import PRESETS, Material, mix  # noqa: E402
-from termphong.pipeline import occlusion_term, render  # noqa: E402
-from termphong.plugins import shaders  # noqa: E402
+from termphong.renderer.image import save_image, to_rgb8  # noqa: E402
+from termphong.renderer.pipeline import occlusion_term, render  # noqa: E402
 from termphong.scene import Scene, SceneError, load_scene, save_scene  # noqa: E402
+from termphong.scene.materials import PRESETS, Material, mix  # noqa: E402
+from termphong.shading.registry import shaders  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = [

@@ -1,5 +1,5 @@
 """`python -m termphong` is the `termphong` command."""
 
-from termphong.cli import main
+from termphong.cli.main import main
 
 raise SystemExit(main())

@@ -15,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from termphong.image import atomic_write  # noqa: E402
+from termphong.util.files import atomic_write  # noqa: E402
 
 README_SIZE = (640, 480)
 

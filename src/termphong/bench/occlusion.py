@@ -25,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from termphong import pipeline
-from termphong.materials import Material
 from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
-from termphong.plugins import get_shader
+from termphong.renderer import pipeline
 from termphong.scene import Camera, Light, MaterialSpec, Scene, SceneObject
+from termphong.scene.materials import Material
 from termphong.scene.model import AmbientOcclusion
+from termphong.shading.registry import get_shader
 
 SPHERE = 1.0  # R, world units
 ELEVATION = 55.0  # degrees above the plane the camera looks down from

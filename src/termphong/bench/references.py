@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong import pipeline, reference
+from termphong.bench import reference
+from termphong.renderer import pipeline
 from termphong.scene import Scene
 from termphong.shading import ShadingModel, expect_model
 

@@ -35,16 +35,16 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong import pipeline, tessellation
 from termphong.bench import occlusion as ao_bench
 from termphong.bench import references
-from termphong.cli import ArgumentParser
-from termphong.image import atomic_write
-from termphong.materials import Material
-from termphong.plugins import discover
+from termphong.cli.args import ArgumentParser
+from termphong.renderer import pipeline, tessellation
 from termphong.scene import Camera, Light, MaterialSpec, Scene, SceneObject
+from termphong.scene.materials import Material
 from termphong.shading import ShadingModel
-from termphong.text import safe_text
+from termphong.shading.registry import discover
+from termphong.util.files import atomic_write
+from termphong.util.text import safe_text
 
 SECTORS_PER_RING = 2  # square quads at the equator: ~15% less error per triangle than 1 (measured)
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong.meshes import MeshError, load_file, warn
+from termphong.mesh.meshes import MeshError, load_file, warn
 from termphong.scene.model import (
     MAX_COORD,
     MAX_DEPTH_RATIO,

@@ -11,12 +11,12 @@ import stat
 import tomllib
 from pathlib import Path
 
-from termphong.limits import limit, override_hint
 from termphong.scene.bundled import bundled_scene_path, find_bundled, unknown_name
 from termphong.scene.framing import scene_from_mesh
 from termphong.scene.model import MESH_EXTENSIONS, Scene, SceneError
 from termphong.scene.schema import SCENE, Context, parse_table
 from termphong.scene.validate import Invalid
+from termphong.util.limits import limit, override_hint
 
 _TOML_POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)$")
 _TOML_AT_END = re.compile(r"\s*\(at end of document\)$")

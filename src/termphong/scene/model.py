@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from termphong.materials import PRESETS, Material, mix
-from termphong.meshes import MESH_SUFFIXES, PROCEDURAL, FileMaterial
-from termphong.text import safe_text
+from termphong.mesh.meshes import MESH_SUFFIXES, PROCEDURAL, FileMaterial
+from termphong.scene.materials import PRESETS, Material, mix
+from termphong.util.text import safe_text
 
 RGB = tuple[float, float, float]
 Vec3 = tuple[float, float, float]

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from termphong.image import atomic_write
 from termphong.scene.load import parse_text
 from termphong.scene.model import Scene, SceneError
 from termphong.scene.schema import SCENE, Context, dump_table
 from termphong.scene.toml_out import toml_document
+from termphong.util.files import atomic_write
 
 
 def scene_to_toml(scene: Scene, base: Path) -> str:

@@ -15,8 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from termphong.limits import limit, override_hint
-from termphong.meshes import MeshError, load_file, warn
+from termphong.mesh.meshes import MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
     FILE_EDIT_FIELDS,
@@ -35,6 +34,7 @@ from termphong.scene.model import (
     SceneObject,
     file_material,
 )
+from termphong.util.limits import limit, override_hint
 
 
 @dataclass

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from termphong.materials import PRESETS, Material
+from termphong.scene.materials import PRESETS, Material
 from termphong.scene.model import (
     FILE_EDIT_FIELDS,
     MAX_COORD,

@@ -31,18 +31,18 @@ from textual.screen import Screen
 from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
-from termphong import lod, occlusion, pipeline
-from termphong.camera import FOV_RANGE, fly, orbit, turntable, zoom
-from termphong.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
-from termphong.meshes import MeshError, load_file
-from termphong.plugins import ShaderError, discover
+from termphong import occlusion
+from termphong.mesh import lod
+from termphong.mesh.meshes import MeshError, load_file
+from termphong.renderer import pipeline
+from termphong.renderer.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
+from termphong.scene.camera import FOV_RANGE, fly, orbit, turntable, zoom
 from termphong.shading import ShadingModel, expect_model
-from termphong.signals import TERMINATING
+from termphong.shading.registry import ShaderError, discover
 from termphong.terminal.colors import ColorMode
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
 from termphong.terminal.presenters import HALFBLOCKS as HALF_BLOCKS
-from termphong.text import safe_text
 from termphong.tui.help import ConfirmQuit, HelpScreen
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, PresenterPicked, SceneEdited, ShaderPicked
@@ -59,6 +59,8 @@ from termphong.tui.view import (
     render_part,
     shown_gamma,
 )
+from termphong.util.signals import TERMINATING
+from termphong.util.text import safe_text
 
 MIN_SIZE = (30, 10)  # terminal columns, rows below which the view gives way to a message
 ORBIT_STEP = 5.0  # degrees per arrow press
@@ -370,7 +372,7 @@ class TermphongApp(App[int]):
         plugin that never returns is given up on after `hang_seconds` of running (compiling
         apart), reported, and left to spin; this worker always ends, so quitting never waits
         on it (Textual's thread workers are joined at exit, daemon threads are not)."""
-        from termphong.kernels import current_run, pass_for
+        from termphong.renderer.kernels import current_run, pass_for
 
         worker = get_current_worker()
         for model in sorted(self.models, key=lambda m: m is not self.drawing[0]):
@@ -858,7 +860,7 @@ class TermphongApp(App[int]):
         """`q` always exits. Python waits at exit for every Textual thread worker (an export,
         say), and one stuck in a plugin kernel never ends: EXIT_GRACE after quitting, once the
         terminal is restored, end the process if such a thread is still there."""
-        from termphong.kernels import current_run
+        from termphong.renderer.kernels import current_run
 
         done = threading.Event()
         done.wait(EXIT_GRACE)

@@ -21,7 +21,7 @@ from textual.screen import ModalScreen
 from textual.widgets import Label
 
 from termphong.scene import Scene, load_scene, save_scene
-from termphong.text import safe_text
+from termphong.util.text import safe_text
 
 
 def recovery_dir() -> Path:

@@ -22,7 +22,7 @@ from termphong.terminal.link import (
     default_fps,
     default_quality,
 )
-from termphong.text import safe_text
+from termphong.util.text import safe_text
 
 NOT_A_TERMINAL = ("termphong: {reason}. The viewer needs a full-screen terminal; to write an "
                   "image instead use: termphong render {scene} -o frame.png")
@@ -112,7 +112,7 @@ def run_viewer(args: Any) -> int:
                                    cell_pixels_of_tty(sys.stdout.fileno()))
     except ValueError as exc:
         return _error(str(exc))
-    from termphong.plugins import ShaderError, get_shader
+    from termphong.shading.registry import ShaderError, get_shader
 
     try:  # resolved here, once: the app and everything below it take the ShadingModel
         shader = get_shader(opt.get("shader") or scene.shader)

@@ -50,10 +50,11 @@ from textual.message import Message
 from textual.strip import Strip
 from textual.widget import Widget
 
-from termphong import kernels, occlusion, pipeline
-from termphong.image import to_rgb8
-from termphong.meshes import MeshError
+from termphong import occlusion
+from termphong.mesh.meshes import MeshError
 from termphong.occlusion import Occlusion
+from termphong.renderer import kernels, pipeline
+from termphong.renderer.image import to_rgb8
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.link import should_send

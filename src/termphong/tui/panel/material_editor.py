@@ -32,15 +32,15 @@ from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.widgets import ContentSwitcher, RadioButton, RadioSet, Select, Static
 
-from termphong import meshes
-from termphong.materials import PRESETS, Material
+from termphong.mesh import meshes
 from termphong.scene import MaterialSpec, Scene, SceneObject
+from termphong.scene.materials import PRESETS, Material
 from termphong.scene.model import DEFAULT_PRESET, FileEdit
-from termphong.text import safe_text
 from termphong.tui.color_editor import ColorEditor, to_hex
 from termphong.tui.panel.editor import LABEL_WIDTH, NO_ITEM, Choice, Editor, merge_colour
 from termphong.tui.panel.scalars import OBJECT_SCALARS
 from termphong.tui.slider import Slider
+from termphong.util.text import safe_text
 
 KINDS: tuple[str, ...] = ("preset", "mix", "custom", "file")
 """The material modes, as `MaterialSpec.kind` spells them ("file": mesh files only)."""

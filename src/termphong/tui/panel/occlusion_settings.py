@@ -12,9 +12,9 @@ from textual.widgets import RadioButton, RadioSet, Static
 from termphong import occlusion
 from termphong.scene import Scene
 from termphong.scene.model import AO_OFF
-from termphong.text import safe_text
 from termphong.tui.panel.editor import Choice, Editor
 from termphong.tui.panel.scalars import OCCLUSION_SCALARS
+from termphong.util.text import safe_text
 
 
 def method_label(name: str) -> Content:

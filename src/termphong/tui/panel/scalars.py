@@ -14,8 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from termphong.camera import FOV_RANGE
 from termphong.scene import MAX_EXPONENT, Light, Scene, SceneObject
+from termphong.scene.camera import FOV_RANGE
 
 AXES = "xyz"
 SPIN_LIMIT = 360.0  # degrees per second, either way

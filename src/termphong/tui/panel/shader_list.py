@@ -13,8 +13,8 @@ from textual.widgets import OptionList
 from textual.widgets.option_list import Option
 
 from termphong.shading import ShadingModel
-from termphong.text import safe_text
 from termphong.tui.panel.editor import ShaderPicked
+from termphong.util.text import safe_text
 
 
 def shader_prompt(model: ShadingModel, current: bool) -> Group:

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong.cache import data_dir
-from termphong.image import atomic_write
-from termphong.limits import limit, override_hint
-from termphong.text import safe_text
+from termphong.util.cache import data_dir
+from termphong.util.files import atomic_write
+from termphong.util.limits import limit, override_hint
+from termphong.util.text import safe_text
 
 PROCEDURAL = ("cube", "pyramid", "sphere", "plane")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
@@ -272,7 +272,7 @@ def _load_cached(path: Path, smooth: bool, mtime_ns: int, size: int, max_bytes: 
 def _usable_textures(materials, warnings: list[str], has_uvs: bool) -> list:
     """`materials` with each texture checked (read and decoded now, so that its warning comes
     with the file's other warnings); one that cannot be drawn is dropped with a warning."""
-    from termphong import textures
+    from termphong.mesh import textures
 
     out = []
     for m in materials:
@@ -470,7 +470,7 @@ def _pbr_material(tm, key: str = "") -> FileMaterial | None:
     texture = texture_path = ""
     image = getattr(material, "baseColorTexture", None)
     if image is not None and key:
-        from termphong import textures
+        from termphong.mesh import textures
 
         texture, texture_path = "baseColorTexture", key
         textures.keep_embedded(key, image)
@@ -486,7 +486,7 @@ def _load_gltf(path: Path, data: bytes, max_bytes: int):
     buffer is an error; a missing image a warning (drawn without it)."""
     import trimesh
 
-    from termphong.gltf_files import CheckedResolver
+    from termphong.mesh.gltf_files import CheckedResolver
 
     resolver = CheckedResolver(path, len(data), max_bytes)
     try:
@@ -606,7 +606,7 @@ def build(source, positions, faces, normals=None, smooth: bool = True, face_mate
     """Validate raw arrays: reject NaN/inf vertices, drop degenerate triangles, fix normals.
     `face_material` (an index into `materials` per face, -1 for none) follows the faces;
     per-vertex `uvs` and `colors` follow the vertices."""
-    from termphong import facets  # imported here: numba, which only mesh files need
+    from termphong.mesh import facets  # imported here: numba, which only mesh files need
 
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)

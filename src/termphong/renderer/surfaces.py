@@ -12,8 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
-from termphong import threads
-from termphong.borrow import borrowed
+from termphong.util import threads
+from termphong.util.borrow import borrowed
 
 EPS = 1e-12  # below this length the interpolated normal has cancelled out
 

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from termphong.threads import balanced
+from termphong.util.threads import balanced
 
 SUBPIXEL = 256  # 8 sub-pixel bits, as llvmpipe
 GUARD = 4.0  # guard band: clip |x|, |y| > GUARD * w, far outside any viewport

@@ -11,12 +11,12 @@ import math
 
 from numba import njit
 
-from termphong.borrow import borrowed
+from termphong.renderer.surfaces import surface_point
+from termphong.renderer.texturing import albedo
 
 # placeholder: kernels.py replaces this exact line with the plugin's import
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
-from termphong.surfaces import surface_point
-from termphong.texturing import albedo
+from termphong.util.borrow import borrowed
 
 EPS = 1e-12
 

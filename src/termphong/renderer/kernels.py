@@ -30,22 +30,22 @@ import numba
 import numpy as np
 from numba.core.errors import NumbaError
 
-from termphong import raster, texturing, threads
-from termphong.image import atomic_write
-from termphong.plugins import (
+from termphong.renderer import raster, surfaces, texturing
+from termphong.shading import ShadingModel, Stage, expect_model
+from termphong.shading.registry import (
     PluginError,
     ShaderCompileError,
     ShaderError,
     ShaderHung,
     report_broken,
 )
-from termphong.shading import ShadingModel, Stage, expect_model
+from termphong.util import borrow, threads
+from termphong.util.files import atomic_write
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 # What the template calls besides the plugin: part of the generated module's hash, since numba's
 # cache checks only the module's own file (a changed helper would leave stale machine code).
-HELPERS = tuple(Path(__file__).with_name(name)
-                for name in ("texturing.py", "borrow.py", "surfaces.py"))
+HELPERS = tuple(Path(module.__file__) for module in (texturing, borrow, surfaces))
 LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
@@ -424,7 +424,9 @@ def generated_module(illuminate: Callable, label: str) -> types.ModuleType:
 
 def _probe():
     """A 2x2 frame that one triangle covers, built the way the pipeline builds frames."""
-    from termphong import pipeline  # pipeline imports this module: import it only when needed
+    from termphong.renderer import (
+        pipeline,  # pipeline imports this module: import it only when needed
+    )
 
     item = pipeline.DrawItem(
         positions=np.array([[-1.0, -1.0, 0.0], [3.0, -1.0, 0.0], [-1.0, 3.0, 0.0]]),

@@ -24,8 +24,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from termphong.limits import limit, override_hint
-from termphong.text import safe_text
+from termphong.util.limits import limit, override_hint
+from termphong.util.text import safe_text
 
 _embedded: dict[str, object] = {}  # "FILE#index" -> a glTF's decoded PIL image
 

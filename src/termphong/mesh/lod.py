@@ -41,9 +41,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from termphong import facets, meshes
-from termphong.cache import data_dir
-from termphong.image import atomic_write
+from termphong.mesh import facets, meshes
+from termphong.util.cache import data_dir
+from termphong.util.files import atomic_write
 
 FORMAT = 8  # bump when the chain or its error bound changes: old cache files are ignored
 MIN_TRIANGLES = 256  # the coarsest level has about this many
@@ -671,7 +671,7 @@ def _build_elsewhere(path: Path, smooth: bool, report) -> None:
     if cached is None or cached.exists():
         return
     child = subprocess.Popen(
-        [sys.executable, "-c", "from termphong.lod import _child; _child()", str(path),
+        [sys.executable, "-c", "from termphong.mesh.lod import _child; _child()", str(path),
          "1" if smooth else "0"],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         text=True)

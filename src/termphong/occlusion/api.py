@@ -30,8 +30,8 @@ from functools import cached_property
 
 import numpy as np
 
-from termphong.plugins import load_group
 from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
+from termphong.shading.registry import load_group
 
 GROUP = "termphong.occlusion"
 

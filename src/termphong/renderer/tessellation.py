@@ -117,7 +117,7 @@ def auto_segments(scene, obj, width: int, height: int,
 
 
 # ------------------------------------------------------------------------------------------
-# Mesh files: which level of their detail chain (termphong.lod) to draw.
+# Mesh files: which level of their detail chain (termphong.mesh.lod) to draw.
 
 LOD_PX = 0.5  # a level may move the surface by at most this many pixels on screen
 # A spinning object may be drawn as coarse as about one front-facing triangle per pixel it

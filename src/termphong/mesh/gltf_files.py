@@ -29,9 +29,9 @@ from urllib.parse import unquote, urlparse
 
 from trimesh.resolvers import FilePathResolver
 
-from termphong.image import kind_of
-from termphong.limits import override_hint
-from termphong.meshes import MeshError
+from termphong.mesh.meshes import MeshError
+from termphong.util.files import kind_of
+from termphong.util.limits import override_hint
 
 
 class CheckedResolver(FilePathResolver):

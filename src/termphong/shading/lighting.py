@@ -1,51 +1,17 @@
-"""The shading plugin interface and the lighting equations every built-in model shares.
+"""The lighting equations every built-in model shares (docs/lighting.md in code).
 
-A shading model is an `illuminate` function plus the `Stage` at which the pipeline calls it.
-The equations below are the single source of truth for docs/lighting.md: the built-in plugins
-are thin wrappers around `phong_lighting` and `blinn_lighting`.
+The built-in plugins are thin wrappers around `phong_lighting` and `blinn_lighting`; the
+helpers are njit functions on float64 tuples so a plugin's `illuminate` inlines them.
 """
 
 from __future__ import annotations
 
-import enum
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 
 from numba import njit
 
 # A tiny length below which a vector counts as zero (a light on the surface, L = -V, ...).
 EPS = 1e-12
-
-
-class Stage(enum.Enum):
-    """Where the pipeline evaluates `illuminate`."""
-
-    FACE = "face"  # once per triangle, at its centroid, with its geometric normal
-    VERTEX = "vertex"  # once per vertex; colours interpolated perspective-correctly
-    PIXEL = "pixel"  # once per pixel, from interpolated position and normal
-
-
-@dataclass(frozen=True)
-class ShadingModel:
-    """A shading plugin: what `termphong.shading` entry points name."""
-
-    name: str
-    title: str
-    stage: Stage
-    illuminate: Callable
-    description: str = ""
-    order: int = 100  # sort key for `termphong shaders` and the 1..9 keys (built-ins: 10..40)
-    distribution: str = ""  # filled in by discovery: which package provided it
-
-
-def expect_model(model: object) -> ShadingModel:
-    """`model`, checked: below the edges (CLI, viewer, `render()`) only ShadingModels travel,
-    so a name arriving here is a caller's mistake, not something to look up again."""
-    if not isinstance(model, ShadingModel):
-        raise TypeError(f"expected a ShadingModel, not {type(model).__name__} {model!r} "
-                        "(resolve a name once with termphong.plugins.get_shader)")
-    return model
 
 
 # --- small vector helpers (tuples of float64, so numba keeps them in registers) ---

@@ -1,0 +1,154 @@
+"""The command line's grammar: argparse with one-line errors, and the value types it checks.
+
+Kept apart from the commands so the benchmark (a face of its own) can build its parser with
+the same errors without importing the commands, which import it.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from termphong.util.limits import MAX_FRAME_SIDE
+from termphong.util.text import safe_text
+
+COMMANDS = ("render", "shaders", "materials", "scenes", "bench")
+MAX_PIXELS = 8192 * 8192
+MAX_FRAMES = 100_000
+MAX_TIME = 1e9  # seconds of scene time: spin * time stays finite (spin < 1e6 degrees/s)
+
+
+class UsageError(Exception):
+    """Bad input found after argument parsing: printed as one line, exit status 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: "termphong render: the following arguments are
+    required: scene (termphong render --help)" instead of a usage block and the error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: {safe_text(message)} (see {self.prog} --help)\n")
+
+
+def g(x: float) -> str:
+    """1e9 rather than 1e+09."""
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 640x480, not {text!r}") from None
+    if w < 1 or h < 1 or w * h > MAX_PIXELS or max(w, h) > MAX_FRAME_SIDE:
+        raise argparse.ArgumentTypeError(
+            f"{text}: width and height must be 1 to {MAX_FRAME_SIDE} and at most {MAX_PIXELS} "
+            "pixels in all")
+    return w, h
+
+
+def positive(kind):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
+        if not value > 0 or value != value or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
+        return value
+    return parse
+
+
+def bandwidth(text: str) -> float:
+    from termphong.terminal.link import parse_bandwidth
+
+    try:
+        return parse_bandwidth(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--bandwidth: ")) from None
+
+
+def finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, not {text!r}") from None
+    if not abs(value) <= MAX_TIME:
+        raise argparse.ArgumentTypeError(f"must be a number from -{g(MAX_TIME)} to "
+                                         f"{g(MAX_TIME)} (seconds), not {text}")
+    return value
+
+
+def viewer_parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(
+        prog="termphong",
+        description="A shading-model viewer for the terminal: flat, Gouraud, Phong and "
+        "Blinn-Phong, live. Other commands: " + ", ".join(COMMANDS) + " (termphong CMD --help).",
+        epilog="Inside the viewer press ? for every key binding.",
+    )
+    p.add_argument("scene", nargs="?", help="a scene (.toml), a mesh file (OBJ, STL, PLY, GLB, "
+                   "OFF) or a bundled scene's name (termphong scenes lists them); default: the "
+                   "bundled demo scene, seed")
+    p.add_argument("--shader", help="the shader to start with (termphong shaders lists them)")
+    p.add_argument("--fps", type=positive(float), help="frame cap (default 60; 30 over SSH)")
+    p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",
+                   help="colour mode (default: detected from COLORTERM and TERM)")
+    p.add_argument("--graphics", choices=("auto", "kitty", "sixel", "halfblocks"),
+                   default="auto",
+                   help="how the view is drawn: real pixels through the kitty graphics "
+                   "protocol or sixel, or two half-block pixels per cell (default: ask the "
+                   "terminal; half-blocks inside tmux or screen)")
+    p.add_argument("--bandwidth", type=bandwidth, metavar="BYTES/S",
+                   help="the link's byte budget for every presenter, e.g. 4M or 500K: frames "
+                   "are skipped (never queued) to stay under it (default: none locally; over "
+                   "SSH 4M for pixels, 1M for half-blocks, 300K in 256 or 16 colours)")
+    p.add_argument("--quality", type=int, choices=range(4, 9), metavar="BITS",
+                   help="truecolor bits per channel, 4..8 (default 8): fewer bits send fewer "
+                   "bytes, undithered (dithering would cost more bytes than it saves), so "
+                   "with some banding; 256 and 16 colours are always dithered")
+    p.add_argument("--exit-after", type=positive(float), metavar="SECONDS",
+                   help="quit SECONDS after the first frame and print a JSON stats line to "
+                   "stderr")
+    p.add_argument("--export-dir", default=".",
+                   help="where exported PNGs and turntables go (default: here)")
+    p.add_argument("--export-size", type=size, default=(1920, 1080), metavar="WxH",
+                   help="size of the high-resolution export (default 1920x1080)")
+    p.add_argument("--turntable-frames", type=positive(int), default=60, metavar="N",
+                   help="frames of the turntable GIF that shift+e exports: one camera turn "
+                   "at 30 fps (default 60)")
+    p.add_argument("--turntable-size", type=size, metavar="WxH",
+                   help="size of the turntable GIF (default: the view's size in square pixels)")
+    threads_option(p, "every core; one fewer on machines with 2 or fewer, for the UI")
+    return p
+
+
+def threads_option(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--threads", type=positive(int), metavar="N",
+                   help=f"threads that draw a frame (default: TERMPHONG_THREADS, else {default})")
+
+
+def render_parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(prog="termphong render",
+                                description="Render a scene or mesh to PNG, NPY or an animation "
+                                "(GIF, APNG, WebP), no terminal needed.")
+    p.add_argument("scene", help="a scene (.toml), a mesh file or a bundled scene's name")
+    p.add_argument("-o", "--output", required=True,
+                   help="OUT.png (8-bit, display-encoded), OUT.npy (the float32 linear frame), "
+                   "or one looping animation OUT.gif (256 colours a frame), OUT.apng or "
+                   "OUT.webp (lossless); an animation without --frames has one frame")
+    p.add_argument("--size", type=size, default=(640, 480), metavar="WxH",
+                   help="frame size (default 640x480)")
+    p.add_argument("--shader", help="shading model (default: the scene's)")
+    p.add_argument("--time", type=finite, default=0.0, metavar="T",
+                   help="scene time in seconds (objects spin with time)")
+    p.add_argument("--frames", type=positive(int), metavar="N",
+                   help="N frames at --fps steps of scene time: OUT_0000.png ... for .png, "
+                   "else the frames of one animation")
+    p.add_argument("--fps", type=positive(float), default=30.0,
+                   help="frames per second of scene time and of the animation (default 30)")
+    p.add_argument("--turntable", action="store_true",
+                   help="orbit the camera one turn about its up axis through the target over "
+                   "the --frames (frame i at i/N of a turn, so the loop is seamless); scene "
+                   "time still steps at --fps, so a spinning scene keeps spinning")
+    threads_option(p, "every core")
+    return p

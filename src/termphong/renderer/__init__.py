@@ -1,0 +1,5 @@
+"""The renderer: scene in, float32 linear frame out. Placement and the OpenGL-exact raster
+(`raster`), the shading passes compiled per plugin (`kernels` from the `shade_kernels`
+template), texturing, per-pixel surfaces, `pipeline` (the stages in order) and `image` (8-bit,
+PNG, animations). It may import util, mesh, scene, shading and occlusion; never a face.
+"""

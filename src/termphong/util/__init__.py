@@ -1,0 +1,3 @@
+"""Utilities with no knowledge of 3D: text escaping, limits, caches, signals, the thread pool,
+atomic files. The bottom layer: it imports nothing else of termphong, so any layer may use it.
+"""
