@@ -1,9 +1,6 @@
-"""The speed/accuracy chart of a sweep (matplotlib, Agg: no display needed).
-
-One PNG per frame size (`chart_WxH.png`) and `chart.png` for the README (640x480 when swept):
-error against ms per frame (log-log, one line per model, points labelled by triangles, the
-Pareto front and auto's picks marked), then error against triangles, time against triangles
-and time against pixels. `chart_ao.png`: the ambient occlusion trade-off (write_ao_chart).
+"""The speed/accuracy charts of a sweep, drawn with matplotlib's Agg backend so no display is
+needed: error against time per model (the Pareto front and auto's picks marked) for each frame
+size, and the ambient occlusion trade-off (`write_ao_chart`).
 """
 
 from __future__ import annotations

@@ -1,20 +1,8 @@
 """The ambient occlusion trade-off of `termphong bench`: error against milliseconds.
 
-The scene is the one case with a closed form: a sphere of radius R resting on a plane. On the
-plane at distance r from the contact point the sphere fills a cosine-weighted solid angle of
-(R/D)^3, D = sqrt(r^2 + R^2), so AO = 1 - (R/D)^3 wherever `radius` reaches the sphere
-(`analytic_ao`). Two errors are measured, each against the AO term of one frame:
-
-- raytraced against that formula (radius `FORMULA_RADIUS`, which reaches the sphere from every
-  ring), for one frame of `samples` rays and for the estimate accumulated to its goal;
-- ssao against raytraced accumulated to its goal at the same radius (the reference), for a few
-  radii, since ssao's misses depend on the radius.
-
-`err_mean` is the mean |error| per plane pixel within the rings (noise included: it is what
-one frame shows),
-`ring_max` the largest |error| of a ring's mean (0.1 R wide, 1.05 R to 3 R: the goal of
-issue 10; noise mostly averages out). Times are the method's call on a frame's surfaces
-(median of `repeats`), not the whole pipeline: what AO adds to a frame.
+The scene is the one case with a closed form, a sphere resting on a plane (`analytic_ao`):
+raytraced is measured against the formula, ssao against raytraced converged at the same radius.
+The errors and rings are defined in docs/ambient-occlusion.md.
 """
 
 from __future__ import annotations

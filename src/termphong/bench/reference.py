@@ -1,24 +1,8 @@
 """Float64 ground truth: ray-cast the true surfaces that the procedural meshes approximate.
 
-The benchmark measures how far each shading model, run on a tessellated mesh, is from the
-surface the mesh stands for. This module gives that surface exactly: every pixel centre is
-ray-cast analytically against spheres (ellipsoids after non-uniform scale), cubes (boxes) and
-pyramids (convex polyhedra), in float64, and the result is shaded by the model's OWN
-``illuminate`` (the plugin's function, evaluated in float64): no second copy of the lighting
-equations lives here, so the reference cannot drift from the model it measures.
-
-Conventions, chosen to agree with what OpenGL does with the tessellated meshes:
-
-- Rays go through pixel centres ``(x + 0.5, y + 0.5)``; row 0 is the top of the image.
-- A ray runs from the unprojected near-plane point (``t = 0``) to the far-plane point
-  (``t = 1``). View depth is affine in ``t``, so keeping hits with ``0 <= t <= 1`` clips at the
-  near and far planes exactly like OpenGL's clip volume, for perspective and orthographic
-  projections alike, without having to read ``near`` out of the matrix.
-- A closed surface cut open by the near plane, or with the camera inside it, shows its inside
-  (the far root / exit face), just as the rasterizer without culling draws the mesh's back faces.
-- Normals are always the OUTWARD surface normals, never flipped towards the viewer: a mesh
-  rendered from inside carries its outward vertex normals too, so this is what the shaders see.
-- Ties in ``t`` go to the earlier primitive (OpenGL's depth test LESS in draw order).
+Pixels are ray-cast analytically against spheres, boxes and pyramids and shaded by the model's
+OWN `illuminate` in float64, so the reference cannot drift from the model it measures. Its
+conventions follow OpenGL's on the tessellated meshes (docs/speed-accuracy.md, "The reference").
 """
 
 from __future__ import annotations

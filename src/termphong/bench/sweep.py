@@ -1,20 +1,9 @@
 """`termphong bench [--quick] [--out DIR]`: speed against accuracy, model x tessellation x size.
 
-For every discovered shading model (built-in or from another distribution), every UV-sphere
-tessellation and every frame size it measures:
-
-- the median ms per frame of `termphong.render` after warm-up (the whole pipeline);
-- the error against the true sphere lit by the model's own `illuminate` (reference.py): mean and
-  max on interior pixels, and the silhouette mismatch (pixels covered by one of the two only);
-- the temporal stability: the highlight's peak, relative to the true peak, as the sphere turns
-  through one slice (360 / sectors degrees about its pole axis); the swing is max - min;
-- where an OpenGL context can be made, our frame against Mesa on the same triangles;
-- the tessellation `segments = "auto"` picks for the model, measured the same way;
-- ambient occlusion's trade-off (bench/occlusion.py): ssao against converged raytraced, and
-  raytraced against the sphere-on-plane formula, error against ms for 4 to 64 samples.
-
-It writes results.csv, results.json, ao_results.csv and chart PNGs into --out (chart_ao.png for
-AO), and prints summary tables.
+For every discovered model, UV-sphere tessellation and frame size: ms per frame, the error
+against the true sphere, the highlight's temporal swing, the difference from Mesa where an
+OpenGL context can be made, and what `segments = "auto"` picks; then ambient occlusion's
+trade-off. What each column means: docs/speed-accuracy.md.
 """
 
 from __future__ import annotations

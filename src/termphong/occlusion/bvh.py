@@ -1,15 +1,8 @@
 """A bounding volume hierarchy over triangles, and the one query ambient occlusion asks of it:
-does a ray meet any triangle within a distance?
-
-Built top down in numba with the surface area heuristic: a node's triangles are sorted into
-16 bins along each axis by centroid, and split at the bin boundary that minimises
-(area x triangles) summed over both sides, the expected cost of a ray through them. A big
-triangle (a floor under a detailed mesh) so gets its own branch near the root instead of
-inflating every box on its way down. Binning costs O(n) per level; 70k triangles build in a
-fraction of a second. Nodes are flat arrays: node i has its box (lo, hi); an inner node's
-children are nodes `first` and `first + 1` (`count` = 0); a leaf holds the triangles
-`first .. first + count` of the tree's own triangle order, stored as (v0, v1 - v0, v2 - v0)
-for the Moller-Trumbore test.
+does a ray meet any triangle within a distance? Built top down in numba with a binned surface
+area heuristic, so a big triangle (a floor under a detailed mesh) gets its own branch near the
+root instead of inflating every box; nodes are flat arrays (docs/design.md, "How a frame is
+drawn").
 """
 
 from __future__ import annotations

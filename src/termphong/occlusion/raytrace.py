@@ -1,15 +1,9 @@
 """Ray-traced ambient occlusion: the reference the screen-space method is measured against.
 
-AO(p) = (1/pi) * integral over the hemisphere of V(p, w) (n . w) dw. Directions drawn with
-density (n . w) / pi make the estimate simply the fraction of rays that meet nothing within
-`radius`. Sample i of a pixel takes the point i of the Halton (2, 3) sequence, shifted by a
-per-pixel offset (Cranley-Patterson rotation) hashed from the pixel and the seed: every prefix
-of the sequence is stratified over the square, so the estimate improves steadily call after
-call, and pixels' errors are independent (noise, not a pattern). The same seed, pixel and
-sample count give the same answer on any number of threads.
-
-Rays start at p + eps n, eps a tiny fraction of the scene's size, and count hits beyond eps:
-a flat surface cannot occlude itself (exactly 1 on a lone plane).
+Cosine-weighted directions make the estimate the fraction of rays that meet nothing within
+`radius`; each pixel walks a rotated Halton (2, 3) sequence, so the estimate improves call after
+call and is the same on any number of threads. Rays start a tiny offset off the surface, so a
+flat surface never occludes itself (docs/ambient-occlusion.md).
 """
 
 from __future__ import annotations
@@ -19,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from termphong.occlusion import bvh
 from termphong.occlusion.bvh import BVH, STACK, any_hit
 from termphong.util import threads
 from termphong.util.borrow import borrowed
@@ -150,8 +145,6 @@ def occlusion(frame, settings, state: dict) -> np.ndarray:
     State entries: "tree" and "tree_key" (the BVH and its geometry key), "key", "rays" and
     "open_rays" (h, w) int64 per pixel, and the protocol's "samples_done" (calls x samples:
     what every pixel not hidden meanwhile by a lamp cube has had) and "samples_goal"."""
-    from termphong.occlusion import bvh  # the plugin loads without compiling anything
-
     if state.get("tree_key") != frame.geometry_key:
         state["tree"] = bvh.build(frame.vertices, frame.faces)
         state["tree_key"] = frame.geometry_key

@@ -1,23 +1,9 @@
 """The rasterizer: clip-space triangles in, a visibility buffer out (numba).
 
-It follows OpenGL's rules so that its pixels match a real GL on the same triangles:
-clipping against the near and far planes (and a guard band, so fixed point never overflows),
-vertices snapped to 1/256 pixel, samples at pixel centres, a top-left fill rule decided with
-exact integer edge functions, and a depth test LESS.
-
-The rasterizer knows nothing about shading. Per pixel it keeps the nearest triangle and
-that pixel's perspective-correct barycentric coordinates relative to the *original*
-triangle (clipping included), so any shading model can be applied afterwards, once per
-visible pixel ("deferred" shading: no work is wasted on hidden surfaces).
-
-A frame goes in stages that threads can share without changing a bit of it: vertices to clip
-space (`to_clip`) and onto the screen (`project_vertices`), each triangle set up once as a
-record (`setup_faces`, `setup_clipped`), the rows cut into bands of about equal work
-(`row_work`, then `threads.balanced`), the records binned by band in submission order
-(`bin_count` and `bin_place` per piece of faces, or `bin_rows` at once), and each band filled
-by one thread (`fill_band`). A pixel sees its triangles in the order they were submitted,
-whatever the bands, so depth ties resolve as
-OpenGL resolves them. `rasterize` runs it all in one call, `binned` all but the fill.
+It follows OpenGL's rules (docs/lighting.md, "Rasterization") so its pixels match a real GL on
+the same triangles, and knows nothing about shading: per pixel it keeps the nearest triangle and
+its perspective-correct barycentrics, so any model shades afterwards, once per visible pixel.
+Its stages, which threads share without changing a bit: docs/design.md, "How a frame is drawn".
 """
 
 from __future__ import annotations

@@ -1,21 +1,9 @@
 """Per-pixel albedo: texture sampling (wrap repeat, bilinear, trilinear) and vertex colours.
 
-The albedo of a pixel is (texture colour) x (interpolated vertex colour), ones where an object
-has neither. It multiplies the ambient and diffuse light; specular is added after it (GL's
-separate specular colour). Every function here is called only for textured frames, so an
-untextured frame runs none of it.
-
-Sampling follows OpenGL's rules (so the GL oracle can check it): texel centres at
-(i + 0.5) / size, wrap repeat, GL_LINEAR within a level, and GL_LINEAR_MIPMAP_LINEAR between
-levels with the level of detail lambda = log2(rho), rho the larger of the lengths of the
-texel-space UV derivatives along x and along y (GL 4.5, 8.14.1). lambda <= 0 is magnification:
-bilinear on level 0 alone.
-
-The derivatives are exact, not finite differences between pixels: the pixel's perspective-
-correct barycentrics come from the rasterizer, and for their derivatives each triangle's
-clip-space corners (x, y, w) form a matrix M whose inverse maps a pixel's NDC (X, Y, 1) to
-barycentrics up to scale (homogeneous rasterization, Olano and Greer 1997), so a triangle
-clipped by the near plane needs nothing special. `face_inverse` makes M^-1 once per frame.
+Sampling follows OpenGL's rules so the GL oracle can check it (docs/lighting.md); the
+derivatives that pick the mip level are exact, from each triangle's clip-space corners
+(homogeneous rasterization, Olano and Greer 1997), not differences between neighbouring pixels,
+so a triangle clipped by the near plane needs nothing special.
 """
 
 from __future__ import annotations
