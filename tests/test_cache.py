@@ -34,3 +34,16 @@ def test_unwritable_cache_dir_falls_back_to_a_temporary_one(tmp_path):
 
 def test_a_users_numba_cache_dir_wins(tmp_path):
     assert cache_dir({"NUMBA_CACHE_DIR": str(tmp_path)}) == tmp_path
+
+
+def test_the_cache_name_covers_the_kernels_of_every_layer():
+    """The folder is named after every jitted module, wherever it lives in the package: numba
+    checks only a function's own file, so a helper edited in another package must change it."""
+    from termphong.util import cache
+
+    names = {p.relative_to(cache.PACKAGE).as_posix() for p in cache.numba_sources()}
+    assert {"renderer/raster.py", "renderer/shade_kernels.py", "shading/lighting.py",
+            "occlusion/bvh.py", "util/threads.py"} <= names
+    jitted = {p.relative_to(cache.PACKAGE).as_posix() for p in cache.PACKAGE.rglob("*.py")
+              if "@njit" in p.read_text(encoding="utf-8")}
+    assert jitted <= names

@@ -21,15 +21,22 @@ def _base() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "termphong"
 
 
+PACKAGE = Path(__file__).resolve().parents[1]  # src/termphong: every layer's kernels
+
+
+def numba_sources() -> list[Path]:
+    """The package's modules with jitted functions or intrinsics (compiled into their callers,
+    across packages), in a fixed order."""
+    return [path for path in sorted(PACKAGE.rglob("*.py"))
+            if b"@njit" in (text := path.read_bytes()) or b"@intrinsic" in text]
+
+
 def _sources_digest() -> str:
-    """A hash of the package's numba code: the modules whose jitted functions (and intrinsics,
-    compiled into their callers) call each other."""
+    """A hash of the package's numba code, so an edit anywhere in it gets a fresh cache."""
     h = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        text = path.read_bytes()
-        if b"@njit" in text or b"@intrinsic" in text:
-            h.update(path.name.encode())
-            h.update(text)
+    for path in numba_sources():
+        h.update(path.relative_to(PACKAGE).as_posix().encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:12]
 
 
