@@ -25,14 +25,10 @@ import pytest
 
 import termphong
 
-# Internals the thread-count variants adjust (the tests/test_threads.py way). If the move
+# Internals the thread-count variants adjust (the tests/test_threads.py way). If a move
 # renames these modules, change the imports here; never the recorded hashes.
-from termphong import ssao  # after step 1 of the move: the same module as termphong.occlusion.ssao
-
-try:
-    from termphong.util import threads  # after step 1 of the move (issue 19)
-except ImportError:
-    from termphong import threads
+from termphong.occlusion import ssao
+from termphong.util import threads
 
 DATA = Path(__file__).with_name("frames_recorded.json")
 SIZE = (96, 72)  # small, but each of the 24 material spheres is still ~11 pixels across
