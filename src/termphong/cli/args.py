@@ -152,3 +152,18 @@ def render_parser() -> argparse.ArgumentParser:
                    "time still steps at --fps, so a spinning scene keeps spinning")
     threads_option(p, "every core")
     return p
+
+
+# The listing commands take no options: what each lists, for its --help.
+LISTINGS = {
+    "shaders": "List the shading plugins (name, stage, distribution, description), then the "
+               "ambient occlusion methods (stage \"ao\").",
+    "materials": "List the material presets (ambient, diffuse, specular, shininess).",
+    "scenes": "List the bundled scenes: name and title. A name works wherever a scene path "
+              "does (termphong mix, termphong render seed -o seed.png); an existing file of "
+              "that name wins.",
+}
+
+
+def listing_parser(command: str) -> ArgumentParser:
+    return ArgumentParser(prog=f"termphong {command}", description=LISTINGS[command])

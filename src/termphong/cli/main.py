@@ -14,9 +14,9 @@ from termphong.cli.args import (
     COMMANDS,
     MAX_FRAMES,
     MAX_TIME,
-    ArgumentParser,
     UsageError,
     g,
+    listing_parser,
     render_parser,
     viewer_parser,
 )
@@ -253,10 +253,7 @@ def cmd_render(argv: list[str]) -> int:
 
 
 def cmd_shaders(argv: list[str]) -> int:
-    ArgumentParser(prog="termphong shaders",
-                            description="List the shading plugins (name, stage, "
-                            "distribution, description), then the ambient occlusion methods "
-                            "(stage \"ao\").").parse_args(argv)
+    listing_parser("shaders").parse_args(argv)
     from termphong import occlusion
     from termphong.shading.registry import discover
 
@@ -276,9 +273,7 @@ def cmd_shaders(argv: list[str]) -> int:
 
 
 def cmd_materials(argv: list[str]) -> int:
-    ArgumentParser(prog="termphong materials",
-                            description="List the material presets (ambient, diffuse, "
-                            "specular, shininess).").parse_args(argv)
+    listing_parser("materials").parse_args(argv)
     from termphong.scene.materials import PRESETS
 
     def rgb(c):
@@ -292,10 +287,7 @@ def cmd_materials(argv: list[str]) -> int:
 
 
 def cmd_scenes(argv: list[str]) -> int:
-    ArgumentParser(prog="termphong scenes",
-                            description="List the bundled scenes: name and title. A name works "
-                            "wherever a scene path does (termphong mix, termphong render seed "
-                            "-o seed.png); an existing file of that name wins.").parse_args(argv)
+    listing_parser("scenes").parse_args(argv)
     from termphong.scene import bundled_scenes
 
     scenes = bundled_scenes()
