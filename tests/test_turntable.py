@@ -104,11 +104,11 @@ def test_bad_animation_requests_exit_2_and_write_nothing(tmp_path):
 
 
 def test_the_viewer_takes_the_turntable_length_and_size():
-    from termphong.cli.main import _viewer_parser
+    from termphong.cli.args import viewer_parser
 
-    args = _viewer_parser().parse_args(["--turntable-frames", "12", "--turntable-size", "40x30"])
+    args = viewer_parser().parse_args(["--turntable-frames", "12", "--turntable-size", "40x30"])
     assert (args.turntable_frames, args.turntable_size) == (12, (40, 30))
-    defaults = _viewer_parser().parse_args([])
+    defaults = viewer_parser().parse_args([])
     assert (defaults.turntable_frames, defaults.turntable_size) == (60, None)
     assert_user_error(run("--turntable-frames", "0"), "--turntable-frames")
 

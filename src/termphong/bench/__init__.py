@@ -1,6 +1,8 @@
 """`termphong bench`: speed against accuracy for every shading model, against the true surface.
+A face: it may import every layer below, and the CLI's grammar (`termphong.cli.args`).
 
-- `references`: the true-surface (and optional OpenGL) reference frames for a Scene.
+- `reference`: the float64 ray caster of the true surfaces; `references`: a Scene's reference
+  frames (true surface, optional OpenGL).
 - `sweep`: the sweep over models x tessellations x resolutions, its files and its summary.
-- `chart`: the PNG chart of the sweep.
+- `occlusion`: ambient occlusion's trade-off; `chart`: the PNG charts.
 """
