@@ -45,6 +45,13 @@ TABLE = [
     ),
     ({"TERM": "screen-256color"}, "auto", True, "256", "256 colours: screen, COLORTERM not set"),
     ({"TERM": "screen"}, "auto", True, "16", "16 colours: screen, TERM=screen"),
+    (
+        {"TERM": "xterm-256color", "STY": "1234.pts-0.host"},  # screen with its TERM set
+        "auto",
+        True,
+        "256",
+        "256 colours: screen, COLORTERM not set",
+    ),
     ({"TERM": "xterm"}, "auto", True, "16", "16 colours: TERM=xterm"),
     ({"TERM": "linux"}, "auto", True, "16", "16 colours: TERM=linux"),
     ({}, "auto", True, "16", "16 colours: TERM not set"),

@@ -17,7 +17,6 @@ from termphong.terminal.link import (
     default_fps,
     default_quality,
     format_rate,
-    is_ssh,
     parse_bandwidth,
     should_send,
 )
@@ -38,18 +37,6 @@ class FakeClock:
 
 
 # -- session policy ------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("env, expected", [
-    ({}, False),
-    ({"SSH_CONNECTION": "1 2 3 4"}, True),
-    ({"SSH_TTY": "/dev/pts/0"}, True),
-    ({"SSH_CLIENT": "1 2 3"}, True),
-    ({"SSH_CONNECTION": ""}, False),
-    ({"TERM": "xterm", "SSH_AUTH_SOCK": "/tmp/agent"}, False),  # an agent is no SSH session
-])
-def test_is_ssh(env, expected):
-    assert is_ssh(env) is expected
 
 
 def test_default_fps_local_ssh_and_requested():

@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 
 from rich.color import ColorSystem
 
+from .env import in_multiplexer
+
 if TYPE_CHECKING:
     from .probe import TerminalReport
 
@@ -106,12 +108,8 @@ _TEXTUAL_SYSTEMS = {
 
 def _where(env: Mapping[str, str]) -> str:
     """Name the multiplexer, since tmux and screen are the usual reason truecolor is lost."""
-    term = env.get("TERM", "")
-    if env.get("TMUX") or term.startswith("tmux"):
-        return "tmux, "
-    if term.startswith("screen"):
-        return "screen, "
-    return ""
+    mux = in_multiplexer(env)
+    return f"{mux}, " if mux else ""
 
 
 def decided_without_asking(

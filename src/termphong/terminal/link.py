@@ -50,8 +50,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol, TextIO
 
 from .colors import ColorMode
+from .env import is_ssh
 
-SSH_VARIABLES = ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT")
 LOCAL_FPS = 60.0
 SSH_FPS = 30.0
 DEFAULT_QUALITY = 8
@@ -65,12 +65,6 @@ BLOCKED = 0.004
 STALL = 1.0
 
 Clock = Callable[[], float]
-
-
-def is_ssh(env: Mapping[str, str]) -> bool:
-    """True inside an SSH session (OpenSSH sets SSH_CONNECTION, SSH_CLIENT and, with a pty,
-    SSH_TTY)."""
-    return any(env.get(name) for name in SSH_VARIABLES)
 
 
 def default_fps(env: Mapping[str, str], requested: float | None) -> tuple[float, str]:

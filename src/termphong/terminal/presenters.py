@@ -14,10 +14,7 @@ One probe asks the terminal about colour and graphics at once; `choose_graphics`
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
-import struct
-import termios
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from . import kitty, sixel
+from .env import cell_pixels_of_tty as cell_pixels_of_tty  # old path: tui/run.py, tui/app.py
+from .env import in_multiplexer, is_ssh
 
 HALFBLOCKS, KITTY, SIXEL = "halfblocks", "kitty", "sixel"
 GRAPHICS = ("auto", KITTY, SIXEL, HALFBLOCKS)
@@ -36,33 +35,6 @@ _HINTS = (("TERM", "xterm-kitty", KITTY), ("TERM_PROGRAM", "WezTerm", KITTY),
 
 # ------------------------------------------------------------------------------------------
 # Asking the terminal, and deciding.
-
-
-def cell_pixels_of_tty(fd: int | None) -> tuple[int, int] | None:
-    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none."""
-    if fd is None:
-        return None
-    try:
-        rows, cols, xpix, ypix = struct.unpack(
-            "HHHH", fcntl.ioctl(fd, termios.TIOCGWINSZ, b"\0" * 8))
-    except OSError:
-        return None
-    if not (rows and cols and xpix >= cols and ypix >= rows):
-        return None
-    return xpix // cols, ypix // rows
-
-
-def in_multiplexer(env: Mapping[str, str]) -> str | None:
-    """"tmux" or "screen" when running inside one (it would eat the graphics escapes)."""
-    if env.get("TMUX") or env.get("TERM", "").startswith("tmux"):
-        return "tmux"
-    if env.get("STY") or env.get("TERM", "").startswith("screen"):
-        return "screen"
-    return None
-
-
-def over_ssh(env: Mapping[str, str]) -> bool:
-    return any(env.get(k) for k in ("SSH_CONNECTION", "SSH_CLIENT", "SSH_TTY"))
 
 
 @dataclass(frozen=True)
@@ -101,7 +73,7 @@ def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
     if cell_pixels is None:
         return GraphicsChoice(HALFBLOCKS, f"{why}, but the terminal reports no pixel size")
     local_kitty = env.get("TERM") == "xterm-kitty" or bool(env.get("KITTY_WINDOW_ID"))
-    medium = "file" if name == KITTY and local_kitty and not over_ssh(env) else "direct"
+    medium = "file" if name == KITTY and local_kitty and not is_ssh(env) else "direct"
     return GraphicsChoice(name, why, medium, cell_pixels)
 
 
