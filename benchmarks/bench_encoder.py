@@ -25,6 +25,7 @@ from io import StringIO
 from pathlib import Path
 
 import numpy as np
+from rich.color import Color
 from rich.console import Console
 from rich.segment import Segment
 from rich.style import Style
@@ -60,15 +61,22 @@ def sphere_frame(t: float, width: int = WIDTH, height: int = HEIGHT) -> np.ndarr
     return (np.clip(frame, 0.0, 1.0) * 255 + 0.5).astype(np.uint8)
 
 
+def rich_color(code: int, mode: str) -> Color:
+    """The Rich colour of a colour code (packed 0xRRGGBB in truecolor, else a palette index)."""
+    if mode == "truecolor":
+        return Color.from_rgb(code >> 16, (code >> 8) & 0xFF, code & 0xFF)
+    return Color.from_ansi(code)
+
+
 def naive_strips(rgb8: np.ndarray, mode: str, bits: int) -> list[Strip]:
     """One segment per cell with its own (upper, lower) colour pair: the baseline to beat."""
-    enc = HalfBlockEncoder(mode, bits)  # only for its colour builder
     codes = quantize(rgb8, mode, bits)
     strips = []
     for r in range(codes.shape[0] // 2):
         segments = []
         for u, lo in zip(codes[2 * r].tolist(), codes[2 * r + 1].tolist(), strict=True):
-            segments.append(Segment("▀", Style.from_color(enc._color(u), enc._color(lo))))
+            style = Style.from_color(rich_color(u, mode), rich_color(lo, mode))
+            segments.append(Segment("▀", style))
         strips.append(Strip(segments, codes.shape[1]))
     return strips
 

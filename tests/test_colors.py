@@ -7,6 +7,7 @@ from termphong.terminal.colors import (
     ColorMode,
     decided_without_asking,
     detect_color_mode,
+    dithered,
 )
 from termphong.terminal.probe import TerminalReport
 
@@ -179,10 +180,15 @@ def test_probe_only_when_the_environment_does_not_decide():
 
 def test_color_mode_is_one_table():
     assert [m.value for m in ColorMode] == list(VIEW_MODES)
-    assert ColorMode("256") == "256" and ColorMode.C256.palette_size == 240
+    assert ColorMode("256") == "256"  # (the palettes themselves: test_quantize)
     assert ColorMode.TRUECOLOR.ssh_budget == 1_000_000.0
     assert {m.system_name for m in ColorMode} == {"truecolor", "256", "standard"}
-    assert not ColorMode.TRUECOLOR.dithered and ColorMode.C16.dithered
+
+
+def test_the_view_dithers_except_truecolor_below_8_bits():
+    assert dithered("truecolor", 8) and dithered(ColorMode.TRUECOLOR, 8)
+    assert not any(dithered("truecolor", bits) for bits in range(4, 8))
+    assert all(dithered(mode, bits) for mode in ("256", "16", "mono") for bits in range(4, 9))
 
 
 def test_help_says_how_to_forward_colorterm_over_ssh(monkeypatch):

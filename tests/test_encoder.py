@@ -33,6 +33,16 @@ def gradient(h: int = 40, w: int = 64) -> np.ndarray:
     )
 
 
+def cached_styles(enc: HalfBlockEncoder) -> int:
+    """Style objects the encoder keeps across frames (bounded by CACHE_LIMIT)."""
+    return len(enc._styles)
+
+
+def cached_segments(enc: HalfBlockEncoder) -> int:
+    """Segments it keeps, this frame's long ones included (bounded by CACHE_LIMIT)."""
+    return len(enc._segments)
+
+
 def noise(h: int = 30, w: int = 50, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
 
@@ -246,7 +256,7 @@ def test_style_cache_is_bounded(monkeypatch):
     enc = HalfBlockEncoder()
     for seed in range(4):
         enc.encode(noise(10, 20, seed))  # 100 new styles each frame
-        assert enc.style_cache_size <= 200
+        assert cached_styles(enc) <= 200
 
 
 def test_mono_draws_shapes_without_colour():
@@ -448,7 +458,7 @@ def test_segment_cache_is_bounded(monkeypatch):
     enc = HalfBlockEncoder()
     for seed in range(4):
         enc.encode(noise(10, 20, seed))  # ~100 new segments each frame
-        assert enc.segment_cache_size <= 100 + 100  # the limit plus one frame's cells
+        assert cached_segments(enc) <= 100 + 100  # the limit plus one frame's cells
         np.testing.assert_array_equal(
             decode_strips(enc.encode(noise(10, 20, seed))), noise(10, 20, seed)
         )

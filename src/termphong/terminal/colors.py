@@ -42,17 +42,15 @@ if TYPE_CHECKING:
 class _Facts:
     label: str  # for the status bar
     system: ColorSystem  # the Rich colour system of the view's console
-    palette: int  # colours (mono: shade levels)
-    dithered: bool  # whether quantising to it dithers at 8 bits
     long_run: int  # solid cells that pay for a segment of their own (encoder)
     ssh_budget: float  # average output cap over SSH, bytes/s
 
 
 _FACTS = {
-    "truecolor": _Facts("truecolor", ColorSystem.TRUECOLOR, 1 << 24, False, 10, 1_000_000.0),
-    "256": _Facts("256 colours", ColorSystem.EIGHT_BIT, 240, True, 7, 300_000.0),
-    "16": _Facts("16 colours", ColorSystem.STANDARD, 16, True, 4, 300_000.0),
-    "mono": _Facts("no colour", ColorSystem.STANDARD, 5, True, 0, 300_000.0),
+    "truecolor": _Facts("truecolor", ColorSystem.TRUECOLOR, 10, 1_000_000.0),
+    "256": _Facts("256 colours", ColorSystem.EIGHT_BIT, 7, 300_000.0),
+    "16": _Facts("16 colours", ColorSystem.STANDARD, 4, 300_000.0),
+    "mono": _Facts("no colour", ColorSystem.STANDARD, 0, 300_000.0),
 }
 _RICH_NAMES = {ColorSystem.TRUECOLOR: "truecolor", ColorSystem.EIGHT_BIT: "256",
                ColorSystem.STANDARD: "standard"}
@@ -80,14 +78,6 @@ class ColorMode(StrEnum):
         return _RICH_NAMES[self.system]
 
     @property
-    def palette_size(self) -> int:
-        return _FACTS[self].palette
-
-    @property
-    def dithered(self) -> bool:
-        return _FACTS[self].dithered
-
-    @property
     def long_run(self) -> int:
         return _FACTS[self].long_run
 
@@ -104,6 +94,13 @@ _TEXTUAL_SYSTEMS = {
     **{m.system_name: m for m in (ColorMode.TRUECOLOR, ColorMode.C256, ColorMode.C16)},
     "windows": ColorMode.C16,
 }
+
+
+def dithered(mode: str, bits: int) -> bool:
+    """Whether the view's encoder dithers: always in the indexed modes and mono; in truecolor
+    only at 8 bits (where it changes nothing), since below that each dithered pixel starts a new
+    colour run and costs more bytes than the fewer bits save."""
+    return mode != "truecolor" or bits >= 8
 
 
 def _where(env: Mapping[str, str]) -> str:

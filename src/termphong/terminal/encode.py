@@ -463,17 +463,3 @@ class HalfBlockEncoder:
         color = Color.from_ansi(code)  # at most 256 of these
         shown = color.downgrade(self._system)  # as Strip.render_ansi does (a no-op here)
         return color, ";".join(shown.get_ansi_codes(True)), ";".join(shown.get_ansi_codes(False))
-
-    def _color(self, code: int) -> Color | None:
-        """A Rich colour for a colour code (NONE: no colour)."""
-        return self._colors[code][0]
-
-    @property
-    def style_cache_size(self) -> int:
-        """Number of cached Style objects (bounded by CACHE_LIMIT)."""
-        return len(self._styles)
-
-    @property
-    def segment_cache_size(self) -> int:
-        """Number of cached Segments, this frame's long ones included (bounded by CACHE_LIMIT)."""
-        return len(self._segments)

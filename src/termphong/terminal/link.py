@@ -55,8 +55,6 @@ from .env import is_ssh
 LOCAL_FPS = 60.0
 SSH_FPS = 30.0
 DEFAULT_QUALITY = 8
-#: Byte budgets over SSH (bytes/s), the issue's goals at the SSH defaults (ColorMode holds them).
-SSH_BUDGET = {m.value: m.ssh_budget for m in ColorMode}
 #: A write that took longer than this (seconds) waited for the link, not for memory.
 BLOCKED = 0.004
 #: A write that blocked longer than this (seconds) met a stalled link (a reader that stopped,
