@@ -1,12 +1,8 @@
-"""Terminal output: colour-mode detection (and the start-up probe), quantisation and the
-half-block encoder.
-
-The quantiser function is ``termphong.terminal.quantize.quantize``; it is not re-exported here,
-because the name would hide the ``quantize`` module itself.
-
-Imports are lazy (PEP 562): ``termphong.terminal.colors`` and ``.link`` load without Textual
-(only ``encode`` needs it), so a caller can detect the colour mode and set
-``TEXTUAL_COLOR_SYSTEM`` before Textual is first imported (Textual reads it at import time).
+"""Terminal output: what the terminal can show (colour mode, probe, environment), quantisation,
+the half-block, kitty and sixel encoders, and the link's pacing. It may import util only; none
+of it knows 3D. Names load lazily (PEP 562), so a caller can detect the colour mode and set
+``TEXTUAL_COLOR_SYSTEM`` before Textual is first imported (only ``encode`` needs Textual).
+``quantize`` here is the module; its function is ``termphong.terminal.quantize.quantize``.
 """
 
 from __future__ import annotations

@@ -1,26 +1,8 @@
 """Which colour mode the terminal can show, and a short reason for the status bar.
 
-Modes the view can draw: ``truecolor``, ``256``, ``16`` and ``mono`` (no colour at all), the
-members of :class:`ColorMode`, which also holds every fact that depends on the mode (Rich colour
-system, palette size, dithering, encoder run length, SSH byte budget): one table, not eight.
-A fifth answer, ``dumb``, means "this is no terminal a full-screen view can run in" (TERM=dumb,
-or output that is not a TTY); it is returned rather than raised so that the caller can print the
-reason and exit (or fall back to writing an image) in its own words.
-
-Order of precedence, first match wins:
-
-1. not a TTY, or TERM=dumb   -> ``dumb`` (nothing else can make a TUI work there)
-2. an explicit ``requested`` mode (``--colors``)
-3. NO_COLOR set and non-empty -> ``mono``  (https://no-color.org)
-4. TEXTUAL_COLOR_SYSTEM (truecolor / 256 / standard / windows), as Textual itself obeys it
-5. COLORTERM=truecolor or 24bit -> ``truecolor``
-6. TERM=``*-direct`` -> truecolor
-7. the terminal (or tmux) answered that it draws 24-bit colour (``terminal.probe``) -> truecolor
-8. TERM: ``*256color`` -> 256, anything else -> 16
-
-Rules 1-6 decide without asking the terminal (:func:`decided_without_asking`); only when none
-does is the probe worth its start-up round trip. OpenSSH forwards TERM but not COLORTERM, which
-is why rule 7 exists.
+:class:`ColorMode` holds every fact that depends on the mode (:func:`dithered` the one that also
+depends on the bits), so no two places disagree. ``dumb`` (no terminal a full-screen view can
+run in) is returned rather than raised: the caller says why and exits, or writes an image.
 """
 
 from __future__ import annotations
@@ -112,7 +94,8 @@ def _where(env: Mapping[str, str]) -> str:
 def decided_without_asking(
     env: Mapping[str, str], requested: str = "auto", is_tty: bool = True
 ) -> tuple[str, str] | None:
-    """(mode, reason) when rules 1-6 decide; None when asking the terminal could change it.
+    """(mode, reason) when rules 1-6 of :func:`detect_color_mode` decide; None when asking the
+    terminal could change it.
 
     Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
     """
@@ -152,6 +135,20 @@ def detect_color_mode(
     ``mode`` is one of VIEW_MODES, or ``"dumb"`` when no full-screen view is possible.
     ``report`` is what the terminal answered at start-up (``terminal.probe``), if it was asked.
     Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
+    The first rule that matches wins:
+
+    1. not a TTY, or TERM=dumb -> ``dumb`` (nothing else can make a TUI work there)
+    2. an explicit ``requested`` mode (``--colors``)
+    3. NO_COLOR set and non-empty -> ``mono`` (https://no-color.org)
+    4. TEXTUAL_COLOR_SYSTEM (truecolor / 256 / standard / windows), as Textual itself obeys it
+    5. COLORTERM=truecolor or 24bit -> truecolor
+    6. TERM=``*-direct`` -> truecolor
+    7. the terminal (or tmux) answered that it draws 24-bit colour -> truecolor (OpenSSH
+       forwards TERM but not COLORTERM: this rule is why the probe exists)
+    8. TERM ``*256color`` -> 256, anything else -> 16
+
+    Rules 1-6 need no answer from the terminal (:func:`decided_without_asking`); only when none
+    decides is the probe worth its start-up round trip.
     """
     decided = decided_without_asking(env, requested, is_tty)
     if decided is not None:

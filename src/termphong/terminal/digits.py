@@ -1,9 +1,7 @@
 """Decimal numbers into a byte buffer, for the numba escape writers (half-block SGR colours,
 sixel palette indices and run lengths).
 
-One writer for both: an escape's numbers are nearly always below 1000 (colour channels, SGR
-codes, palette indices, most runs), written without a loop; longer runs (a sixel line of one
-colour wider than 999 pixels) count their digits first.
+One writer for both; numbers below 1000, nearly all of an escape's, are written without a loop.
 """
 
 from __future__ import annotations

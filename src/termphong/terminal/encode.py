@@ -1,35 +1,9 @@
 """Half-block encoder: an RGB frame to Textual ``Strip``s, two pixels per terminal cell.
 
-Each cell shows an upper and a lower pixel. Textual writes every segment as
-``ESC[<colours>m text ESC[0m`` (~40 bytes of escapes in truecolor), so the cost of a frame is
-mostly the number of segments. The encoder therefore packs as many cells as it can into each
-segment. A segment has at most two colours, X (foreground) and Y (background), and any cell whose
-two pixels are among them fits, drawn with one of four characters:
-
-    ``▀`` upper X, lower Y      ``▄`` upper Y, lower X
-    ``█`` both X                ``" "`` both Y (a space: 1 byte instead of 3)
-
-A segment with a single colour is spaces with only a background colour. With ``merge=False`` the
-encoder emits plain runs instead: one segment per run of equal (upper, lower) pairs, using only
-``▀`` and spaces (for terminals whose fonts draw ``▄`` and ``█`` badly).
-
-``mono`` mode emits no colour: each cell is a character from a shade ramp, one unstyled segment
-per row, so NO_COLOR users still see the shape.
-
-Speed: a close-up can make ~10,000 segments a frame, so the Python work per segment matters.
-Segments of up to three cells (most of them in a busy frame) are cached across frames as
-ready ``Segment`` objects, keyed by one integer the kernel computes (colours, length and
-characters); longer ones are cut from one string with ``str.split``. Every Style gets its ANSI
-codes preset (``Style._ansi``, which Textual's ``Strip.render`` and Rich use as is), so Textual
-never computes or looks them up per segment. The codes are those of the mode's own colour
-system, which is what the view's console is set to.
-
-The bytes: each strip also gets its row's escapes written by a kernel (``_escapes_kernel``) into
-``Strip._render_cache``, which Textual's ``Strip.render`` returns as is. The view hands its
-strips to the compositor unchanged, so the UI thread renders no segment at all; and the kernel
-sends a colour only when it changes and resets once per row (~20% fewer bytes than Textual's
-reset after every segment, same cells). A strip the compositor must cut (something drawn over
-the view) is rendered Textual's way from its segments.
+A frame's bytes are mostly escape codes, one set per segment, so the encoder packs as many cells
+as it can into each two-colour segment, and writes each row's escapes itself in numba (a colour
+only where it changes, one reset per row), which Textual sends as they are: the UI thread
+renders no segment, and a close-up's thousands of segments cost little Python work.
 """
 
 from __future__ import annotations
@@ -51,6 +25,8 @@ from .quantize import MODES, MONO_LEVELS, quantize
 
 NONE = 0xFFFFFFFF  # "no colour" in the segment kernel's fg / bg codes
 CACHE_LIMIT = 65536  # styles (and as many segments) kept across frames before both are cleared
+# A segment has two colours, X (foreground) and Y (background); a cell whose pixels are among
+# them is ▀ (upper X, lower Y), ▄ (upper Y, lower X), █ (both X) or a space (both Y: 1 byte, not 3).
 UPPER, LOWER, FULL, SPACE = "▀", "▄", "█", " "
 # Packed segment ids (see _ids_kernel). A colour code takes 25 bits: codes are below 2**24 in
 # every mode, and 2**24 stands for "no colour".
@@ -313,10 +289,11 @@ class _Cache(dict):
 class HalfBlockEncoder:
     """Encode (2R, W, 3) uint8 frames into R Strips of W half-block cells.
 
-    Keeps the previous frame's codes and strips: rows whose codes did not change are returned
-    as the same Strip objects (Textual keeps their rendered escapes cached) and are left out of
-    ``changed_rows``. Style objects are cached across frames, keyed by the packed (fg, bg) codes,
-    and so are the Segments of up to SHORT cells (see the module docstring).
+    Rows whose codes did not change are returned as the same Strip objects and left out of
+    ``changed_rows``. Styles (with their ANSI codes preset) and Segments of up to SHORT cells
+    are cached across frames under one integer id; longer ones are cut from one string.
+    ``merge=False`` emits one segment per run of equal pixel pairs, with ``▀`` and spaces only
+    (for fonts that draw ``▄`` and ``█`` badly); ``mono`` emits shade characters, no colour.
     Make a new encoder to change mode or bits.
     """
 
@@ -422,7 +399,8 @@ class HalfBlockEncoder:
         strips = []
         for r in range(rows):
             strip = Strip(row[starts[r] : starts[r + 1]], width)
-            # Textual's Strip.render returns this as is: the UI thread joins no segment.
+            # Textual's Strip.render returns this as is: the UI thread joins no segment (a strip
+            # the compositor must cut, under an overlay, is rendered from its segments).
             strip._render_cache = raw[ends[r - 1] if r else 0 : ends[r]].decode()  # noqa: SLF001
             strips.append(strip)
         return strips

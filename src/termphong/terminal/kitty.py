@@ -1,18 +1,9 @@
 """The kitty graphics protocol: an RGB frame as one image, placed over the view's cells.
 
-One image id and one placement id per view; sending a frame under the same ids replaces the
-image and its placement (``a=T``), so nothing accumulates in the terminal. ``q=2`` silences
-every reply: once Textual owns stdin a reply would be read as key presses. The placement names
-the view's cell box (``c=``/``r=``), so a frame rendered smaller than the box is scaled up by
-the terminal, and ``C=1`` leaves the cursor where Textual put it.
-
-The image is drawn above the text layer, so the view takes it away (`hide`) while Textual
-draws anything over the view (a dialog, a toast) and puts it back (`place`) afterwards.
-
-Transmission: `transmit` sends zlib-compressed pixels inline in base64 chunks of at most 4096
-bytes (works over SSH); `transmit_file` writes the raw pixels to a temporary file that the
-terminal reads and deletes (``t=t``: only on the terminal's own machine, but no base64 and no
-zlib).
+Each frame is sent under the same image and placement ids, which replaces the last (``a=T``), so
+nothing accumulates in the terminal; ``q=2`` silences every reply, which Textual would read as
+key presses. The image lies above the text, so the view takes it away (`hide`) while anything
+is drawn over the view and puts it back (`place`) afterwards.
 """
 
 from __future__ import annotations
@@ -31,6 +22,8 @@ def _apc(control: str, payload: str = "") -> str:
 
 
 def _keys(rgb8, image_id: int, cells: tuple[int, int]) -> str:
+    """The placement names the view's cell box (``c=``/``r=``), so the terminal scales up a
+    frame rendered smaller; ``C=1`` leaves the cursor where Textual put it."""
     height, width = rgb8.shape[:2]
     return f"a=T,q=2,i={image_id},p=1,f=24,s={width},v={height},c={cells[0]},r={cells[1]},C=1"
 
@@ -40,7 +33,8 @@ def _bytes(rgb8):
 
 
 def transmit(rgb8, image_id: int, cells: tuple[int, int]) -> str:
-    """The escapes that show `rgb8` ((h, w, 3) uint8) at the cursor over `cells` (cols, rows)."""
+    """The escapes that show `rgb8` ((h, w, 3) uint8) at the cursor over `cells` (cols, rows):
+    zlib-compressed pixels inline, in base64 chunks of at most CHUNK bytes (works over SSH)."""
     keys = _keys(rgb8, image_id, cells)
     encoded = base64.b64encode(zlib.compress(_bytes(rgb8), ZLIB_LEVEL)).decode()
     chunks = [encoded[i:i + CHUNK] for i in range(0, len(encoded), CHUNK)] or [""]
@@ -52,7 +46,8 @@ def transmit(rgb8, image_id: int, cells: tuple[int, int]) -> str:
 
 def transmit_file(rgb8, image_id: int, cells: tuple[int, int]) -> tuple[str, str]:
     """As `transmit`, by a temporary file the terminal reads and deletes: (escapes, path).
-    kitty insists on the marker in the file's name."""
+    Only on the terminal's own machine (``t=t``), but no base64 and no zlib; kitty insists on
+    the marker in the file's name."""
     fd, path = tempfile.mkstemp(prefix="tty-graphics-protocol-termphong-", suffix=".rgb")
     try:
         os.write(fd, _bytes(rgb8))

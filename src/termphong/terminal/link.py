@@ -1,44 +1,9 @@
 """Bandwidth policy for the terminal link: frame caps over SSH, frame skipping, idle output.
 
-Pure Python (no Textual import), so every rule can be tested with a fake clock.
-
-Where the bytes go (Textual 8.2.8, ``textual/drivers/linux_driver.py``): ``LinuxDriver.write``
-only puts the text on the queue of a ``WriterThread`` (``_writer_thread.py``, at most 30 items;
-``put`` blocks only when the queue is full). The writer thread calls ``file.write(text)`` for
-each item and ``file.flush()`` whenever the queue runs empty; ``file`` is the driver's
-``_file`` (``sys.__stderr__``), handed to the thread in ``start_application_mode``. The time a
-write waits for the link is therefore spent in that thread's ``write``/``flush`` calls, never in
-``driver.write``. To measure it, replace the driver's ``_file`` with a :class:`MeteredFile`
-before application mode starts (in the driver subclass's ``__init__``), and tell the meter what
-``driver.write`` queued (:meth:`LinkMeter.queued`): queued minus written is what is still
-waiting for the link. The queue is counted in characters, the link in bytes: ``len`` of a str
-costs nothing on the UI thread, its UTF-8 length an encode (a few per cent of the UI thread
-for a half-block close-up, where every pixel pair is a 3-byte ``▀``); the writer thread, which
-encodes anyway, counts both.
-
-A write only blocks once every buffer between the program and the link is full (the pty, then
-sshd's channel buffer, up to the SSH window of 2 MB by default, then the socket), so blocking
-is the late signal; the early one is the byte budget (:func:`default_budget`), a pacing rule
-that never lets the average output exceed what the SSH defaults promise.
-
-Frames are skipped, never queued: :meth:`LinkMeter.ready` says whether to start the next frame
-now; a skipped frame is simply not rendered, and the next one shows the newest state.
-
-Why ``--quality`` does not default below 8 bits over SSH (measured with the encoder, seed scene
-spinning at 120x40 cells, bytes of the changed rows per frame, times 30 fps)::
-
-    truecolor 8 bits           ~8.1 KB/frame   ~244 KB/s
-    truecolor 6 bits dithered  ~48  KB/frame  ~1450 KB/s   (dither noise breaks colour runs)
-    truecolor 5 bits dithered  ~17  KB/frame   ~507 KB/s
-    truecolor 4 bits dithered  ~9.7 KB/frame   ~290 KB/s
-    truecolor 5 bits plain     ~4.5 KB/frame   ~136 KB/s   (dither=False)
-    256 colours (dithered)     ~6.4 KB/frame   ~193 KB/s   (mean-keeping tetrahedral dither;
-                                                           a nearest-match dither that lost
-                                                           the colours sent ~4.5 KB)
-
-8 bits already meets the SSH goals (1 MB/s truecolor, 300 KB/s in 256 colours) with a wide
-margin, and ordered dithering at 5-6 bits *costs* bytes (each dithered pixel is a new colour
-run), so the default stays 8. Fewer bits save bytes only without dithering.
+A write blocks only once every buffer on the way (the pty, sshd's channel, the socket) is full,
+which is late; so a byte budget paces the average output, and frames are skipped, never queued,
+so the next one shows the newest state. Pure Python (no Textual): every rule is tested with a
+fake clock.
 """
 
 from __future__ import annotations
@@ -80,9 +45,9 @@ def default_fps(env: Mapping[str, str], requested: float | None) -> tuple[float,
 def default_quality(env: Mapping[str, str], mode: str, requested: int | None) -> int:
     """Bits per colour channel: ``requested`` (``--quality``) if given, else 8 everywhere.
 
-    Also 8 over SSH: see the module docstring for the numbers (dithered fewer bits cost more
-    bytes on the seed scene, and 8 bits stays far inside the SSH byte goals). ``env`` and
-    ``mode`` are taken so that the policy can change without changing its callers.
+    Also 8 over SSH: 8 bits stays far inside the SSH byte budgets, and fewer bits save bytes only
+    undithered, with banding (the README's SSH table). ``env`` and ``mode`` are taken so that
+    the policy can change without changing its callers.
     """
     del env, mode  # the measured policy does not depend on them (yet)
     if requested is not None:
@@ -92,7 +57,7 @@ def default_quality(env: Mapping[str, str], mode: str, requested: int | None) ->
     return DEFAULT_QUALITY
 
 
-#: The byte budget for real pixels (kitty, sixel) over SSH: the issue's goal, 4 MB/s.
+#: The byte budget for real pixels (kitty, sixel) over SSH, bytes/s.
 PIXEL_SSH_BUDGET = 4e6
 _UNITS = {"": 1.0, "K": 1e3, "M": 1e6, "G": 1e9}
 
@@ -116,8 +81,7 @@ def default_budget(env: Mapping[str, str], mode: str, graphics: str = "halfblock
                    requested: float | None = None) -> float | None:
     """Average output cap in bytes/s: ``requested`` (``--bandwidth``) for every presenter, here
     or over SSH; else None locally; over SSH 4 MB/s for real pixels (kitty, sixel), and for
-    half-blocks 1 MB/s in truecolor, 300 KB/s in the indexed modes (the issue's goals; the seed
-    scene needs a quarter of that)."""
+    half-blocks 1 MB/s in truecolor, 300 KB/s in the indexed modes (ColorMode.ssh_budget)."""
     if requested is not None:
         return float(requested)
     if not is_ssh(env):
@@ -296,10 +260,10 @@ class _Writable(Protocol):
 class MeteredFile:
     """A text file proxy that reports each flushed batch to a :class:`LinkMeter`.
 
-    Give it to Textual's writer thread as the driver's ``_file``. It times every ``write`` and
-    ``flush`` call on the real file (a text stream buffers, so the OS write, and any wait for
-    the link, happens in either) and, at each ``flush``, records the bytes and characters since
-    the previous flush with the time those calls took.
+    Textual's writer thread, not ``driver.write``, waits for the link (in ``file.write``, and in
+    ``file.flush`` when its queue runs empty), so this replaces the driver's ``_file`` before
+    application mode starts, and the driver tells the meter what it queued (``queued``). Each
+    ``flush`` records the bytes and characters since the last with the time the calls took.
     """
 
     def __init__(self, file: TextIO | _Writable, meter: LinkMeter,

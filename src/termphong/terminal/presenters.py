@@ -1,14 +1,8 @@
 """How a frame reaches the screen: half-block cells, the kitty graphics protocol or sixel.
 
-`choose_graphics` decides once, at start-up, from ``--graphics``, the terminal's answers to a
-start-up probe (`terminal.probe`, before Textual takes stdin) and the environment; it says why,
-for the status bar. `make_presenter` turns the choice into the object the render thread uses:
-a presenter knows the resolution to render a view of so many cells at, and turns an 8-bit
-frame into what the view sends (`Encoded`): Textual strips for half-blocks, one escape string
-for the pixel protocols (None when the frame did not change: nothing is sent).
-
-One probe asks the terminal about colour and graphics at once; `choose_graphics` reads its
-``answered``, ``kitty_graphics``, ``sixel`` and ``cell_pixels``.
+`choose_graphics` decides once, at start-up, from ``--graphics``, the start-up probe's answers and
+the environment, and says why for the status bar. `make_presenter` turns the choice into one
+object for the render thread, so the view draws every protocol through the same calls.
 """
 
 from __future__ import annotations

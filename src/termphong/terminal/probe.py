@@ -1,21 +1,9 @@
 """Ask the terminal what it can draw, once, before Textual takes stdin.
 
 OpenSSH forwards TERM but not COLORTERM, so over SSH the environment says "256 colours" for a
-terminal that draws 24-bit colour perfectly. The terminal itself knows: this module writes all
-questions at once, then a primary device attributes query (``CSI c``), which every terminal
-answers, so its reply means "done answering". It reads until that reply or a short timeout
-(a plain pty answers nothing), restores the tty and returns a :class:`TerminalReport`.
-
-Questions asked (replies parsed by :func:`parse_replies`, which never needs a terminal):
-
-- DECRQSS on a truecolor SGR: set ``38;2;1;2;3``, ask ``DCS $ q m ST``; a terminal that keeps
-  24-bit colour answers ``DCS 1 $ r ... 38:2::1:2:3 m ST`` (xterm), one that maps it to a palette
-  answers with ``38;5;n``.
-- XTGETTCAP ``RGB`` and ``Tc``: a valid answer (``DCS 1 + r``) means direct colour.
-- kitty graphics ``a=q`` and ``CSI 16 t`` (cell size in pixels), for the pixel presenters.
-
-Inside tmux the terminal behind it is not asked (tmux answers DA1 itself and decides what
-reaches the outer terminal): tmux is asked for the client's features instead.
+terminal that draws 24-bit colour; the terminal itself knows. All questions go out at once and
+then DA1 (``CSI c``), which every terminal answers, so its reply means "done answering". Inside
+tmux, which answers DA1 itself, tmux is asked for its client's features instead.
 """
 
 from __future__ import annotations
@@ -80,7 +68,12 @@ def _direct_colour_sgr(params: str) -> bool:
 
 
 def parse_replies(data: bytes) -> TerminalReport:
-    """The report for the bytes a terminal sent back to QUERIES (in any order, any subset)."""
+    """The report for the bytes a terminal sent back to QUERIES (in any order, any subset).
+
+    DECRQSS on the truecolor SGR: a terminal that keeps 24-bit colour answers with it
+    (``DCS 1 $ r ... 38:2::1:2:3 m ST``, xterm), one that maps it to a palette with ``38;5;n``.
+    A valid XTGETTCAP answer (``DCS 1 + r``) for ``RGB`` or ``Tc`` means direct colour.
+    """
     da1 = _DA1.search(data)
     attributes = tuple(int(p) for p in da1.group(1).split(b";") if p) if da1 else ()
     truecolor: bool | None = None

@@ -1,21 +1,9 @@
 """Colour quantisation with ordered (Bayer) dithering, per terminal colour mode.
 
-Every function here turns an 8-bit RGB frame (H, W, 3) into one uint32 "colour code" per pixel:
-
-- ``truecolor``: packed 0xRRGGBB, each channel reduced to ``bits`` bits and re-expanded to 0..255;
-- ``256``: an xterm-256 palette index (the 6x6x6 cube 16..231 or the grey ramp 232..255);
-- ``16``: an index 0..15 into the standard xterm 16-colour palette;
-- ``mono``: a luminance level 0..MONO_LEVELS-1.
-
-The indexed modes dither between the four palette entries around a colour (a tetrahedron of the
-palette, cut where perceptual dither noise is least: see :class:`Tetrahedra`), so the mean of a
-small area is the true colour, not the nearest entry's (a teal that a nearest match turns grey
-stays teal). Dithering is ordered: the threshold comes from an 8x8 Bayer matrix indexed by the
-pixel's (x, y), over half-block pixels (square in a 1:2 cell), so a still picture quantises
-identically every frame (no flicker).
-
-The kernels are numba ``njit(cache=True)``; palettes and lookup tables are passed in as
-arguments (module globals would be frozen into the cached machine code).
+Every function turns an 8-bit RGB frame (H, W, 3) into one uint32 colour code per pixel. The
+indexed modes dither between the four palette entries around a colour, so a small area keeps its
+mean colour (a teal that a nearest match turns grey stays teal); the dither is ordered, so a
+still picture quantises identically every frame (no flicker).
 """
 
 from __future__ import annotations
@@ -28,6 +16,8 @@ from numba import njit
 
 from .colors import VIEW_MODES as MODES
 
+# The kernels are numba njit(cache=True): palettes and lookup tables are passed in as arguments,
+# since module globals would be frozen into the cached machine code.
 NEIGHBOUR = 12.0  # only entries this close (8-bit units) to one kept are dropped
 SLACK = 3.0  # 8-bit units a dither's mean may miss its colour by to save a colour (see below)
 MONO_LEVELS = 5  # ' ', '░', '▒', '▓', '█'
@@ -41,9 +31,9 @@ def _bayer(n: int) -> np.ndarray:
     return m
 
 
-#: Dither thresholds in (0, 1), indexed [y & 7, x & 7]; their mean is exactly 0.5. Transposed,
-#: so that the matrix's weaker balance (up to a third of a palette step between 2-pixel bands)
-#: lies across rows: no vertical stripes.
+#: Dither thresholds in (0, 1), indexed [y & 7, x & 7] over half-block pixels (square in a 1:2
+#: cell); their mean is exactly 0.5. Transposed, so that the matrix's weaker balance (up to a
+#: third of a palette step between 2-pixel bands) lies across rows: no vertical stripes.
 BAYER8 = np.ascontiguousarray((_bayer(8).T + 0.5) / 64.0)
 
 #: Standard xterm values for the 16 system colours (terminal themes may differ).
@@ -322,7 +312,10 @@ def _mono_kernel(rgb, levels, thresholds, out):
 
 
 def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True) -> np.ndarray:
-    """Quantise an (H, W, 3) uint8 frame to (H, W) uint32 colour codes for ``mode``.
+    """Quantise an (H, W, 3) uint8 frame to (H, W) uint32 colour codes for ``mode``: packed
+    0xRRGGBB (``truecolor``, each channel cut to ``bits`` and re-expanded to 0..255), an xterm
+    palette index (``256``: the cube and the greys, 16..255; ``16``: 0..15) or a luminance
+    level 0..MONO_LEVELS-1 (``mono``).
 
     ``bits`` (4..8) applies to truecolor only. ``dither=False`` rounds to the nearest level
     instead (fewer colour changes along a row, so fewer bytes, but visible banding).

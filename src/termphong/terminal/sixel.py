@@ -1,15 +1,9 @@
 """Sixel: an RGB frame as a DCS image of at most 256 colours, encoded in numba.
 
-Palette: median cut over the frame's 5-bit-per-channel histogram, so every bin belongs to
-exactly one box and a pixel's palette index is its bin's box (no nearest-colour search); each
-box's colour is the mean of the 8-bit pixels in it. A shaded scene has smooth gradients over
-few hues, which median cut follows closely without dithering (and undithered frames of a still
-scene compress to long runs).
-
-Bands: six pixel rows at a time; for each colour present in the band one line of sixel
-characters, runs of four or more written as ``!n``, trailing empty sixels dropped, lines
-joined with ``$`` (back to the band's start) and bands with ``-``. The image is sent with
-transparent background (``P2=1``), so only its own pixels are drawn.
+The palette is a median cut over the frame's 5-bit histogram, so a pixel's index is its bin's
+box (no nearest-colour search); a shaded scene's smooth gradients over few hues need no dither,
+and undithered frames of a still scene compress to long runs. The background is transparent
+(``P2=1``), so only the image's own pixels are drawn.
 """
 
 from __future__ import annotations
@@ -120,7 +114,9 @@ def _flush(buf, pos, char, run):
 @njit(cache=True, nogil=True)
 def _bands(index, colors, buf):
     """The sixel data of `index` ((h, w) palette indices) into buf; the byte count, or -1 if
-    buf is too small (the caller grows it)."""
+    buf is too small (the caller grows it). Six pixel rows make a band: per colour present in
+    it one line of sixels (runs of four or more as ``!n``, trailing empty sixels dropped), the
+    lines joined by ``$`` (back to the band's start) and the bands by ``-``."""
     height, width = index.shape
     limit = buf.size - 16
     pos = 0

@@ -1,11 +1,9 @@
 """Array views that skip numba's reference counting, for read-only inputs shared by threads.
 
-Every array view numba makes in a loop (`materials[o]`, a plugin's `lights[i]`) and every
-array passed to a function that is not inlined takes and drops a reference with an atomic
-add on the parent array's counter. Threads shading the same frame share that counter, so
-each pixel bounced one cache line between the cores. A borrowed array carries no counter
-(its meminfo is null, which numba's incref and decref skip); it must not outlive the array
-it borrows from, so borrow only a kernel's own arguments, inside that kernel.
+Each view numba makes (`lights[i]`), or passes to a function it does not inline, adds to and
+drops from its parent's counter atomically: threads shading one frame bounced that cache line
+between cores at every pixel. A borrowed view has no counter (a null meminfo, which incref and
+decref skip) and must not outlive its parent: borrow only a kernel's own arguments, inside it.
 """
 
 from __future__ import annotations

@@ -1,13 +1,9 @@
 """How many threads draw a frame, and the small pool that runs a frame's bands on them.
 
-The kernels are numba functions that release the GIL (`nogil=True`), so plain Python threads
-run them on every core. Work is split into more pieces than threads and handed out one at a
-time: a core that another process keeps busy then takes fewer pieces instead of holding the
-frame back. Each piece writes its own pixels only, so frames do not depend on the count.
-
-The count comes from `use(n)` (the `--threads` option), else `TERMPHONG_THREADS`, else every
-core this process may run on. The viewer leaves one core to the UI on machines with 2 or fewer
-(`default(viewer=True)`): its own thread encodes and writes while the next frame renders.
+The kernels release the GIL (numba ``nogil=True``), so plain threads run them on every core.
+Work is cut into more pieces than threads and handed out one at a time: a core another process
+keeps busy takes fewer pieces instead of holding the frame back. Each piece writes only its own
+pixels, so frames do not depend on the count.
 """
 
 from __future__ import annotations
@@ -49,7 +45,9 @@ def parse(text: str, source: str = ENV) -> int:
 
 
 def default(viewer: bool = False) -> int:
-    """TERMPHONG_THREADS if set, else every core (the viewer: one fewer on 2 or fewer cores)."""
+    """TERMPHONG_THREADS if set, else every core this process may run on. The viewer leaves one
+    core to the UI on 2 or fewer: its own thread encodes and writes while the next frame
+    renders."""
     text = os.environ.get(ENV, "").strip()
     if text:
         return parse(text)
@@ -65,7 +63,7 @@ def use(n: int | None) -> int:
 
 
 def count() -> int:
-    """The thread count frames are drawn with."""
+    """The thread count frames are drawn with: `use(n)` (``--threads``), else `default()`."""
     return _count if _count is not None else default()
 
 
