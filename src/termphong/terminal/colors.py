@@ -1,26 +1,8 @@
 """Which colour mode the terminal can show, and a short reason for the status bar.
 
-Modes the view can draw: ``truecolor``, ``256``, ``16`` and ``mono`` (no colour at all), the
-members of :class:`ColorMode`, which also holds every fact that depends on the mode (Rich colour
-system, palette size, dithering, encoder run length, SSH byte budget): one table, not eight.
-A fifth answer, ``dumb``, means "this is no terminal a full-screen view can run in" (TERM=dumb,
-or output that is not a TTY); it is returned rather than raised so that the caller can print the
-reason and exit (or fall back to writing an image) in its own words.
-
-Order of precedence, first match wins:
-
-1. not a TTY, or TERM=dumb   -> ``dumb`` (nothing else can make a TUI work there)
-2. an explicit ``requested`` mode (``--colors``)
-3. NO_COLOR set and non-empty -> ``mono``  (https://no-color.org)
-4. TEXTUAL_COLOR_SYSTEM (truecolor / 256 / standard / windows), as Textual itself obeys it
-5. COLORTERM=truecolor or 24bit -> ``truecolor``
-6. TERM=``*-direct`` -> truecolor
-7. the terminal (or tmux) answered that it draws 24-bit colour (``terminal.probe``) -> truecolor
-8. TERM: ``*256color`` -> 256, anything else -> 16
-
-Rules 1-6 decide without asking the terminal (:func:`decided_without_asking`); only when none
-does is the probe worth its start-up round trip. OpenSSH forwards TERM but not COLORTERM, which
-is why rule 7 exists.
+:class:`ColorMode` holds every fact that depends on the mode (:func:`dithered` the one that also
+depends on the bits), so no two places disagree. ``dumb`` (no terminal a full-screen view can
+run in) is returned rather than raised: the caller says why and exits, or writes an image.
 """
 
 from __future__ import annotations
@@ -32,6 +14,8 @@ from typing import TYPE_CHECKING
 
 from rich.color import ColorSystem
 
+from .env import in_multiplexer
+
 if TYPE_CHECKING:
     from .probe import TerminalReport
 
@@ -40,17 +24,15 @@ if TYPE_CHECKING:
 class _Facts:
     label: str  # for the status bar
     system: ColorSystem  # the Rich colour system of the view's console
-    palette: int  # colours (mono: shade levels)
-    dithered: bool  # whether quantising to it dithers at 8 bits
     long_run: int  # solid cells that pay for a segment of their own (encoder)
     ssh_budget: float  # average output cap over SSH, bytes/s
 
 
 _FACTS = {
-    "truecolor": _Facts("truecolor", ColorSystem.TRUECOLOR, 1 << 24, False, 10, 1_000_000.0),
-    "256": _Facts("256 colours", ColorSystem.EIGHT_BIT, 240, True, 7, 300_000.0),
-    "16": _Facts("16 colours", ColorSystem.STANDARD, 16, True, 4, 300_000.0),
-    "mono": _Facts("no colour", ColorSystem.STANDARD, 5, True, 0, 300_000.0),
+    "truecolor": _Facts("truecolor", ColorSystem.TRUECOLOR, 10, 1_000_000.0),
+    "256": _Facts("256 colours", ColorSystem.EIGHT_BIT, 7, 300_000.0),
+    "16": _Facts("16 colours", ColorSystem.STANDARD, 4, 300_000.0),
+    "mono": _Facts("no colour", ColorSystem.STANDARD, 0, 300_000.0),
 }
 _RICH_NAMES = {ColorSystem.TRUECOLOR: "truecolor", ColorSystem.EIGHT_BIT: "256",
                ColorSystem.STANDARD: "standard"}
@@ -78,14 +60,6 @@ class ColorMode(StrEnum):
         return _RICH_NAMES[self.system]
 
     @property
-    def palette_size(self) -> int:
-        return _FACTS[self].palette
-
-    @property
-    def dithered(self) -> bool:
-        return _FACTS[self].dithered
-
-    @property
     def long_run(self) -> int:
         return _FACTS[self].long_run
 
@@ -104,20 +78,24 @@ _TEXTUAL_SYSTEMS = {
 }
 
 
+def dithered(mode: str, bits: int) -> bool:
+    """Whether the view's encoder dithers: always in the indexed modes and mono; in truecolor
+    only at 8 bits (where it changes nothing), since below that each dithered pixel starts a new
+    colour run and costs more bytes than the fewer bits save."""
+    return mode != "truecolor" or bits >= 8
+
+
 def _where(env: Mapping[str, str]) -> str:
     """Name the multiplexer, since tmux and screen are the usual reason truecolor is lost."""
-    term = env.get("TERM", "")
-    if env.get("TMUX") or term.startswith("tmux"):
-        return "tmux, "
-    if term.startswith("screen"):
-        return "screen, "
-    return ""
+    mux = in_multiplexer(env)
+    return f"{mux}, " if mux else ""
 
 
 def decided_without_asking(
     env: Mapping[str, str], requested: str = "auto", is_tty: bool = True
 ) -> tuple[str, str] | None:
-    """(mode, reason) when rules 1-6 decide; None when asking the terminal could change it.
+    """(mode, reason) when rules 1-6 of :func:`detect_color_mode` decide; None when asking the
+    terminal could change it.
 
     Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
     """
@@ -157,6 +135,20 @@ def detect_color_mode(
     ``mode`` is one of VIEW_MODES, or ``"dumb"`` when no full-screen view is possible.
     ``report`` is what the terminal answered at start-up (``terminal.probe``), if it was asked.
     Raises ValueError for a ``requested`` value that is neither "auto" nor a view mode.
+    The first rule that matches wins:
+
+    1. not a TTY, or TERM=dumb -> ``dumb`` (nothing else can make a TUI work there)
+    2. an explicit ``requested`` mode (``--colors``)
+    3. NO_COLOR set and non-empty -> ``mono`` (https://no-color.org)
+    4. TEXTUAL_COLOR_SYSTEM (truecolor / 256 / standard / windows), as Textual itself obeys it
+    5. COLORTERM=truecolor or 24bit -> truecolor
+    6. TERM=``*-direct`` -> truecolor
+    7. the terminal (or tmux) answered that it draws 24-bit colour -> truecolor (OpenSSH
+       forwards TERM but not COLORTERM: this rule is why the probe exists)
+    8. TERM ``*256color`` -> 256, anything else -> 16
+
+    Rules 1-6 need no answer from the terminal (:func:`decided_without_asking`); only when none
+    decides is the probe worth its start-up round trip.
     """
     decided = decided_without_asking(env, requested, is_tty)
     if decided is not None:

@@ -1,23 +1,14 @@
 """How a frame reaches the screen: half-block cells, the kitty graphics protocol or sixel.
 
-`choose_graphics` decides once, at start-up, from ``--graphics``, the terminal's answers to a
-start-up probe (`terminal.probe`, before Textual takes stdin) and the environment; it says why,
-for the status bar. `make_presenter` turns the choice into the object the render thread uses:
-a presenter knows the resolution to render a view of so many cells at, and turns an 8-bit
-frame into what the view sends (`Encoded`): Textual strips for half-blocks, one escape string
-for the pixel protocols (None when the frame did not change: nothing is sent).
-
-One probe asks the terminal about colour and graphics at once; `choose_graphics` reads its
-``answered``, ``kitty_graphics``, ``sixel`` and ``cell_pixels``.
+`choose_graphics` decides once, at start-up, from ``--graphics``, the start-up probe's answers and
+the environment, and says why for the status bar. `make_presenter` turns the choice into one
+object for the render thread, so the view draws every protocol through the same calls.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
-import struct
-import termios
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from . import kitty, sixel
+from .env import cell_pixels_of_tty as cell_pixels_of_tty  # old path: tui/run.py, tui/app.py
+from .env import in_multiplexer, is_ssh
 
 HALFBLOCKS, KITTY, SIXEL = "halfblocks", "kitty", "sixel"
 GRAPHICS = ("auto", KITTY, SIXEL, HALFBLOCKS)
@@ -36,33 +29,6 @@ _HINTS = (("TERM", "xterm-kitty", KITTY), ("TERM_PROGRAM", "WezTerm", KITTY),
 
 # ------------------------------------------------------------------------------------------
 # Asking the terminal, and deciding.
-
-
-def cell_pixels_of_tty(fd: int | None) -> tuple[int, int] | None:
-    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none."""
-    if fd is None:
-        return None
-    try:
-        rows, cols, xpix, ypix = struct.unpack(
-            "HHHH", fcntl.ioctl(fd, termios.TIOCGWINSZ, b"\0" * 8))
-    except OSError:
-        return None
-    if not (rows and cols and xpix >= cols and ypix >= rows):
-        return None
-    return xpix // cols, ypix // rows
-
-
-def in_multiplexer(env: Mapping[str, str]) -> str | None:
-    """"tmux" or "screen" when running inside one (it would eat the graphics escapes)."""
-    if env.get("TMUX") or env.get("TERM", "").startswith("tmux"):
-        return "tmux"
-    if env.get("STY") or env.get("TERM", "").startswith("screen"):
-        return "screen"
-    return None
-
-
-def over_ssh(env: Mapping[str, str]) -> bool:
-    return any(env.get(k) for k in ("SSH_CONNECTION", "SSH_CLIENT", "SSH_TTY"))
 
 
 @dataclass(frozen=True)
@@ -101,7 +67,7 @@ def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
     if cell_pixels is None:
         return GraphicsChoice(HALFBLOCKS, f"{why}, but the terminal reports no pixel size")
     local_kitty = env.get("TERM") == "xterm-kitty" or bool(env.get("KITTY_WINDOW_ID"))
-    medium = "file" if name == KITTY and local_kitty and not over_ssh(env) else "direct"
+    medium = "file" if name == KITTY and local_kitty and not is_ssh(env) else "direct"
     return GraphicsChoice(name, why, medium, cell_pixels)
 
 
