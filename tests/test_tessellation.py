@@ -109,4 +109,4 @@ def test_no_light_no_shading_constraint():
     scene = sweep.bench_scene(None, distance=FAR)
     scene.lights = []
     rings, _ = tessellation.auto_segments(scene, scene.objects[0], W, H, get_shader("flat"))
-    assert rings == tessellation.MIN_SEGMENTS
+    assert rings == tessellation.MIN_AUTO_RINGS

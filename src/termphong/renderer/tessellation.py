@@ -35,8 +35,8 @@ import numpy as np
 
 from termphong.shading import ShadingModel, Stage, expect_model
 
-MIN_SEGMENTS = 8  # rings
-MAX_SEGMENTS = 256  # rings (sectors up to 2 * MAX_SEGMENTS)
+MIN_AUTO_RINGS = 8  # the coarsest sphere auto picks
+MAX_AUTO_RINGS = 256  # the finest (sectors up to 2 * MAX_AUTO_RINGS; a scene may ask for more)
 SECTORS_PER_RING = 2
 SILHOUETTE_PX = 0.5
 
@@ -112,7 +112,7 @@ def auto_segments(scene, obj, width: int, height: int,
     rings = max(math.ceil(silhouette_sectors(r) / SECTORS_PER_RING),
                 shading_rings(expect_model(model).stage, _intensity(scene, obj),
                               shading_threshold(r)))
-    rings = _on_ladder(min(max(rings, MIN_SEGMENTS), MAX_SEGMENTS))
+    rings = _on_ladder(min(max(rings, MIN_AUTO_RINGS), MAX_AUTO_RINGS))
     return rings, SECTORS_PER_RING * rings
 
 
