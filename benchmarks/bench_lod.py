@@ -40,7 +40,7 @@ OPEN = """
 import sys, time
 t0 = time.perf_counter()
 import termphong
-from termphong import lod
+from termphong.mesh import lod
 scene = termphong.load_scene(sys.argv[1])
 t1 = time.perf_counter()
 chain = lod.chain(scene.objects[0].mesh_path)
@@ -50,7 +50,7 @@ print(t1 - t0, t2 - t1, len(chain.levels))
 
 
 def big_bunny(folder: Path) -> Path:
-    mesh = termphong.mesh.meshes.load_file(BUNNY)
+    mesh = termphong.mesh.load_file(BUNNY)
     tm = trimesh.Trimesh(np.array(mesh.positions), np.array(mesh.faces), process=False)
     tm = tm.subdivide().subdivide()
     path = folder / "bunny-1.1m.ply"

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import termphong
-from termphong.mesh import meshes
+from termphong.mesh import load_file
 from termphong.occlusion import Occlusion, bvh, get_method
 from termphong.renderer import pipeline
 from termphong.scene.model import AmbientOcclusion, Camera, Light, Scene, SceneObject
@@ -54,7 +54,7 @@ def sphere_scene() -> Scene:
 def bunny_scene() -> Scene:
     scene = termphong.load_scene(BUNNY)  # framed by the default camera
     bunny = scene.objects[0]
-    low = float((meshes.load_file(BUNNY).positions[:, 1]).min())
+    low = float((load_file(BUNNY).positions[:, 1]).min())
     floor_y = bunny.position[1] + low * bunny.scale[1]
     scene.objects.append(SceneObject(name="floor", mesh="plane",
                                      position=(0.0, floor_y, 0.0), scale=(40.0, 1.0, 40.0)))
@@ -93,7 +93,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"threads: {threads.count()}, runs: {args.runs} (medians)")
 
-    mesh = meshes.load_file(BUNNY)
+    mesh = load_file(BUNNY)
     bvh.build(mesh.positions, mesh.faces[:10])  # compile (or load) the builder
     builds = []
     for _ in range(args.runs):

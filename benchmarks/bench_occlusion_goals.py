@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from termphong.bench import occlusion as ao
-from termphong.mesh import meshes
+from termphong.mesh import load_file
 from termphong.occlusion import bvh, occlude
 from termphong.renderer import pipeline
 
@@ -111,7 +111,7 @@ def main() -> None:
     rows.append(("  stricter: each pixel, mean |err| 0.02 (s)", "",
                  f"{s:.2f} ({rays} rays/px, err {err:.4f})", None))
 
-    bunny = meshes.load_file(BUNNY)
+    bunny = load_file(BUNNY)
     faces = len(bunny.faces)
     build_ms, _ = median_ms(lambda: bvh.build(bunny.positions, bunny.faces), args.runs)
     rows.append((f"BVH build, bunny {faces // 1000}k tris (s)", f"<= {BVH_GOAL_S:g}",

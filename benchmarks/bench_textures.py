@@ -61,7 +61,7 @@ def shimmer(scene, w, h, mipmaps: bool, frames: int = 24, white: bool = False) -
         setup = pipeline.prepare(scene, w, h, shader, i * 0.05)  # 1 degree at 20 deg/s
         for item in setup.items:
             if item.texture is not None and not mipmaps:
-                item.texture = item.texture.without_mipmaps()
+                item.texture = textures.Texture(item.texture.name, item.texture.levels[:1])
             if item.texture is not None and white:  # the shading's own change: a baseline
                 item.texture = textures.Texture("white", textures.pyramid(
                     np.ones((1, 1, 3), np.float32)))

@@ -3,11 +3,16 @@ compile is slow), so tests warm each shading model once through `shaders`."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import termphong
+from termphong.mesh import Mesh, load_file, store
+from termphong.mesh.load import MESH_STORE
+from termphong.mesh.textures import Texture
 
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / "tests" / "meshes"  # shipped copies; tests/meshes/README.md says whose
@@ -22,6 +27,27 @@ def mesh_file(name: str) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: test mesh missing (tests/meshes/README.md lists them)")
     return path
+
+
+def without_mipmaps(texture: Texture) -> Texture:
+    """Level 0 alone: sampling is then bilinear at every size (for comparisons)."""
+    return Texture(texture.name, texture.levels[:1])
+
+
+def from_the_store(path: Path, smooth: bool = True) -> Mesh:
+    """`load_file(path, smooth)` again, shown to come from the content store: the stored
+    positions are moved by one first, and the file is touched (same bytes, so the same entry)
+    so that the loader's memory misses. The mesh returned has the moved positions."""
+    entry = MESH_STORE.entry(path, smooth)
+    with np.load(entry) as data:
+        arrays = dict(data)
+    arrays["positions"] = arrays["positions"] + 1.0
+    store.write(entry, arrays)
+    info = path.stat()
+    os.utime(path, ns=(info.st_atime_ns, info.st_mtime_ns + 1_000_000))
+    mesh = load_file(path, smooth)
+    np.testing.assert_array_equal(mesh.positions, arrays["positions"])  # not parsed again
+    return mesh
 
 
 @pytest.fixture(scope="session")

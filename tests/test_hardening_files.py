@@ -18,7 +18,7 @@ from PIL import Image
 
 import termphong
 from conftest import SCENES, mesh_file
-from termphong.mesh.meshes import MeshError, load_file
+from termphong.mesh import MeshError, load_file
 from termphong.scene import SceneError, load_scene
 from termphong.util.files import NotRegularFile, atomic_write
 from termphong.util.text import safe_text
@@ -226,7 +226,7 @@ def test_a_latin1_mesh_loads_without_charset_detection(tmp_path, kind):
     path = tmp_path / f"latin1.{kind}"
     path.write_bytes(LATIN1[kind])
     code = ("import sys; sys.modules['charset_normalizer'] = None\n"  # as if not installed
-            "from termphong.mesh.meshes import load_file\n"
+            "from termphong.mesh import load_file\n"
             f"m = load_file({str(path)!r}); print(m.triangles, m.positions.tolist())")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

@@ -16,7 +16,8 @@ import trimesh
 
 import termphong
 from conftest import BUILTIN, mesh_file
-from termphong.mesh import lod, meshes
+from termphong.mesh import load_file, lod
+from termphong.mesh.lod import jobs
 from termphong.renderer import pipeline
 from termphong.scene import SceneError
 from termphong.shading.registry import get_shader
@@ -126,7 +127,7 @@ def test_the_viewer_draws_the_spinning_level_only_while_playing():
 
 
 def test_the_chain_halves_and_its_errors_grow():
-    mesh = meshes.load_file(mesh_file("stanford-bunny.obj"))
+    mesh = load_file(mesh_file("stanford-bunny.obj"))
     chain = lod.chain(mesh_file("stanford-bunny.obj"))
     counts = [lv.mesh.triangles for lv in chain.levels]
     # level 0 is the file's own mesh (the same object unless load_file's cache let it go:
@@ -176,17 +177,19 @@ def test_smooth_false_levels_are_faceted(tmp_path):
 
 
 def test_the_disk_cache_gives_the_same_chain(tmp_path, monkeypatch):
+    """A build reports each level's fraction; a chain read back from the store only 1.0."""
     cache = tmp_path / "cache"
     monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(cache))
     path = tmp_path / "ball.ply"
     trimesh.creation.icosphere(subdivisions=4).export(path)
-    built = lod.load_or_build(path, True)
+    fractions: list[float] = []
+    built = lod.load_or_build(path, True, fractions.append)
+    assert len(fractions) == len(built.levels) > 2 and fractions[-1] == 1.0
     files = list((cache / "lod").glob("*.npz"))
-    assert len(files) == 1
-    calls = []
-    monkeypatch.setattr(lod, "build", lambda *a, **k: calls.append(a))
-    read = lod.load_or_build(path, True)
-    assert calls == []  # read back, not rebuilt
+    assert files == [lod.CHAIN_STORE.entry(path, True)]
+    fractions.clear()
+    read = lod.load_or_build(path, True, fractions.append)
+    assert fractions == [1.0]  # read back, not rebuilt
     assert len(read.levels) == len(built.levels)
     for a, b in zip(built.levels, read.levels, strict=True):
         assert (a.error, a.normal_error, a.facet_error) == (b.error, b.normal_error,
@@ -195,11 +198,14 @@ def test_the_disk_cache_gives_the_same_chain(tmp_path, monkeypatch):
                         (b.mesh.positions, b.mesh.normals, b.mesh.faces), strict=True):
             np.testing.assert_array_equal(x, y)
     files[0].write_bytes(b"not an npz")  # a damaged cache file is built again
-    monkeypatch.undo()
-    monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(cache))
-    again = lod.load_or_build(path, True)
+    fractions.clear()
+    again = lod.load_or_build(path, True, fractions.append)
+    assert len(fractions) == len(built.levels)
     assert [lv.mesh.triangles for lv in again.levels] == [lv.mesh.triangles
                                                           for lv in built.levels]
+    fractions.clear()
+    lod.load_or_build(path, True, fractions.append)
+    assert fractions == [1.0]  # and stored again
 
 
 def test_the_cache_key_is_the_content_not_the_name(tmp_path):
@@ -207,8 +213,9 @@ def test_the_cache_key_is_the_content_not_the_name(tmp_path):
     trimesh.creation.icosphere(subdivisions=3).export(path)
     copy = tmp_path / "copy.ply"
     shutil.copy(path, copy)
-    assert lod._cache_path(path, True) == lod._cache_path(copy, True)
-    assert lod._cache_path(path, True) != lod._cache_path(path, False)
+    entry = lod.CHAIN_STORE.entry
+    assert entry(path, True) == entry(copy, True)
+    assert entry(path, True) != entry(path, False)
 
 
 def test_in_the_background_the_file_mesh_is_drawn_until_the_chain_is_ready(tmp_path,
@@ -217,13 +224,12 @@ def test_in_the_background_the_file_mesh_is_drawn_until_the_chain_is_ready(tmp_p
     trimesh.creation.icosphere(subdivisions=5).export(path)
     scene = termphong.load_scene(path)
     release = threading.Event()
-    real = lod.load_or_build
 
-    def held(*args, **kwargs):
+    def held(*args):
         release.wait(30)
-        return real(*args, **kwargs)
+        return jobs.build_chain(*args)
 
-    monkeypatch.setattr(lod, "load_or_build", held)
+    monkeypatch.setattr(jobs, "CHAINS", jobs.Chains(held))  # this process's chains, held back
     model = get_shader("blinn")
     waiting = pipeline.prepare(scene, 200, 120, model, lod_wait=False)
     assert waiting.triangles == 20480  # the file's own mesh meanwhile
@@ -271,7 +277,7 @@ def test_the_render_thread_hands_the_file_count_to_the_status_bar(warm_shaders, 
     def no_loading(*args, **kwargs):
         raise AssertionError("the status bar loaded a mesh file")
 
-    monkeypatch.setattr(meshes, "load_file", no_loading)
+    monkeypatch.setattr(termphong.mesh, "load_file", no_loading)
     monkeypatch.setattr(pipeline, "file_triangles", no_loading)
     assert triangles_text(frames[-1]).startswith(f"{frames[-1].triangles:,}/69,451 triangles")
 
@@ -334,13 +340,12 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
     trimesh.creation.icosphere(subdivisions=5).export(path)
     scene = termphong.load_scene(path)
     release = threading.Event()
-    real = lod._build_elsewhere
 
     def held(*args):
         release.wait(60)
-        real(*args)
+        return jobs.build_chain(*args)
 
-    monkeypatch.setattr(lod, "_build_elsewhere", held)
+    monkeypatch.setattr(jobs, "CHAINS", jobs.Chains(held))  # this process's chains, held back
 
     async def run() -> tuple[str, str]:
         app = TermphongApp(scene, ViewerOptions(paused=True, color_reason="truecolor: test"))
@@ -363,12 +368,11 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
     assert not drawn.startswith("20,480/")  # a coarser level, once the chain is built
 
 
-def test_a_chain_on_disk_is_read_at_once_even_without_waiting(tmp_path, monkeypatch):
+def test_a_chain_on_disk_is_read_at_once_even_without_waiting(tmp_path):
     """A later start (nothing in memory, the chain on disk) draws a level from the first frame."""
     path = tmp_path / "ball.ply"
     trimesh.creation.icosphere(subdivisions=4).export(path)
     built = lod.chain(path)
-    monkeypatch.setattr(lod, "_chains", {})  # as in a new process
-    read = lod.chain(path, wait=False)
+    read = lod.Chains().get(path, wait=False)  # nothing in memory, as in a new process
     assert read is not None and read is not built
     assert [lv.mesh.triangles for lv in read.levels] == [lv.mesh.triangles for lv in built.levels]

@@ -12,7 +12,8 @@ import pytest
 import trimesh
 
 import termphong
-from termphong.mesh import lod, meshes
+from conftest import from_the_store
+from termphong.mesh import load, load_file, lod
 from termphong.renderer import pipeline
 from termphong.scene import SceneError
 from termphong.shading.registry import get_shader
@@ -59,7 +60,7 @@ def two(tmp_path: Path, mtl: str | None = MTL, obj: str = TWO) -> Path:
 
 
 def test_mtl_by_hand_gives_each_face_its_material(tmp_path):
-    mesh = meshes.load_file(two(tmp_path))
+    mesh = load_file(two(tmp_path))
     by_name = {m.name: m for m in mesh.materials}
     red, blue = by_name["red"], by_name["blue"]
     assert (red.ambient, red.diffuse, red.specular, red.exponent) == (
@@ -115,7 +116,7 @@ def test_a_missing_mtl_is_a_warning_and_the_mesh_draws(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="termphong"):
         scene = termphong.load_scene(path)
     assert "material library two.mtl not found" in caplog.text and "two.obj" in caplog.text
-    assert meshes.load_file(path).materials == ()
+    assert load_file(path).materials == ()
     frame = termphong.render(scene, 40, 30)
     assert (np.abs(frame - np.asarray(scene.background)).max(axis=2) > 1e-6).any()
 
@@ -127,7 +128,7 @@ def test_transparency_is_a_warning_and_draws_opaque(tmp_path, caplog):
         termphong.load_scene(path)
     assert "material blue: d 0.5 (transparency) is not drawn: opaque" in caplog.text
     assert "material red" not in caplog.text  # d 1: opaque, as drawn
-    opacity = {m.name: m.opacity for m in meshes.load_file(path).materials}
+    opacity = {m.name: m.opacity for m in load_file(path).materials}
     assert opacity == {"red": 1.0, "blue": 0.5}
 
 
@@ -145,7 +146,7 @@ def test_mtl_written_by_trimesh(tmp_path):
     box = trimesh.creation.box()
     box.visual = trimesh.visual.TextureVisuals(material=clay)
     box.export(tmp_path / "clay.obj")
-    (material,) = meshes.load_file(tmp_path / "clay.obj").materials
+    (material,) = load_file(tmp_path / "clay.obj").materials
     assert material.name == "clay" and material.exponent == 30.0
     assert np.allclose(material.diffuse, (200 / 255, 100 / 255, 50 / 255), atol=1e-6)
     assert np.allclose(material.ambient, (20 / 255, 10 / 255, 5 / 255), atol=1e-6)
@@ -158,7 +159,7 @@ def test_gltf_metallic_roughness_becomes_phong(tmp_path):
     box = trimesh.creation.box()
     box.visual = trimesh.visual.TextureVisuals(material=brass)
     box.export(tmp_path / "brass.glb")
-    (material,) = meshes.load_file(tmp_path / "brass.glb").materials
+    (material,) = load_file(tmp_path / "brass.glb").materials
     base, metal = np.array([0.8, 0.6, 0.2]), 0.5
     assert np.allclose(material.diffuse, base * (1 - metal))
     assert np.allclose(material.specular, 0.04 * (1 - metal) + base * metal)
@@ -192,19 +193,18 @@ def test_levels_of_detail_keep_the_materials(tmp_path):
         assert (names[far & (centre_z > 0)] == "blue").all()
         assert (names[far & (centre_z < 0)] == "red").all()
     # and the cached chain reads them back
-    lod._chains.clear()
-    again = lod.load_or_build(path, True)
+    fractions: list[float] = []
+    again = lod.load_or_build(path, True, fractions.append)
+    assert fractions == [1.0]  # read back, not built
     np.testing.assert_array_equal(again.levels[-1].mesh.face_material,
                                   chain.levels[-1].mesh.face_material)
 
 
 def test_a_big_file_keeps_its_materials_in_the_disk_copy(tmp_path, monkeypatch):
-    monkeypatch.setattr(meshes, "DISK_CACHE_BYTES", 0)  # every file is "big"
+    monkeypatch.setattr(load, "DISK_CACHE_BYTES", 0)  # every file is "big"
     path = two(tmp_path)
-    first = meshes.load_file(path)
-    meshes._load_cached.cache_clear()
-    monkeypatch.setattr(meshes, "_parse", lambda *a: pytest.fail("parsed again"))
-    again = meshes.load_file(path)
+    first = load_file(path)
+    again = from_the_store(path)
     assert again.materials == first.materials
     np.testing.assert_array_equal(again.face_material, first.face_material)
 
@@ -224,7 +224,7 @@ def test_a_gltf_scene_keeps_each_mesh_its_material(tmp_path):
     scene.add_geometry(ball, node_name="ball",
                        transform=trimesh.transformations.translation_matrix([2.0, 0.0, 0.0]))
     scene.export(tmp_path / "two.glb")
-    mesh = meshes.load_file(tmp_path / "two.glb")
+    mesh = load_file(tmp_path / "two.glb")
     assert mesh.triangles == 12 + 320
     centre_x = mesh.positions[mesh.faces].mean(axis=1)[:, 0]
     names = np.array([mesh.materials[i].name for i in mesh.face_material])

@@ -1,4 +1,4 @@
-"""The one mesh file loader (meshes.load_file): its checks, its repairs and its cache."""
+"""The one mesh file loader (termphong.mesh.load_file): its checks, its repairs and its cache."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from termphong.mesh.meshes import MeshError, load_file
+from termphong.mesh import MeshError, load_file
 
 QUAD = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
 

@@ -22,7 +22,7 @@ import pytest
 import termphong
 from plugin_files import make_distribution
 from termphong import occlusion
-from termphong.mesh import meshes
+from termphong.mesh import PROCEDURAL, plane, sphere
 from termphong.occlusion import Occlusion, UnknownOcclusion, bvh, get_method, raytrace
 from termphong.renderer import pipeline
 from termphong.scene import SceneError, load_scene, save_scene
@@ -241,7 +241,7 @@ def test_lamp_cubes_neither_occlude_nor_change_the_geometry_key() -> None:
     at_0 = frame_input(lamp_low, 60, 40)
     at_1 = pipeline.occlusion_input(*_packed_at(lamp_low, 60, 40, 1.0))
     assert at_0.geometry_key == at_1.geometry_key  # the lamp spins: occluders do not
-    assert len(at_0.faces) == 2 + len(meshes.sphere(64, 128).faces)
+    assert len(at_0.faces) == 2 + len(sphere(64, 128).faces)
     bare = sphere_on_plane(OBLIQUE, radius=100.0)
     assert at_0.geometry_key == frame_input(bare, 60, 40).geometry_key
 
@@ -253,7 +253,7 @@ def _packed_at(scene: Scene, width: int, height: int, time: float):
 
 
 def test_bvh_any_hit_agrees_with_every_triangle() -> None:
-    mesh = meshes.sphere(8, 12)
+    mesh = sphere(8, 12)
     vertices = mesh.positions * 2.0 + (0.3, -0.2, 0.1)
     tree = bvh.build(vertices, mesh.faces)
     rng = np.random.default_rng(7)
@@ -489,11 +489,11 @@ def test_an_unknown_method_loads_and_is_refused_where_methods_are_resolved(
 
 
 def test_the_plane_is_a_unit_square_facing_up() -> None:
-    plane = meshes.plane()
-    assert plane.triangles == 2 and "plane" in meshes.PROCEDURAL
-    assert np.array_equal(np.unique(plane.positions[:, [0, 2]]), [-0.5, 0.5])
-    assert np.all(plane.positions[:, 1] == 0.0) and np.all(plane.normals == (0.0, 1.0, 0.0))
-    a, b, c = plane.positions[plane.faces].transpose(1, 0, 2)
+    square = plane()
+    assert square.triangles == 2 and "plane" in PROCEDURAL
+    assert np.array_equal(np.unique(square.positions[:, [0, 2]]), [-0.5, 0.5])
+    assert np.all(square.positions[:, 1] == 0.0) and np.all(square.normals == (0.0, 1.0, 0.0))
+    a, b, c = square.positions[square.faces].transpose(1, 0, 2)
     assert np.all(np.cross(b - a, c - a)[:, 1] > 0)  # counter-clockwise seen from above
     assert np.isclose(np.abs(np.cross(b - a, c - a)[:, 1]).sum() / 2, 1.0)
 

@@ -15,7 +15,7 @@ import trimesh
 from PIL import Image
 
 import termphong
-from conftest import SCENES
+from conftest import SCENES, without_mipmaps
 from termphong.mesh import textures
 from termphong.renderer import pipeline, texturing
 from termphong.shading.registry import get_shader
@@ -52,7 +52,7 @@ def frames(scene, w, h, model, texture=None, mipmaps=True):
         if item.texture is not None:
             item.texture = texture or item.texture
             if not mipmaps:
-                item.texture = item.texture.without_mipmaps()
+                item.texture = without_mipmaps(item.texture)
     packed = pipeline.pack(setup.items)
     _, tri_id, bary = pipeline.rasterize(setup, packed)
     ours = pipeline.shade(setup, packed, tri_id, bary, shader)
@@ -130,7 +130,7 @@ def _coloured_ball(path):
 def test_ply_vertex_colours_multiply_ambient_and_diffuse_as_gl(tmp_path, model):
     path = tmp_path / "ball.ply"
     rgb = _coloured_ball(path)
-    mesh = termphong.mesh.meshes.load_file(path)
+    mesh = termphong.mesh.load_file(path)
     np.testing.assert_allclose(mesh.colors, rgb[:, :3] / 255.0)
     scene = termphong.load_scene(path)
     ours, gl, inner, *_ = frames(scene, 320, 240, model)
@@ -147,7 +147,7 @@ def test_gltf_base_color_texture_draws_as_gl(tmp_path):
                                                    roughnessFactor=0.6)
     ball.visual = trimesh.visual.TextureVisuals(uv=uv, material=material)
     ball.export(tmp_path / "ball.glb")
-    mesh = termphong.mesh.meshes.load_file(tmp_path / "ball.glb")
+    mesh = termphong.mesh.load_file(tmp_path / "ball.glb")
     assert mesh.uvs is not None and mesh.materials[0].texture == "baseColorTexture"
     scene = termphong.load_scene(tmp_path / "ball.glb")
     ours, gl, inner, setup, *_ = frames(scene, 320, 240, "phong", mipmaps=False)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import termphong
-from conftest import BUILTIN, SCENES
-from termphong.mesh import lod, meshes, textures
+from conftest import BUILTIN, SCENES, from_the_store, without_mipmaps
+from termphong.mesh import load, load_file, lod, textures
 from termphong.renderer import pipeline, texturing
 from termphong.shading.registry import get_shader
 
@@ -22,7 +22,7 @@ def private_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("TERMPHONG_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
 
 
-def spot_copy(tmp_path, mtl_extra: str = "", texture: bytes | None = None):
+def spot_files(tmp_path, mtl_extra: str = "", texture: bytes | None = None) -> None:
     """The bundled spot files in tmp_path (the texture replaced by `texture` bytes if given)."""
     for name in ("spot.obj", "spot.mtl", "spot.toml", "spot_texture.png"):
         shutil.copy(SCENES / name, tmp_path / name)
@@ -31,6 +31,11 @@ def spot_copy(tmp_path, mtl_extra: str = "", texture: bytes | None = None):
     if mtl_extra:
         with open(tmp_path / "spot.mtl", "a") as f:
             f.write(mtl_extra)
+
+
+def spot_copy(tmp_path, mtl_extra: str = "", texture: bytes | None = None):
+    """The scene of `spot_files`, loaded."""
+    spot_files(tmp_path, mtl_extra, texture)
     scene = termphong.load_scene(tmp_path / "spot.toml")
     scene.objects[0].spin = 0.0
     return scene
@@ -78,10 +83,9 @@ def test_a_white_texture_draws_as_no_texture_and_a_grey_one_scales_ambient_and_d
     _, white = render_with(scene, 160, 120, model, lambda item: flat_texture([1, 1, 1]))
     other = tmp_path / "plain"
     other.mkdir()
-    plain = spot_copy(other)
+    spot_files(other)
     (other / "spot.mtl").write_text((other / "spot.mtl").read_text().replace(
         "map_Kd spot_texture.png", ""))
-    meshes._load_cached.cache_clear()
     plain = termphong.load_scene(other / "spot.toml")
     plain.objects[0].spin = 0.0
     untextured = termphong.render(plain, 160, 120, model)
@@ -140,12 +144,10 @@ def test_a_broken_or_oversized_texture_warns_and_the_mesh_draws_untextured(
 
 
 def test_uvs_and_colours_survive_the_disk_copy(tmp_path, monkeypatch):
-    monkeypatch.setattr(meshes, "DISK_CACHE_BYTES", 0)  # every file is "big"
+    monkeypatch.setattr(load, "DISK_CACHE_BYTES", 0)  # every file is "big"
     spot_copy(tmp_path)
-    first = meshes.load_file(tmp_path / "spot.obj")
-    meshes._load_cached.cache_clear()
-    monkeypatch.setattr(meshes, "_parse", lambda *a: pytest.fail("parsed again"))
-    again = meshes.load_file(tmp_path / "spot.obj")
+    first = load_file(tmp_path / "spot.obj")
+    again = from_the_store(tmp_path / "spot.obj")
     np.testing.assert_array_equal(again.uvs, first.uvs)
     assert again.materials[0].texture_path == str((tmp_path / "spot_texture.png").absolute())
 
@@ -155,7 +157,7 @@ def test_an_obj_vertex_with_two_uvs_is_split_at_the_seam(tmp_path):
         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
         "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0\nvt 0.25 0.25\n"
         "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 2/5 5/6 3/3\n")
-    mesh = meshes.load_file(tmp_path / "seam.obj")
+    mesh = load_file(tmp_path / "seam.obj")
     assert len(mesh.positions) == 6 and mesh.uvs.shape == (6, 2)  # vertex 2 twice
     corners = {tuple(p) + tuple(uv) for p, uv in zip(mesh.positions, mesh.uvs, strict=True)}
     assert (1.0, 0.0, 0.0, 1.0, 0.0) in corners and (1.0, 0.0, 0.0, 0.5, 0.0) in corners
@@ -174,19 +176,18 @@ def test_a_texture_without_texture_coordinates_is_a_warning(tmp_path, caplog):
 
 
 def test_a_disk_copy_says_a_broken_texture_once(tmp_path, monkeypatch):
-    monkeypatch.setattr(meshes, "DISK_CACHE_BYTES", 0)
+    monkeypatch.setattr(load, "DISK_CACHE_BYTES", 0)
     spot_copy(tmp_path, texture=b"broken")
-    first = meshes.load_file(tmp_path / "spot.obj")
-    meshes._load_cached.cache_clear()
-    again = meshes.load_file(tmp_path / "spot.obj")
+    first = load_file(tmp_path / "spot.obj")
+    again = from_the_store(tmp_path / "spot.obj")
     assert again.warnings == first.warnings and len(first.warnings) == 1
     assert again.materials[0].texture_path == ""
 
 
 def test_faceted_and_split_meshes_keep_their_uvs(tmp_path):
     spot_copy(tmp_path)
-    smooth = meshes.load_file(tmp_path / "spot.obj")
-    faceted = meshes.load_file(tmp_path / "spot.obj", smooth=False)
+    smooth = load_file(tmp_path / "spot.obj")
+    faceted = load_file(tmp_path / "spot.obj", smooth=False)
     np.testing.assert_array_equal(faceted.uvs, smooth.uvs[smooth.faces].reshape(-1, 2))
     ((part, material),) = pipeline.by_material(smooth)
     assert material.texture == "spot_texture.png" and part.uvs is not None
@@ -200,7 +201,9 @@ def test_coarse_levels_carry_the_texture(tmp_path, size):
     spot_copy(tmp_path)
     chain = lod.load_or_build(tmp_path / "spot.obj", True)
     assert len(chain.levels) >= 4 and all(lv.mesh.uvs is not None for lv in chain.levels)
-    again = lod._load(lod._cache_path(tmp_path / "spot.obj", True), chain.levels[0].mesh)
+    fractions: list[float] = []
+    again = lod.load_or_build(tmp_path / "spot.obj", True, fractions.append)
+    assert fractions == [1.0]  # read back from the store
     np.testing.assert_array_equal(again.levels[-1].mesh.uvs, chain.levels[-1].mesh.uvs)
     scene = termphong.load_scene(tmp_path / "spot.toml")
     scene.objects[0].spin = 0.0
@@ -241,7 +244,7 @@ def shimmer(scene, mipmaps: bool, w=200, h=120, frames=24, step=0.05):
         setup = pipeline.prepare(scene, w, h, shader, i * step)
         for item in setup.items:
             if item.texture is not None and not mipmaps:
-                item.texture = item.texture.without_mipmaps()
+                item.texture = without_mipmaps(item.texture)
         out.append(pipeline.render_setup(setup, shader))
     seconds = []
     for a, b, c in zip(out, out[1:], out[2:], strict=False):

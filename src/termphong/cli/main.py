@@ -205,7 +205,7 @@ def cmd_render(argv: list[str]) -> int:
 
     import numpy as np
 
-    from termphong.mesh.meshes import MeshError
+    from termphong.mesh import MeshError
     from termphong.occlusion import OcclusionFailed
     from termphong.renderer.image import save_animation, save_image, to_rgb8
     from termphong.renderer.pipeline import render

@@ -1,11 +1,9 @@
 """Triangle normals and areas, and angle-weighted vertex normals, in one pass each (numba).
 
-Why: a 1M-triangle file spends seconds in numpy's temporaries (cross products, norms, unit
-vectors: a dozen arrays of a million rows) when it is loaded and when its detail chain is
-measured. These kernels compute the same quantities row by row. `vertex_normals` is
-trimesh's `Trimesh.vertex_normals` rule (Thürrner and Wüthrich 1998: each face's normal
-weighted by its corner angle at the vertex), which meshes.build used before, so a file shades
-as it did.
+Why: numpy's version of these makes a dozen temporary arrays of a row per triangle, which on a
+big file costs seconds when it is loaded and when its detail chain is measured. `vertex_normals`
+is trimesh's rule (Thürrner and Wüthrich 1998: each face's normal weighted by its corner angle
+at the vertex), so a file shades as it did when trimesh computed them.
 """
 
 from __future__ import annotations

@@ -1,18 +1,9 @@
 """Diffuse textures: images read with Pillow, each with its mip pyramid, built once.
 
-Why a pyramid: a terminal view minifies a texture heavily (spot's 1024x1024 image covers a few
-thousand half-block pixels), and sampling only the full image then picks texels that change
-from frame to frame as the object turns (shimmer). Level k + 1 is the box filter (2x2 mean) of
-level k, down to 1x1, as glGenerateMipmap does for power-of-two sizes; an odd size drops its
-last row or column. `texturing.py` samples the pyramid (wrap repeat, bilinear, trilinear).
-
-Texels are used as stored, divided by 255: a texture's colours are in the same space as a
-material's colours (no sRGB decoding), so with the default `gamma = "linear"` a texture shows
-as its image. Row 0 of every level is the image's BOTTOM row (OBJ's v = 0; trimesh turns
-glTF's v around to that).
-
-A texture that is missing, broken or over MAX_TEXTURE_PIXELS gives a warning naming it and
-`load` returns None: the mesh draws untextured.
+A terminal view minifies a texture heavily; sampling the full image alone picks texels that
+change as the object turns (shimmer), so level k + 1 is the 2x2 mean of level k, as
+glGenerateMipmap makes it. Texels are used as stored (no sRGB decoding), row 0 the image's
+bottom row (OBJ's v = 0). A texture that cannot be used is a warning: the mesh draws untextured.
 """
 
 from __future__ import annotations
@@ -37,17 +28,13 @@ class Texture:
     name: str
     levels: tuple[np.ndarray, ...]
 
-    def without_mipmaps(self) -> Texture:
-        """Level 0 alone: sampling is then bilinear at every size (for comparisons)."""
-        return Texture(self.name, self.levels[:1])
-
 
 class TextureError(ValueError):
     """A texture that cannot be used; str() is the one line the warning shows."""
 
 
 def keep_embedded(key: str, image) -> None:
-    """Remember a glTF's decoded texture image under `key` (meshes.FileMaterial.texture_path)."""
+    """Remember a glTF's decoded texture image under `key` (model.FileMaterial.texture_path)."""
     _embedded[key] = image
 
 
@@ -83,7 +70,7 @@ def from_image(name: str, image) -> Texture:
 def load(path: str, shown: str = "") -> Texture | None:
     """The texture at `path` (or a glTF's embedded image), or None after a warning naming it
     (`shown`, the name the file gave). Cached by path, modification time, size and limit.
-    meshes.load_file checks a file's textures with `problem` when it reads the file, so the
+    load.load_file checks a file's textures with `problem` when it reads the file, so the
     warning comes with the mesh's own, before a viewer owns the terminal."""
     try:
         return _open(path)

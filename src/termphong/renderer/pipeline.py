@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from termphong.mesh import lod, meshes, textures
+from termphong import mesh as meshes  # the package: `mesh` names a Mesh here
+from termphong.mesh import lod, textures
 from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
 from termphong.renderer import kernels, raster, surfaces
 from termphong.renderer.tessellation import auto_segments, lod_level
@@ -87,17 +88,12 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
     runs, a spinning object may be drawn coarser; tessellation.lod_level). With
     `lod_wait=False` a detail chain still being built is not waited for: the file's own mesh
     is drawn."""
-    if obj.mesh == "cube":
-        return meshes.cube()
-    if obj.mesh == "pyramid":
-        return meshes.pyramid()
-    if obj.mesh == "plane":
-        return meshes.plane()
-    if obj.mesh == "sphere":
+    shape = meshes.SHAPES.get(obj.mesh)
+    if shape is not None:
         seg = obj.segments
-        if isinstance(seg, str):
+        if shape.segmented and isinstance(seg, str):
             seg = auto_segments(scene, obj, width, height, model)
-        return meshes.sphere(int(seg[0]), int(seg[1]))
+        return shape.mesh(seg)
     if obj.lod == "full":
         return meshes.load_file(obj.mesh_path, obj.smooth)
     chain = lod.chain(obj.mesh_path, obj.smooth, wait=lod_wait)

@@ -1,7 +1,8 @@
 """A default scene around one mesh file: the camera frames the mesh's bounding sphere.
 
-Framing reads the same `Mesh` the renderer draws (meshes.load_file, cached), so what is framed
-is exactly what is drawn: degenerate triangles already dropped, NaN vertices already refused.
+Framing reads the same `Mesh` the renderer draws (`termphong.mesh.load_file`, cached), so what
+is framed is exactly what is drawn: degenerate triangles already dropped, NaN vertices already
+refused.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from termphong.mesh.meshes import MeshError, load_file, warn
+from termphong.mesh import MeshError, load_file, warn
 from termphong.scene.model import (
     MAX_COORD,
     MAX_DEPTH_RATIO,

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from termphong.mesh.meshes import MESH_SUFFIXES, PROCEDURAL, FileMaterial
+from termphong.mesh import MESH_SUFFIXES, PROCEDURAL, FileMaterial
 from termphong.scene.materials import PRESETS, Material, mix
 from termphong.util.text import safe_text
 

@@ -2,7 +2,7 @@
 
 Parsing, saving (only keys that differ from the dataclass defaults) and the defaults themselves
 all come from these tables, so they cannot disagree. A mesh file an object names is loaded here
-(through `meshes.load_file`, cached), so a broken mesh is reported at its key path.
+(through `termphong.mesh.load_file`, cached), so a broken mesh is reported at its key path.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from termphong.mesh.meshes import MeshError, load_file, warn
+from termphong.mesh import SHAPES, MeshError, load_file, warn
 from termphong.scene import validate as v
 from termphong.scene.model import (
     FILE_EDIT_FIELDS,
@@ -280,11 +280,12 @@ _OCCLUSION = _Section(AmbientOcclusion, {
 
 def _triangles(obj: SceneObject) -> int:
     """Triangles of an object whose size does not depend on the frame ("auto" spheres do)."""
-    if obj.mesh == "sphere":
-        return 0 if obj.segments == "auto" else 2 * obj.segments[1] * (obj.segments[0] - 1)
+    shape = SHAPES.get(obj.mesh)
+    if shape is not None:
+        return 0 if shape.segmented and obj.segments == "auto" else shape.triangles(obj.segments)
     if obj.mesh_path is not None:
         return load_file(obj.mesh_path, obj.smooth).triangles  # cached: already loaded
-    return {"cube": 12, "pyramid": 6, "plane": 2}.get(obj.mesh, 0)
+    return 0
 
 
 def _finish_scene(scene: Scene, raw: dict[str, Any], where: str, ctx: Context) -> None:

@@ -32,8 +32,7 @@ from textual.widgets import Footer, Label, Static
 from textual.worker import WorkerCancelled, get_current_worker
 
 from termphong import occlusion
-from termphong.mesh import lod
-from termphong.mesh.meshes import MeshError, load_file
+from termphong.mesh import MeshError, load_file, lod
 from termphong.renderer import pipeline
 from termphong.renderer.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene

@@ -51,7 +51,7 @@ from textual.strip import Strip
 from textual.widget import Widget
 
 from termphong import occlusion
-from termphong.mesh.meshes import MeshError
+from termphong.mesh import MeshError
 from termphong.occlusion import Occlusion
 from termphong.renderer import kernels, pipeline
 from termphong.renderer.image import to_rgb8

@@ -32,7 +32,7 @@ from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.widgets import ContentSwitcher, RadioButton, RadioSet, Select, Static
 
-from termphong.mesh import meshes
+from termphong.mesh import FileMaterial, load_file
 from termphong.scene import MaterialSpec, Scene, SceneObject
 from termphong.scene.materials import PRESETS, Material
 from termphong.scene.model import DEFAULT_PRESET, FileEdit
@@ -64,12 +64,12 @@ def _preset_options() -> list[tuple[Text, str]]:
             for name in PRESETS]
 
 
-def file_materials(obj: SceneObject) -> list[meshes.FileMaterial]:
+def file_materials(obj: SceneObject) -> list[FileMaterial]:
     """The materials of the object's mesh file, one per name, in the file's order."""
     if obj.mesh_path is None:
         return []
-    first: dict[str, meshes.FileMaterial] = {}  # glTF materials may share a name
-    for material in meshes.load_file(obj.mesh_path, obj.smooth).materials:  # cached
+    first: dict[str, FileMaterial] = {}  # glTF materials may share a name
+    for material in load_file(obj.mesh_path, obj.smooth).materials:  # cached
         if material is not None:
             first.setdefault(material.name, material)
     return list(first.values())
@@ -216,7 +216,7 @@ class MaterialEditor(Editor):
             self.set_options(select, options, names.index(self.file_name))  # type: ignore[arg-type]
             self._show_file_fields(obj)
 
-    def _picked_file_material(self, obj: SceneObject) -> meshes.FileMaterial | None:
+    def _picked_file_material(self, obj: SceneObject) -> FileMaterial | None:
         """The picked file material as the scene draws it (with its edits)."""
         for material in file_materials(obj):
             if material.name == self.file_name:
