@@ -673,3 +673,23 @@ def test_save_next_to_a_copied_mesh(tmp_path: Path) -> None:
     s = scene_from_mesh(tmp_path / "cow.obj")
     save_scene(s, tmp_path / "cow.toml")
     assert 'mesh = "cow.obj"' in (tmp_path / "cow.toml").read_text()
+
+
+@pytest.mark.parametrize("mesh, segments", [
+    ("cube", ""), ("pyramid", ""), ("plane", ""), ("sphere", "segments = [5, 7]\n"),
+])
+def test_the_triangle_budget_counts_what_is_drawn(tmp_path, monkeypatch, mesh, segments):
+    """The loader's budget and the renderer read one table of shapes (termphong.mesh.SHAPES)."""
+    from termphong.renderer import pipeline
+    from termphong.shading.registry import get_shader
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'[[objects]]\nmesh = "{mesh}"\n{segments}')
+    scene = load_scene(path)
+    drawn = pipeline.object_mesh(scene, scene.objects[0], 64, 48, get_shader("phong")).triangles
+    monkeypatch.setenv("TERMPHONG_MAX_FACES", str(drawn))
+    load_scene(path)  # exactly the limit
+    monkeypatch.setenv("TERMPHONG_MAX_FACES", str(drawn - 1))
+    with pytest.raises(SceneError, match=f"{drawn} triangles in all, over the limit of "
+                                         f"{drawn - 1}"):
+        load_scene(path)
