@@ -1,10 +1,8 @@
-"""glTF and GLB: every mesh of the file's scene, placed by its node transform, each with its own
-metallic-roughness material, and the files the glTF references read through `CheckedResolver`.
-
-Why the resolver: a 1 KB `.gltf` can name `"uri": "/dev/zero"`, a FIFO or a 40 GB `.bin`, which
-trimesh's own resolver would open and read. Every file trimesh asks for passes through
-`CheckedResolver.get`, so what is checked is exactly what is read (docs/hardening.md lists
-the rules).
+"""glTF and GLB: every mesh of the file's scene, placed by its node transform, with its own
+material; the files a glTF references are read through `CheckedResolver`, because a 1 KB
+`.gltf` can name `/dev/zero`, a FIFO or a 40 GB `.bin`, which trimesh's own resolver would
+read. Every file trimesh asks for passes through `CheckedResolver.get`, so what is checked is
+exactly what is read (docs/hardening.md lists the rules).
 """
 
 from __future__ import annotations

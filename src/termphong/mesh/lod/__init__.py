@@ -1,11 +1,8 @@
 """Level of detail for mesh files: a chain of ever coarser versions of a file's mesh, each with
-its error bound, built once per file content and kept in the content store. A big scan in a
-small view is dozens of triangles per pixel; the renderer draws the coarsest level whose error
-the view cannot show (`tessellation.lod_level`).
-
-distance (point-to-triangle kernels) < measure (a level's errors) < carry (UVs and colours)
-< levels (the chain and its building) < store (the chain in the content store) < jobs (chains
-in memory and background builds).
+its error bound, built once per file content and kept in the content store, so a big scan in
+a small view is drawn as coarse as the view allows (`tessellation.lod_level`). Each module
+imports only those before it: distance (kernels), measure (errors), carry (UVs), levels (the
+chain and its building), store (the chain's entry), jobs (chains in memory, background builds).
 """
 
 from termphong.mesh.lod.jobs import CHAINS, Chains, build_chain, chain, progress
