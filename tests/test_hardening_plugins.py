@@ -26,7 +26,7 @@ import pytest
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
 from ptyterm import spawn
-from termphong.renderer import kernels
+from termphong.renderer import kernels, warmup
 from termphong.shading.registry import PluginError, ShaderError, discover, get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
@@ -294,7 +294,7 @@ def test_the_viewer_gives_up_on_a_hung_shader(install, monkeypatch) -> None:
             assert any("'hang-vertex' (tp-hang) hung: no frame came back within 1 s" in n
                        for n in _notices(app)), _notices(app)
             with pytest.raises(ShaderError, match="hung"):  # it never takes a thread again
-                kernels.pass_for(warmed).compile_check()
+                warmup.compile_check(kernels.pass_for(warmed))
             first, thread = app.view.frame, app.view._thread  # noqa: SLF001
             app.set_shader(picked)
             await _until(pilot, lambda: any("hang: it hung" in n for n in _notices(app)),

@@ -21,7 +21,7 @@ import pytest
 
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
-from termphong.renderer import kernels, pipeline
+from termphong.renderer import kernels, pipeline, warmup
 from termphong.scene import Camera, Light, Scene, SceneObject
 from termphong.shading import ShadingModel, Stage
 from termphong.shading.registry import (
@@ -202,11 +202,11 @@ def test_get_shader_of_a_broken_plugin_raises_its_error(fake_plugins: Path) -> N
 
 def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passes) -> None:
     """The wanted behaviour (plugins/README.md): "a plugin that fails to compile is reported by name
-    with its error; the others still load": its pass's `compile_check()` raises a
+    with its error; the others still load": `warmup.compile_check` of its pass raises a
     ShaderCompileError naming the plugin and moves it from `discover()[0]` to `discover()[1]`."""
     model = get_shader("uncompilable")
     with pytest.raises(ShaderCompileError, match="uncompilable") as info:
-        kernels.pass_for(model).compile_check()
+        warmup.compile_check(kernels.pass_for(model))
     assert "_TABLE" in str(info.value) and "\x1b[" not in str(info.value)
     models, errors = discover()
     assert "uncompilable" not in models
@@ -223,7 +223,7 @@ def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passe
     with pytest.raises(ShaderCompileError, match="uncompilable"):
         termphong.render(lampless_scene(), 8, 6, shader="uncompilable")
     assert "uncompilable" not in discover()[0]
-    kernels.pass_for(get_shader("extra")).compile_check()  # a good plugin passes
+    warmup.compile_check(kernels.pass_for(get_shader("extra")))  # a good plugin passes
     assert "extra" in discover()[0]
 
 
@@ -299,7 +299,7 @@ def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_pass
     monkeypatch.setattr(kernels, "TEMPLATE", tmp_path / "shade_kernels.py")
     monkeypatch.setattr(kernels, "_modules", {})
     with pytest.raises(kernels.TemplateError):
-        kernels.pass_for(get_shader("blinn")).compile_check()
+        warmup.compile_check(kernels.pass_for(get_shader("blinn")))
 
 
 # --- (d) the built-ins are ordinary entry points of the termphong distribution -------------

@@ -1,14 +1,9 @@
 """Shading passes: one per (illuminate, stage), compiled by numba and cached across runs.
 
-numba never caches a kernel that takes a plugin's function as an argument, so
-`shade_kernels.py` is copied once per plugin `illuminate` into the cache directory, its marked
-import line pointing at the plugin's function, and numba caches that copy like any module. The
-copy's name carries a hash of the template, the plugin's source and numba's version, so an
-edited plugin gets a fresh copy instead of stale machine code.
-
-A `ShadingPass` owns one stage of such a module. `shade` is what the pipeline calls;
-`compile_check` calls that same method on a 2x2 frame, so the warm-up compiles exactly the
-specialisation a real frame uses, and a plugin numba cannot compile is reported by name.
+numba never caches a kernel that takes a plugin's function as an argument, so the template
+`shade_kernels.py` is copied per plugin `illuminate`, its marked import pointing at the plugin,
+and numba caches the copy like any module; the copy's name hashes the template, the plugin's
+source and numba's version, so an edited plugin gets fresh machine code, not stale code.
 """
 
 from __future__ import annotations
@@ -31,6 +26,7 @@ import numpy as np
 from numba.core.errors import NumbaError
 
 from termphong.renderer import raster, surfaces, texturing
+from termphong.renderer.frame import FrameSetup, Packed
 from termphong.shading import ShadingModel, Stage, expect_model
 from termphong.shading.registry import (
     PluginError,
@@ -46,6 +42,8 @@ TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 # What the template calls besides the plugin: part of the generated module's hash, since numba's
 # cache checks only the module's own file (a changed helper would leave stale machine code).
 HELPERS = tuple(Path(module.__file__) for module in (texturing, borrow, surfaces))
+# A frame to check a pass on: (setup, packed, triangle ids, barycentrics), as `shade` takes.
+Probe = tuple[FrameSetup, Packed, np.ndarray, np.ndarray]
 LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)
 # The template's plugin import, exactly; generation replaces this line and nothing else.
 MARKER = "from termphong.shading import phong_lighting as illuminate  # @plugin-import"
@@ -105,9 +103,10 @@ class ShadingPass:
     def broken(self) -> PluginError | None:
         return self._broken
 
-    def shade(self, setup, packed, tri_id, bary, albedo: np.ndarray | None = None) -> np.ndarray:
-        """Colour a visibility buffer (pipeline.FrameSetup, pipeline.Packed and rasterize's
-        buffers): float32 (height, width, 3). `albedo`, float32 (height, width, 3) if given,
+    def shade(self, setup: FrameSetup, packed: Packed, tri_id: np.ndarray, bary: np.ndarray,
+              albedo: np.ndarray | None = None) -> np.ndarray:
+        """Colour a visibility buffer (pipeline.rasterize's triangle ids and barycentrics):
+        float32 (height, width, 3). `albedo`, float32 (height, width, 3) if given,
         is filled with each pixel's albedo (ones where nothing is textured or coloured).
         Rows are shared out in bands of about equal lighting work."""
         shading = self.begin(setup, packed, albedo)
@@ -124,7 +123,8 @@ class ShadingPass:
                         len(cuts) - 1, n)
         return shading.out
 
-    def begin(self, setup, packed, albedo: np.ndarray | None = None) -> Shading:
+    def begin(self, setup: FrameSetup, packed: Packed,
+              albedo: np.ndarray | None = None) -> Shading:
         """One frame's shading, up to its pixels: the kernels compiled (or found so), the
         per-vertex or per-face colours lit (on the thread pool), the output allocated. What
         is left, `Shading.rows`, reads the visibility buffer one band of rows at a time, so
@@ -165,11 +165,11 @@ class ShadingPass:
         report_broken(self.model, broken.error, broken.stage, broken.detail)  # listed again
         raise (ShaderHung if broken.stage == "hang" else ShaderCompileError)(broken)
 
-    def compile_check(self) -> None:
-        """Compile (or load from numba's cache) this pass by shading a 2x2 frame through
-        `shade`, so a plugin numba cannot compile fails here (`ShaderCompileError`), by name,
-        instead of deep in a frame. A second caller waits for the first one's check, and is
-        let go (ShaderHung) when the pass is given up on."""
+    def check(self, probe: Callable[[], Probe]) -> None:
+        """Compile (or load from numba's cache) this pass by shading the frame `probe` makes
+        through `shade` (warmup.compile_check), so a plugin numba cannot compile fails here
+        (`ShaderCompileError`), by name, instead of deep in a frame. A second caller waits for
+        the first one's check, and is let go (ShaderHung) when the pass is given up on."""
         if self.checked:
             return
         self._raise_if_broken()
@@ -181,7 +181,7 @@ class ShadingPass:
             self._raise_if_broken()
             return
         try:
-            frame = _probe()
+            frame = probe()
             _ = self.module  # a lost template marker or an unwritable cache is ours: raise it
             try:
                 self.shade(*frame)
@@ -196,7 +196,7 @@ class ShadingPass:
             if self.checked or self._broken is not None:
                 self._settled.set()
 
-    def _begin(self, k: types.ModuleType, setup, packed) -> Shading:
+    def _begin(self, k: types.ModuleType, setup: FrameSetup, packed: Packed) -> Shading:
         """`begin` for a plain frame. Kernels are compiled for the arguments' types (the
         visibility buffer's stand-ins, `_VISIBILITY_TYPES`): the bands are slices of those
         types, so they find them compiled."""
@@ -250,7 +250,7 @@ class ShadingPass:
             threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
         return Shading(out, resolve, self)
 
-    def _begin_textured(self, k: types.ModuleType, setup, packed,
+    def _begin_textured(self, k: types.ModuleType, setup: FrameSetup, packed: Packed,
                         albedo: np.ndarray | None) -> Shading:
         """`begin` for a frame with textures or vertex colours (pipeline.Surface): the albedo
         multiplies ambient + diffuse and the specular is added after, at every stage."""
@@ -420,23 +420,6 @@ def generated_module(illuminate: Callable, label: str) -> types.ModuleType:
         if slot.module is None:
             slot.module = _generate(illuminate, label)
         return slot.module
-
-
-def _probe():
-    """A 2x2 frame that one triangle covers, built the way the pipeline builds frames."""
-    from termphong.renderer import (
-        pipeline,  # pipeline imports this module: import it only when needed
-    )
-
-    item = pipeline.DrawItem(
-        positions=np.array([[-1.0, -1.0, 0.0], [3.0, -1.0, 0.0], [-1.0, 3.0, 0.0]]),
-        normals=np.array([[0.0, 0.0, 1.0]] * 3), faces=np.array([[0, 1, 2]], np.int32),
-        material=np.full(10, 0.5))
-    setup = pipeline.FrameSetup([item], np.eye(4), np.eye(4), np.array([0.0, 0.0, 5.0]),
-                                np.array([[0.0, 0.0, 5.0] + [1.0] * 9]), np.zeros(3), 2, 2)
-    packed = pipeline.pack(setup.items)
-    _, tri_id, bary = pipeline.rasterize(setup, packed)
-    return setup, packed, tri_id, bary
 
 
 def _import_path(func) -> tuple[str, str] | None:

@@ -34,7 +34,7 @@ from textual.worker import WorkerCancelled, get_current_worker
 from termphong import occlusion
 from termphong.mesh import lod
 from termphong.mesh.meshes import MeshError, load_file
-from termphong.renderer import pipeline
+from termphong.renderer import pipeline, warmup
 from termphong.renderer.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
 from termphong.scene import MESH_EXTENSIONS, Camera, Scene, SceneError, save_scene
 from termphong.scene.camera import FOV_RANGE, fly, orbit, turntable, zoom
@@ -185,7 +185,7 @@ def _export_occlusion(scene: Scene) -> occlusion.Occlusion | None:
 def _check(check, failed: list[BaseException]) -> None:
     """A warm-up compile check, its failure kept for the warm-up to report."""
     try:
-        check.compile_check()
+        warmup.compile_check(check)
     except (ShaderError, ImportError, OSError) as exc:
         failed.append(exc)
 
