@@ -22,6 +22,7 @@ import pytest
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
 from termphong.renderer import kernels, pipeline, warmup
+from termphong.renderer.frame import ShadingFrame
 from termphong.scene import Camera, Light, Scene, SceneObject
 from termphong.shading import ShadingModel, Stage
 from termphong.shading.registry import (
@@ -249,6 +250,46 @@ def test_one_pass_per_illuminate_and_stage(fresh_passes) -> None:
     assert Path(kernels.pass_for(flat).module.__file__).parent == kernels.kernel_dir()
     with pytest.raises(TypeError, match="ShadingModel"):
         kernels.pass_for("phong")
+
+
+def test_a_frame_of_new_array_layouts_is_compiled_before_it_is_timed(seed_scene) -> None:
+    """The kernels take one frame.ShadingFrame: a frame whose arrays numba types differently
+    (read-only positions here) gets its own specialisation at `begin`, outside the timed run
+    where a compile would look like a hung plugin, and shades the same pixels."""
+    model = get_shader("phong")
+    setup = pipeline.prepare(seed_scene, 12, 8, model)
+    packed = pipeline.pack(setup.items)
+    _, tri_id, bary = pipeline.rasterize(setup, packed)
+    shading = kernels.pass_for(model)
+    expected = shading.shade(setup, packed, tri_id, bary)
+    kernel = shading.module.shade_pixels
+    before = set(kernel.overloads)
+    packed.positions = packed.positions.copy()
+    packed.positions.flags.writeable = False
+    shading.begin(setup, packed)
+    added = set(kernel.overloads) - before
+    (signature,) = added
+    assert not signature[0].types[ShadingFrame._fields.index("positions")].mutable
+    np.testing.assert_array_equal(shading.shade(setup, packed, tri_id, bary), expected)
+
+
+@pytest.mark.parametrize("numba_fingerprint", [True, False], ids=["numba's", "layouts"])
+def test_argument_keys_tell_array_layouts_apart(monkeypatch, numba_fingerprint) -> None:
+    """`_compile` skips numba's typing for arguments it has seen: its key must differ wherever
+    numba's type does, with numba's fingerprint and with the layouts it falls back to."""
+    if not numba_fingerprint:
+        monkeypatch.setattr(kernels, "_numba_fingerprint", None)
+    a = np.zeros((4, 3))
+    read_only = a.copy()
+    read_only.flags.writeable = False
+    variants = (a, read_only, np.asfortranarray(a), a.astype(np.float32), a[:, :2], a[0])
+
+    def key(positions: np.ndarray) -> object:
+        frame = ShadingFrame(positions, *(a,) * (len(ShadingFrame._fields) - 1))
+        return kernels._fingerprint((frame, 0, a))
+
+    assert len({key(v) for v in variants}) == len(variants)
+    assert key(a) == key(np.ones((9, 3)))  # sizes and values do not matter
 
 
 def test_the_viewer_warm_up_checks_every_models_own_pass(seed_scene, fresh_passes) -> None:

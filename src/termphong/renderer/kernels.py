@@ -25,8 +25,19 @@ import numba
 import numpy as np
 from numba.core.errors import NumbaError
 
+try:  # numba's key of an argument's type, computed in C; not a public name, hence the fallback
+    from numba._dispatcher import compute_fingerprint as _numba_fingerprint
+except ImportError:  # pragma: no cover - a numba without it: `_layout` does the same, slower
+    _numba_fingerprint = None
+
 from termphong.renderer import raster, surfaces, texturing
-from termphong.renderer.frame import FrameSetup, Packed
+from termphong.renderer.frame import (
+    FrameSetup,
+    Packed,
+    ShadingFrame,
+    albedo_inputs,
+    shading_frame,
+)
 from termphong.shading import ShadingModel, Stage, expect_model
 from termphong.shading.registry import (
     PluginError,
@@ -202,117 +213,72 @@ class ShadingPass:
         types, so they find them compiled."""
         h, w = setup.height, setup.width
         out = np.empty((h, w, 3), dtype=np.float32)
-        lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
-        n = threads.count()
+        frame = shading_frame(setup, packed)
         if self.stage is Stage.PIXEL:
-            self._compile(k.shade_pixels, *_VISIBILITY_TYPES, packed.positions, packed.normals,
-                          packed.faces, packed.face_obj, packed.face_normals, setup.eye,
-                          packed.materials, packed.unlit, lights, setup.background, out)
+            self._compile(k.shade_pixels, frame, *_VISIBILITY_TYPES, out)
 
             def pixels(y0: int, y1: int, tri_id, bary) -> None:
-                k.shade_pixels(tri_id[y0:y1], bary[y0:y1], packed.positions, packed.normals,
-                               packed.faces, packed.face_obj, packed.face_normals, setup.eye,
-                               packed.materials, packed.unlit, lights, setup.background,
-                               out[y0:y1])
+                k.shade_pixels(frame, tri_id[y0:y1], bary[y0:y1], out[y0:y1])
 
             return Shading(out, pixels, self)
+        (colours,) = self._colour(k, frame)
         if self.stage is Stage.VERTEX:
-            count = len(packed.positions)
-            colours = np.empty((count, 3))
-            self._compile(k.shade_vertices, packed.positions, packed.normals,
-                          packed.vertex_obj, setup.eye, packed.materials, packed.unlit, lights,
-                          colours)
-
-            def colour(a: int, b: int) -> None:
-                k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
-                                 packed.vertex_obj[a:b], setup.eye, packed.materials,
-                                 packed.unlit, lights, colours[a:b])
-
             def resolve(y0: int, y1: int, tri_id, bary) -> None:
                 raster.resolve_vertices(tri_id[y0:y1], bary[y0:y1], packed.faces, colours,
                                         setup.background, out[y0:y1])
         else:
-            count = len(packed.faces)
-            colours = np.empty((count, 3))
-            self._compile(k.shade_faces, packed.positions, packed.faces, packed.face_obj,
-                          packed.face_normals, setup.eye, packed.materials, packed.unlit,
-                          lights, colours)
-
-            def colour(a: int, b: int) -> None:
-                k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
-                              packed.face_normals[a:b], setup.eye, packed.materials,
-                              packed.unlit, lights, colours[a:b])
-
             def resolve(y0: int, y1: int, tri_id, bary) -> None:
                 raster.resolve_faces(tri_id[y0:y1], colours, setup.background, out[y0:y1])
-        parts = threads.pieces(count, threads.MIN_FACES, n)
-        with self._timed():
-            threads.run(lambda i: colour(*threads.bounds(count, parts, i)), parts, n)
         return Shading(out, resolve, self)
 
     def _begin_textured(self, k: types.ModuleType, setup: FrameSetup, packed: Packed,
                         albedo: np.ndarray | None) -> Shading:
-        """`begin` for a frame with textures or vertex colours (pipeline.Surface): the albedo
+        """`begin` for a frame with textures or vertex colours (frame.Surface): the albedo
         multiplies ambient + diffuse and the specular is added after, at every stage."""
         h, w = setup.height, setup.width
         out = np.empty((h, w, 3), dtype=np.float32)
         if albedo is None:
             albedo = np.empty((h, w, 3), dtype=np.float32)
-        lights = np.ascontiguousarray(setup.lights, dtype=np.float64).reshape(-1, 12)
-        sf, atlas = packed.surface, packed.surface.atlas
-        inv = np.empty((len(packed.faces), 9))
-        mvp = np.ascontiguousarray(setup.proj @ setup.view, dtype=np.float64)
-        texturing.face_inverse(packed.positions, mvp, packed.faces, packed.face_obj,
-                               sf.obj_texture, inv)
-        n = threads.count()
-        texture_args = (sf.uvs, sf.colors, sf.obj_texture, atlas.first, atlas.texels,
-                        atlas.levels, inv, w, h)
+        sf = packed.surface
+        lit = shading_frame(setup, packed, sf.lit_materials)
+        tex = albedo_inputs(setup, packed)
         if self.stage is Stage.PIXEL:
             def args(y0: int, y1: int, tri_id, bary) -> tuple:
-                return (tri_id[y0:y1], bary[y0:y1], y0, packed.positions, packed.normals,
-                        packed.faces, packed.face_obj, packed.face_normals, setup.eye,
-                        sf.lit_materials, sf.spec_materials, packed.unlit, lights,
-                        setup.background, *texture_args, out[y0:y1], albedo[y0:y1])
+                return (lit, sf.spec_materials, tex, tri_id[y0:y1], bary[y0:y1], y0, out[y0:y1],
+                        albedo[y0:y1])
 
             self._compile(k.shade_pixels_textured, *args(0, h, *_VISIBILITY_TYPES))
             return Shading(out, lambda *band: k.shade_pixels_textured(*args(*band)), self)
         per_vertex = self.stage is Stage.VERTEX
-        count = len(packed.positions) if per_vertex else len(packed.faces)
-        lit, spec = np.empty((count, 3)), np.empty((count, 3))
-
-        def colour(a: int, b: int, materials, unlit, into) -> None:
-            if per_vertex:
-                k.shade_vertices(packed.positions[a:b], packed.normals[a:b],
-                                 packed.vertex_obj[a:b], setup.eye, materials, unlit, lights,
-                                 into[a:b])
-            else:
-                k.shade_faces(packed.positions, packed.faces[a:b], packed.face_obj[a:b],
-                              packed.face_normals[a:b], setup.eye, materials, unlit, lights,
-                              into[a:b])
-
-        if per_vertex:
-            self._compile(k.shade_vertices, packed.positions, packed.normals, packed.vertex_obj,
-                          setup.eye, sf.lit_materials, packed.unlit, lights, lit)
-        else:
-            self._compile(k.shade_faces, packed.positions, packed.faces, packed.face_obj,
-                          packed.face_normals, setup.eye, sf.lit_materials, packed.unlit,
-                          lights, lit)
-        parts = threads.pieces(count, threads.MIN_FACES, n)
-
-        def both(i: int) -> None:
-            a, b = threads.bounds(count, parts, i)
-            colour(a, b, sf.lit_materials, packed.unlit, lit)
-            colour(a, b, sf.spec_materials, sf.spec_unlit, spec)
-
-        with self._timed():
-            threads.run(both, parts, n)
+        diffuse, specular = self._colour(
+            k, lit, lit._replace(materials=sf.spec_materials, unlit=sf.spec_unlit))
 
         def resolve(y0: int, y1: int, tri_id, bary) -> None:
             texturing.resolve(tri_id[y0:y1], bary[y0:y1], y0, packed.faces, packed.face_obj,
-                              lit, spec, per_vertex, *texture_args, setup.background,
+                              diffuse, specular, per_vertex, *tex, setup.background,
                               out[y0:y1], albedo[y0:y1])
 
         return Shading(out, resolve, self)
+
+    def _colour(self, k: types.ModuleType, *frames: ShadingFrame) -> list[np.ndarray]:
+        """Stage.VERTEX or FACE: each frame lit per vertex or per face, (count, 3) colours,
+        in pieces on the thread pool (the frames differ in their materials only)."""
+        per_vertex = self.stage is Stage.VERTEX
+        kernel = k.shade_vertices if per_vertex else k.shade_faces
+        count = len(frames[0].positions if per_vertex else frames[0].faces)
+        colours = [np.empty((count, 3)) for _ in frames]
+        self._compile(kernel, frames[0], 0, count, colours[0])  # the others' types are its own
+        n = threads.count()
+        parts = threads.pieces(count, threads.MIN_FACES, n)
+
+        def piece(i: int) -> None:
+            a, b = threads.bounds(count, parts, i)
+            for frame, into in zip(frames, colours, strict=True):
+                kernel(frame, a, b, into)
+
+        with self._timed():
+            threads.run(piece, parts, n)
+        return colours
 
     @staticmethod
     def _compile(kernel, *args) -> None:
@@ -321,9 +287,9 @@ class ShadingPass:
         specialisation is compiled: `compile` takes numba's global compiler lock, which a
         frame must not wait on while another plugin compiles.) The bands the threads run are
         slices of these arrays, of the same types, so they find it compiled. Arguments seen
-        before are known by their layouts alone: numba's own typing of 13 arrays cost half a
-        millisecond a frame, on the one thread, while the others waited."""
-        key = (kernel, *map(_layout, args))
+        before are known by their fingerprint alone (`_fingerprint`): numba's own typing of
+        a frame's arrays took longer than a small frame's shading, on the one thread."""
+        key = (kernel, _fingerprint(args))
         if key in _compiled:
             return
         signature = tuple(kernel.typeof_pyval(a) for a in args)
@@ -343,16 +309,27 @@ class ShadingPass:
             _runs.pop(me, None)
 
 
+def _fingerprint(args: tuple) -> object:
+    """What numba's types of `args` depend on, cheaply: numba's own fingerprint of them (in C:
+    what its dispatcher keys types on), else each one's layout."""
+    if _numba_fingerprint is not None:
+        with contextlib.suppress(NotImplementedError, TypeError, ValueError):
+            return _numba_fingerprint(args)
+    return tuple(map(_layout, args))
+
+
 def _layout(a) -> tuple:
-    """What numba's type of an argument depends on, cheaply: an array's dtype, dimensions,
-    contiguity, alignment and writability; anything else's type."""
+    """An argument's dtype, dimensions, contiguity, alignment and writability if it is an
+    array; a tuple's fields' layouts; anything else's type."""
     if isinstance(a, np.ndarray):
         f = a.flags
         return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.aligned, f.writeable)
+    if isinstance(a, tuple):
+        return (type(a), *map(_layout, a))
     return (type(a),)
 
 
-_compiled: set[tuple] = set()  # (kernel, argument layouts) found compiled
+_compiled: set[tuple] = set()  # (kernel, argument fingerprint) found compiled
 # Stand-ins of the visibility buffer's types (triangle ids, barycentrics) for compiling a pass
 # before the frame is rasterized: what numba compiles for depends on types, not sizes.
 _VISIBILITY_TYPES = (np.full((1, 1), -1, np.int32), np.zeros((1, 1, 2)))

@@ -1,10 +1,9 @@
 """The shading passes: where a plugin's `illuminate` is called, per face, vertex or pixel.
 
-This file is also a template. numba cannot cache a kernel that takes a plugin's function as
-an argument (it recompiles on every start), so `kernels.py` writes a copy of this module per
-plugin with the marked import line below replaced, and numba caches each copy like any module.
-That line is a placeholder (`kernels.MARKER`): generation fails loudly if it is changed.
-As it stands, the module is the copy for the built-in Phong lighting.
+This file is also a template: numba cannot cache a kernel that takes a plugin's function as an
+argument, so `kernels.py` writes a copy per plugin with the marked import below replaced
+(`kernels.MARKER`: generation fails loudly without it); as it stands, it is the built-in Phong's.
+Every kernel reads the frame as one `frame.ShadingFrame`, built in one place for all of them.
 """
 
 import math
@@ -22,9 +21,14 @@ EPS = 1e-12
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def shade_faces(positions, faces, face_obj, face_normals, eye, materials, unlit, lights, out):
-    """Stage.FACE: one colour per triangle, lit at its centroid with its geometric normal."""
-    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
+def shade_faces(frame, start, stop, out):
+    """Stage.FACE: faces start..stop-1 of `frame` (a frame.ShadingFrame), one colour each into
+    the same rows of `out`, lit at its centroid with its geometric normal. (The loop runs over
+    slices: indexing from `start` made it slower.)"""
+    positions, unlit = frame.positions, frame.unlit
+    faces, face_obj = frame.faces[start:stop], frame.face_obj[start:stop]
+    face_normals, out = frame.face_normals[start:stop], out[start:stop]
+    eye, materials, lights = borrowed(frame.eye), borrowed(frame.materials), borrowed(frame.lights)
     for t in range(faces.shape[0]):
         o = face_obj[t]
         if unlit[o, 0] > 0.0:
@@ -42,9 +46,11 @@ def shade_faces(positions, faces, face_obj, face_normals, eye, materials, unlit,
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def shade_vertices(positions, normals, vertex_obj, eye, materials, unlit, lights, out):
-    """Stage.VERTEX: one colour per vertex, with the vertex normal."""
-    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
+def shade_vertices(frame, start, stop, out):
+    """Stage.VERTEX: vertices start..stop-1, one colour each, with the vertex normal."""
+    positions, normals = frame.positions[start:stop], frame.normals[start:stop]
+    vertex_obj, out, unlit = frame.vertex_obj[start:stop], out[start:stop], frame.unlit
+    eye, materials, lights = borrowed(frame.eye), borrowed(frame.materials), borrowed(frame.lights)
     for i in range(positions.shape[0]):
         o = vertex_obj[i]
         if unlit[o, 0] > 0.0:
@@ -57,11 +63,13 @@ def shade_vertices(positions, normals, vertex_obj, eye, materials, unlit, lights
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals, eye,
-                 materials, unlit, lights, background, out):
+def shade_pixels(frame, tri_id, bary, out):
     """Stage.PIXEL: interpolate position and normal at each visible pixel, then light it.
     Called per row band from several threads: the shared inputs are borrowed (see borrow)."""
-    eye, materials, lights = borrowed(eye), borrowed(materials), borrowed(lights)
+    positions, normals, faces, face_obj = (frame.positions, frame.normals, frame.faces,
+                                           frame.face_obj)
+    face_normals, unlit, background = frame.face_normals, frame.unlit, frame.background
+    eye, materials, lights = borrowed(frame.eye), borrowed(frame.materials), borrowed(frame.lights)
     h, w = tri_id.shape
     for y in range(h):
         for x in range(w):
@@ -82,19 +90,22 @@ def shade_pixels(tri_id, bary, positions, normals, faces, face_obj, face_normals
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def shade_pixels_textured(tri_id, bary, y0, positions, normals, faces, face_obj, face_normals,
-                          eye, lit_materials, spec_materials, unlit, lights, background, uvs,
-                          colors, obj_texture, tex_first, texels, levels, inv, width, height,
-                          out, albedo_out):
-    """Stage.PIXEL for a frame with textures or vertex colours: `illuminate` twice per pixel,
-    with the material's specular zeroed (ambient + diffuse, times the albedo) and with its
-    ambient and diffuse zeroed (specular, added after). `albedo_out` gets the albedo."""
-    eye, lights = borrowed(eye), borrowed(lights)
-    lit_materials, spec_materials = borrowed(lit_materials), borrowed(spec_materials)
-    faces, face_obj = borrowed(faces), borrowed(face_obj)
-    uvs, colors = borrowed(uvs), borrowed(colors)
-    obj_texture, tex_first, texels = borrowed(obj_texture), borrowed(tex_first), borrowed(texels)
-    levels, inv = borrowed(levels), borrowed(inv)
+def shade_pixels_textured(frame, spec_materials, tex, tri_id, bary, y0, out, albedo_out):
+    """Stage.PIXEL for a frame with textures or vertex colours (`tex`, a frame.AlbedoInputs;
+    rows from y0 of the frame): `illuminate` twice per pixel, with `frame.materials` (specular
+    zeroed: ambient + diffuse, times the albedo) and with `spec_materials` (specular alone,
+    added after). `albedo_out` gets the albedo."""
+    positions, normals, unlit, background = (frame.positions, frame.normals, frame.unlit,
+                                             frame.background)
+    face_normals = frame.face_normals
+    eye, lights = borrowed(frame.eye), borrowed(frame.lights)
+    lit_materials, spec_materials = borrowed(frame.materials), borrowed(spec_materials)
+    faces, face_obj = borrowed(frame.faces), borrowed(frame.face_obj)
+    uvs, colors = borrowed(tex.uvs), borrowed(tex.colors)
+    obj_texture, tex_first, texels = borrowed(tex.obj_texture), borrowed(tex.first), borrowed(
+        tex.texels)
+    levels, inv = borrowed(tex.levels), borrowed(tex.inv)
+    width, height = tex.width, tex.height
     h, w = tri_id.shape
     for y in range(h):
         for x in range(w):
