@@ -27,11 +27,11 @@ import threading
 import numpy as np
 from numba import njit
 
+from termphong.scene.model import MAX_AO_SAMPLES
 from termphong.util import threads
 
 PATTERN = 4
 """The kernel rotates over a PATTERN x PATTERN tile of pixels; the blur is that size."""
-MAX_SAMPLES = 1024
 STEPS = 4
 """Points tested along each direction."""
 BAND_PIXELS = 4096
@@ -123,8 +123,9 @@ def _check(position, normal, covered, proj, radius, samples, out) -> tuple[int, 
         raise ValueError(f"ssao: covered must be {(h, w)}, not {covered.shape}")
     if np.shape(proj) != (4, 4):
         raise ValueError(f"ssao: proj must be 4x4, not {np.shape(proj)}")
-    if not (isinstance(samples, int | np.integer) and 1 <= samples <= MAX_SAMPLES):
-        raise ValueError(f"ssao: samples must be a whole number 1..{MAX_SAMPLES}, not {samples!r}")
+    if not (isinstance(samples, int | np.integer) and 1 <= samples <= MAX_AO_SAMPLES):
+        raise ValueError(f"ssao: samples must be a whole number 1..{MAX_AO_SAMPLES}, "
+                         f"not {samples!r}")
     if not (isinstance(radius, int | float | np.number) and math.isfinite(radius) and radius > 0):
         raise ValueError(f"ssao: radius must be a finite number > 0, not {radius!r}")
     if out is not None and (not isinstance(out, np.ndarray) or out.shape != (h, w)
@@ -152,7 +153,7 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
          out: np.ndarray | None = None, view: np.ndarray | None = None) -> np.ndarray:
     """(H, W) float32 ambient occlusion in [0, 1] (1 = open; 1 where not covered) from
     view-space position and unit normal buffers, the coverage mask and the projection that
-    made them; `radius` in view units, `samples` 1..MAX_SAMPLES points per pixel (in
+    made them; `radius` in view units, `samples` 1..MAX_AO_SAMPLES points per pixel (in
     samples // STEPS directions; fewer than STEPS: one direction of that many points).
     With `view` (4x4, a rotation and a shift: a camera's view matrix) position and normal are
     in the space it maps to view space (world space), and the first pass moves them there:

@@ -38,7 +38,7 @@ from termphong.renderer.frame import (
     albedo_inputs,
     shading_frame,
 )
-from termphong.shading import ShadingModel, Stage, expect_model
+from termphong.shading import ShadingModel, Stage, expect_model, lighting
 from termphong.shading.registry import (
     PluginError,
     ShaderCompileError,
@@ -52,7 +52,7 @@ from termphong.util.files import atomic_write
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
 # What the template calls besides the plugin: part of the generated module's hash, since numba's
 # cache checks only the module's own file (a changed helper would leave stale machine code).
-HELPERS = tuple(Path(module.__file__) for module in (texturing, borrow, surfaces))
+HELPERS = tuple(Path(module.__file__) for module in (texturing, borrow, surfaces, lighting))
 # A frame to check a pass on: (setup, packed, triangle ids, barycentrics), as `shade` takes.
 Probe = tuple[FrameSetup, Packed, np.ndarray, np.ndarray]
 LIT_PIXEL = 64  # a lit pixel costs about this many background ones (Phong, three lights)

@@ -15,9 +15,8 @@ from termphong.renderer.texturing import albedo
 
 # placeholder: kernels.py replaces this exact line with the plugin's import
 from termphong.shading import phong_lighting as illuminate  # @plugin-import
+from termphong.shading.lighting import EPS
 from termphong.util.borrow import borrowed
-
-EPS = 1e-12
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

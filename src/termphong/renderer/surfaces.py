@@ -12,10 +12,9 @@ import math
 import numpy as np
 from numba import njit
 
+from termphong.shading.lighting import EPS  # below it, the interpolated normal cancelled out
 from termphong.util import threads
 from termphong.util.borrow import borrowed
-
-EPS = 1e-12  # below this length the interpolated normal has cancelled out
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
