@@ -55,9 +55,7 @@ def plugin_discovery_kept():
     """What a test does to the discovered plugins (a model it broke on purpose moves to the
     broken list; fake distributions come and go) is undone after it: a later test's viewer
     would otherwise open with a warning about a plugin it never installed."""
-    from termphong.shading import registry as plugins
+    from termphong.shading.registry import SHADERS
 
-    models, errors = plugins.discover()
-    snapshot = (dict(models), list(errors))
-    yield
-    plugins._cache = snapshot
+    with SHADERS.kept():
+        yield

@@ -9,12 +9,14 @@ occlusion_term of the same scene at the view's size.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import copy
 import functools
 import re
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -75,6 +77,13 @@ def run_async(test):
 @pytest.fixture(autouse=True)
 def _warm(warm_shaders):
     return warm_shaders
+
+
+@pytest.fixture
+def add_method() -> Iterator[Callable[[termphong.occlusion.OcclusionMethod], None]]:
+    """`add_method(method)`: `method` discovered as if installed, until the test ends."""
+    with contextlib.ExitStack() as stack:
+        yield lambda method: stack.enter_context(termphong.occlusion.api.METHODS.added(method))
 
 
 @pytest.fixture
@@ -287,11 +296,10 @@ async def test_ctrl_s_saves_the_edited_ao_settings(box_scene, tmp_path):
 
 @run_async
 async def test_plugin_titles_show_literally_and_an_unknown_method_is_kept(box_scene, tmp_path,
-                                                                         monkeypatch):
-    found, errors = termphong.occlusion.discover()
+                                                                         add_method):
     fake = termphong.occlusion.OcclusionMethod(
         "fake", "[red]Fake[/red]\x1b[31m", lambda frame, settings, state: None, order=99)
-    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "fake": fake}, errors))
+    add_method(fake)
     box_scene.ambient_occlusion.method = "nope"
     app = make_app(box_scene)
     async with app.run_test(size=SIZE) as pilot:
@@ -383,13 +391,12 @@ async def test_a_moving_view_shows_ssao_for_raytraced_and_accumulates_once_pause
 
 @run_async
 async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the_shader(
-        box_scene, monkeypatch):
+        box_scene, add_method):
     def broken(frame, settings, state):
         raise RuntimeError("boom")
 
-    found, errors = termphong.occlusion.discover()
     fake = termphong.occlusion.OcclusionMethod("broken", "Broken", broken, order=99)
-    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "broken": fake}, errors))
+    add_method(fake)
     box_scene.ambient_occlusion.method = "broken"
     app = make_app(box_scene, show_panel=False)
     async with app.run_test(size=(80, 24)) as pilot:
@@ -403,7 +410,8 @@ async def test_a_failing_occlusion_plugin_is_drawn_without_and_not_blamed_on_the
         assert "AO failed" in status(app)
 
 
-def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, monkeypatch):
+def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, monkeypatch,
+                                                                  add_method):
     """A plugin whose call never returns: the watchdog reports it in one escaped line, a
     fresh render thread draws without AO, and q ends the viewer."""
     release = threading.Event()
@@ -412,10 +420,9 @@ def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, mon
         release.wait()
         return np.ones((frame.height, frame.width), np.float32)
 
-    found, errors = termphong.occlusion.discover()
     fake = termphong.occlusion.OcclusionMethod("stuck", "Stuck", stuck, order=99,
                                                distribution="tp-\x1b[2Jstuck")
-    monkeypatch.setattr(termphong.occlusion.api, "_cache", ({**found, "stuck": fake}, errors))
+    add_method(fake)
     monkeypatch.setattr(termphong.occlusion.api, "_hung", {})
     box_scene.ambient_occlusion.method = "stuck"
     app, seen = make_app(box_scene, show_panel=False), []

@@ -1,6 +1,6 @@
 """Ambient occlusion: the plugin interface and registry (`api`), and the two built-in methods'
 engines, screen-space (`ssao`) and ray-traced (`raytrace`, over the `bvh`). It may import util,
-mesh, scene and shading's registry; the renderer calls it, never the other way.
+mesh, scene and shading; the renderer calls it, never the other way.
 """
 
 from termphong.occlusion.api import (

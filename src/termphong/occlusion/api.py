@@ -20,7 +20,6 @@ step stays short; the method then refines in smaller steps to the same goal and 
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import threading
 import time
@@ -31,7 +30,7 @@ from functools import cached_property
 import numpy as np
 
 from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
-from termphong.shading.registry import load_group
+from termphong.util.registry import Registry
 
 GROUP = "termphong.occlusion"
 
@@ -129,9 +128,6 @@ class OcclusionFailed(RuntimeError):
     naming the plugin (its traceback is the exception's __cause__)."""
 
 
-_cache: tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]] | None = None
-
-
 def _check_method(value: str, method: object) -> None:
     if not isinstance(method, OcclusionMethod):
         raise TypeError(f"{value} is a {type(method).__name__}, not an OcclusionMethod")
@@ -141,16 +137,16 @@ def _check_method(value: str, method: object) -> None:
         raise ValueError(f'"{AO_OFF}" is reserved: it means no occlusion')
 
 
+METHODS: Registry[OcclusionMethod, OcclusionPluginError] = Registry(
+    GROUP, _check_method, "method", OcclusionPluginError, UnknownOcclusion,
+    "ambient occlusion method")
+
+
 def discover(refresh: bool = False
              ) -> tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]]:
-    """Load every entry point once (as shading plugins are: plugins.load_group); methods
-    ordered by (order, name)."""
-    global _cache
-    if _cache is not None and not refresh:
-        return _cache
-    found, broken = load_group(GROUP, _check_method, "method")
-    _cache = ({m.name: m for m in found}, [OcclusionPluginError(*b) for b in broken])
-    return _cache
+    """Load every entry point once (util.registry, as shading plugins are); methods ordered by
+    (order, name)."""
+    return METHODS.discover(refresh)
 
 
 def methods() -> list[OcclusionMethod]:
@@ -170,16 +166,7 @@ def get_method(name: str) -> OcclusionMethod | None:
         raise TypeError(f"an occlusion method name is a str, not {type(name).__name__}")
     if name == AO_OFF:
         return None
-    found, errors = discover()
-    if name in found:
-        return found[name]
-    broken = [e for e in errors if e.name == name]
-    if broken:
-        raise UnknownOcclusion(str(broken[0]))
-    close = difflib.get_close_matches(name, names(), n=1)
-    hint = f'; did you mean "{close[0]}"?' if close else ""
-    raise UnknownOcclusion(f'unknown ambient occlusion method "{name}"{hint} '
-                           f'(available: {", ".join(names())})')
+    return METHODS.get(name, also=(AO_OFF,))
 
 
 @dataclass

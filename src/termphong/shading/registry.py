@@ -1,20 +1,17 @@
-"""Shading plugins are found through the `termphong.shading` entry point group, built-ins too.
+"""Shading plugins, found through the `termphong.shading` entry point group, built-ins too.
 
-The core holds no list of shading models. A plugin that fails to import (or is not a
-ShadingModel) is reported by name with its error, and the others still load: even one that
-calls `sys.exit` or raises another BaseException at import (only Ctrl-C goes through).
+The core holds no list of shading models: `SHADERS`, a util.registry.Registry (the mechanism
+occlusion methods share), loads them, and reports a broken one by name while the others load.
+One that loads but numba cannot compile, or whose frame hangs, is moved among the broken later.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
-from collections.abc import Callable
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from typing import Any
 
 from termphong.shading import ShadingModel, Stage
+from termphong.util.registry import Registry
 
 GROUP = "termphong.shading"
 
@@ -67,42 +64,8 @@ def report_broken(model: ShadingModel, error: str, stage: str = "compile",
                   detail: str = "") -> PluginError:
     """Move `model` from the working plugins to the broken ones (for this process); reporting
     the same failure again lists it once."""
-    models, errors = discover()
-    models.pop(model.name, None)
-    broken = PluginError(model.name, model.distribution or "?", error, stage, detail)
-    if broken not in errors:
-        errors.append(broken)
-    return broken
-
-
-_cache: tuple[dict[str, ShadingModel], list[PluginError]] | None = None
-
-
-def load_group(group: str, check: Callable[[str, Any], None], what: str
-               ) -> tuple[list[Any], list[tuple[str, str, str]]]:
-    """Every entry point of `group`, loaded and checked: the plugins ordered by (order, name),
-    `distribution` filled in, and (entry name, distribution, error) of each broken one. A
-    plugin that raises anything at import, even SystemExit, is broken (only Ctrl-C goes
-    through); `check(value, plugin)` raises for one that is not what the group holds; a second
-    plugin of a name (`what`: "shader", "method") already taken is broken too."""
-    found: list[Any] = []
-    errors: list[tuple[str, str, str]] = []
-    for ep in entry_points(group=group):
-        dist = ep.dist.name if ep.dist is not None else "?"
-        try:
-            plugin = ep.load()
-            check(ep.value, plugin)
-        except KeyboardInterrupt:  # the user's Ctrl-C, not the plugin's doing
-            raise
-        except BaseException as exc:  # sys.exit(3) at import must not take the others down
-            errors.append((ep.name, dist, f"{type(exc).__name__}: {exc}"))
-            continue
-        if any(f.name == plugin.name for f in found):
-            errors.append((ep.name, dist, f"duplicate {what} name {plugin.name!r}"))
-            continue
-        found.append(dataclasses.replace(plugin, distribution=dist))
-    found.sort(key=lambda f: (f.order, f.name))
-    return found, errors
+    return SHADERS.mark_broken(PluginError(model.name, model.distribution or "?", error, stage,
+                                           detail))
 
 
 def _check_model(value: str, model: Any) -> None:
@@ -112,14 +75,13 @@ def _check_model(value: str, model: Any) -> None:
         raise TypeError("stage must be a Stage and illuminate a function")
 
 
+SHADERS: Registry[ShadingModel, PluginError] = Registry(
+    GROUP, _check_model, "shader", PluginError, UnknownShader, "shader")
+
+
 def discover(refresh: bool = False) -> tuple[dict[str, ShadingModel], list[PluginError]]:
     """Load every entry point once; models ordered by (order, name)."""
-    global _cache
-    if _cache is not None and not refresh:
-        return _cache
-    found, broken = load_group(GROUP, _check_model, "shader")
-    _cache = ({m.name: m for m in found}, [PluginError(*b) for b in broken])
-    return _cache
+    return SHADERS.discover(refresh)
 
 
 def shaders() -> list[ShadingModel]:
@@ -132,14 +94,4 @@ def get_shader(name: str) -> ShadingModel:
     below them only the ShadingModel travels."""
     if not isinstance(name, str):
         raise TypeError(f"a shader name is a str, not {type(name).__name__}")
-    models, errors = discover()
-    if name in models:
-        return models[name]
-    broken = [e for e in errors if e.name == name]
-    if broken:
-        raise UnknownShader(str(broken[0]))
-    close = difflib.get_close_matches(name, list(models), n=1)
-    hint = f'; did you mean "{close[0]}"?' if close else ""
-    raise UnknownShader(
-        f'unknown shader "{name}"{hint} (available: {", ".join(models) or "none"})'
-    )
+    return SHADERS.get(name)
