@@ -276,12 +276,11 @@ async def _until(pilot, condition, what: str, timeout: float = 120.0) -> None:
         await pilot.pause(0.05)
 
 
-def test_the_viewer_gives_up_on_a_hung_shader(install, monkeypatch) -> None:
+def test_the_viewer_gives_up_on_a_hung_shader(install) -> None:
     """The warm-up never waits on a hung check for good (its worker ends, naming the plugin);
     a picked shader whose frame does not come back is reported, and the view goes back to
     the last shader that drew, from a fresh render thread."""
     install("tp-hang")
-    monkeypatch.setattr(kernels, "_passes", {})
     flat, warmed, picked = get_shader("flat"), get_shader("hang-vertex"), get_shader("hang")
     app = TermphongApp(termphong.load_scene("seed"), ViewerOptions(
         models=[flat, warmed], shader=flat, paused=True, color_reason="test"))
@@ -308,7 +307,8 @@ def test_the_viewer_gives_up_on_a_hung_shader(install, monkeypatch) -> None:
             assert [list(s) for s in app.view.frame.strips] == [list(s) for s in first.strips]
             await pilot.press("q")
 
-    asyncio.run(go())
+    with kernels.fresh_passes():  # flat's pass checked again, with the hung ones
+        asyncio.run(go())
     assert app.return_code == 0
 
 

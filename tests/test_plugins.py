@@ -79,9 +79,10 @@ PLUGIN_MODULES = ("tp_extra_plugin", "tp_broken_plugin", "tp_uncompilable_plugin
 
 
 @pytest.fixture
-def fresh_passes(monkeypatch: pytest.MonkeyPatch) -> None:
-    """An empty shading-pass registry (numba's compiled code stays: checks are quick)."""
-    monkeypatch.setattr(kernels, "_passes", {})
+def fresh_passes() -> Iterator[None]:
+    """No shading pass made before this test is found in it (numba's cache stays: quick)."""
+    with kernels.fresh_passes():
+        yield
 
 
 @pytest.fixture
@@ -220,8 +221,7 @@ def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passe
     assert [e.name for e in discover()[1]].count("uncompilable") == 1
     # Rendering straight away (no compile_check first, a fresh pass) reports it the same way.
     discover(refresh=True)
-    kernels._passes.clear()
-    with pytest.raises(ShaderCompileError, match="uncompilable"):
+    with kernels.fresh_passes(), pytest.raises(ShaderCompileError, match="uncompilable"):
         termphong.render(lampless_scene(), 8, 6, shader="uncompilable")
     assert "uncompilable" not in discover()[0]
     warmup.compile_check(kernels.pass_for(get_shader("extra")))  # a good plugin passes
@@ -328,7 +328,7 @@ def test_a_pass_being_checked_blocks_no_frame(seed_scene, warm_shaders) -> None:
         assert not worker.is_alive() and len(frames) == 2
 
 
-def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_passes) -> None:
+def test_the_template_marker_is_required(tmp_path: Path, monkeypatch) -> None:
     template = kernels.TEMPLATE.read_text(encoding="utf-8")
     assert template.count(kernels.MARKER) == 1
     changed = template.replace(kernels.MARKER, "from termphong.shading import phong_lighting "
@@ -338,8 +338,7 @@ def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_pass
     # Generation reads the template: without its marker, a new plugin fails loudly.
     (tmp_path / "shade_kernels.py").write_text(changed, encoding="utf-8")
     monkeypatch.setattr(kernels, "TEMPLATE", tmp_path / "shade_kernels.py")
-    monkeypatch.setattr(kernels, "_modules", {})
-    with pytest.raises(kernels.TemplateError):
+    with kernels.fresh_passes(), pytest.raises(kernels.TemplateError):
         warmup.compile_check(kernels.pass_for(get_shader("blinn")))
 
 

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import copy
+import gc
+import threading
+import weakref
 
 import numpy as np
 import pytest
@@ -146,18 +149,25 @@ def test_a_still_object_is_placed_once_and_a_moved_one_again(seed_scene, warm_sh
     assert np.allclose(moved.items[0].positions, first.items[0].positions + 0.25)
     after = termphong.render(scene, 200, 120, shader="phong")
     assert np.abs(after - before).max() > 0.1
-    pipeline._scratch.memos = None  # nothing kept: the same frame from scratch
-    assert termphong.render(scene, 200, 120, shader="phong").tobytes() == after.tobytes()
+    fresh = []  # a thread keeps its own memo: on a new one, the same frame from scratch
+    worker = threading.Thread(target=lambda: fresh.append(termphong.render(scene, 200, 120,
+                                                                           shader="phong")))
+    worker.start()
+    worker.join()
+    assert fresh[0].tobytes() == after.tobytes()
 
 
 def test_packing_items_made_without_prepare_keeps_two_frames_at_most(seed_scene, warm_shaders):
     """A caller may pack draw items of its own, frame after frame, with no `prepare` to turn
     the memo over: each `pack` does, so nothing piles up."""
     setup = pipeline.prepare(seed_scene, 64, 48, get_shader("phong"))
+    packed_normals = []
     for _ in range(5):
         fresh = [pipeline.DrawItem(i.positions.copy(), i.normals.copy(), i.faces, i.material)
                  for i in setup.items]
         packed = pipeline.pack(fresh)
         assert packed.positions.shape[0] == sum(len(i.positions) for i in fresh)
-    memo = pipeline._memo("pack")
-    assert len(memo.now) + len(memo.last) <= 2
+        packed_normals.append(weakref.ref(packed.face_normals))  # made by pack, kept by the memo
+        del fresh, packed
+    gc.collect()
+    assert [r() is not None for r in packed_normals] == [False, False, False, True, True]

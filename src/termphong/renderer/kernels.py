@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numba
@@ -383,6 +383,21 @@ def passes() -> list[ShadingPass]:
     """Every shading pass made so far (`.checked` says which were compile-checked)."""
     with _registry_lock:
         return list(_passes.values())
+
+
+@contextlib.contextmanager
+def fresh_passes() -> Iterator[None]:
+    """Inside, no pass or generated module made before is found: each is made (from the
+    TEMPLATE of the moment) and checked again; after, those made inside are forgotten. For
+    tests: numba's cache stays, so a check costs a load, not a compile."""
+    global _passes, _modules
+    with _registry_lock:
+        saved, _passes, _modules = (_passes, _modules), {}, {}
+    try:
+        yield
+    finally:
+        with _registry_lock:
+            _passes, _modules = saved
 
 
 def kernel_dir() -> Path:
