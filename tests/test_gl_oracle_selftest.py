@@ -1,7 +1,8 @@
-"""Self-tests of the OpenGL oracle (tests/gl_oracle.py) against float64 numpy ground truth.
+"""Self-tests of the OpenGL oracle (termphong.bench.gl_oracle) against float64 numpy ground truth.
 
 Why: the oracle is what our rasterizer is judged by, so it must itself be shown to follow the
-The docs/lighting.md contract and OpenGL's rasterization rules. None of this uses termphong.
+The docs/lighting.md contract and OpenGL's rasterization rules. None of this uses termphong's
+renderer.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import gl_oracle
+from termphong.bench import gl_oracle
 
 try:  # pyglm >= 2.8 namespace; a plain `import glm` warns of deprecation there
     from pyglm import glm

@@ -13,11 +13,10 @@ import pytest
 
 import termphong
 from conftest import BUILTIN, SCENES, mesh_file
+from termphong.bench import gl_oracle
 from termphong.renderer import pipeline
 from termphong.scene import Light, SceneObject
 from termphong.shading.registry import get_shader
-
-gl_oracle = pytest.importorskip("gl_oracle")
 
 W, H = 640, 480
 

@@ -16,11 +16,11 @@ from PIL import Image
 
 import termphong
 from conftest import SCENES
+from termphong.bench import gl_oracle
 from termphong.mesh import textures
 from termphong.renderer import pipeline, texturing
 from termphong.shading.registry import get_shader
 
-gl_oracle = pytest.importorskip("gl_oracle")
 gto = pytest.importorskip("gl_texture_oracle")
 
 

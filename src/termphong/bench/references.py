@@ -12,13 +12,12 @@ true surface, so a third-party plugin gets a reference too.
 from __future__ import annotations
 
 import importlib
-import sys
+import types
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from termphong.bench import reference
+from termphong.bench import gl_oracle, reference
 from termphong.renderer import pipeline
 from termphong.scene import Scene
 from termphong.shading import ShadingModel, expect_model
@@ -125,27 +124,15 @@ def render_with_coverage(setup: pipeline.FrameSetup,
 # --- OpenGL, optional ------------------------------------------------------------------------
 
 
-def gl_oracle_module():
-    """tests/gl_oracle.py when moderngl is installed and this is a source checkout, else None.
-
-    The oracle is a test helper (moderngl is a test extra), so it is imported lazily and only
-    from the checkout's tests folder; a wheel install simply has no GL column.
-    """
+def gl_oracle_module() -> types.ModuleType | None:
+    """The OpenGL oracle (bench.gl_oracle) when moderngl is installed (the `bench` extra) and
+    an OpenGL 4.5 context can be made here, else None: the sweep then has no GL column."""
     try:
         importlib.import_module("moderngl")
     except Exception:
         return None
-    if "gl_oracle" not in sys.modules:
-        tests = Path(__file__).resolve().parents[3] / "tests"
-        if not (tests / "gl_oracle.py").is_file():
-            return None
-        sys.path.insert(0, str(tests))
-    try:
-        oracle = importlib.import_module("gl_oracle")
-    except Exception:
-        return None
-    ok, _ = oracle.available()
-    return oracle if ok else None
+    ok, _ = gl_oracle.available()
+    return gl_oracle if ok else None
 
 
 def gl_difference(oracle, setup: pipeline.FrameSetup, model: ShadingModel,
