@@ -1,12 +1,9 @@
-"""Reference frames for a Scene: the true surfaces (float64 ray cast), and optionally OpenGL.
+"""Reference frames for a Scene: the true surfaces (a float64 ray cast), and optionally OpenGL.
 
-Why two references: the analytic ray cast says how far a frame is from the surface the mesh
-stands for (tessellation + shading-model error); Mesa's OpenGL on the *same triangles* says how
-far our rasterizer is from a real GL (implementation error). A large first and a tiny second
-means "the mesh is too coarse", not "the rasterizer is wrong".
-
-The reference for ANY shading model is that model's own ``illuminate`` evaluated per pixel on the
-true surface, so a third-party plugin gets a reference too.
+Two references tell two errors apart: the ray cast says how far a frame is from the surface the
+mesh stands for (tessellation and shading model), OpenGL on the same triangles how far the
+rasterizer is from a real GL. Any shading model's reference is its own `illuminate` evaluated
+per pixel on the true surface, so a third-party plugin gets one too.
 """
 
 from __future__ import annotations

@@ -1,21 +1,9 @@
 """Ambient occlusion methods are plugins, found through the `termphong.occlusion` entry points.
 
-AO(p) = (1/pi) * integral over the hemisphere around n of V(p, w) (n . w) dw, where V = 0 when
-a ray from p in direction w meets scene geometry within `radius`. A method turns one frame's
-surfaces (`OcclusionInput`, built by the pipeline from its visibility buffer) into that number
-per pixel; the pipeline multiplies the ambient term by it, for every shading model alike.
-
-As with shading plugins, the core holds no list of methods (the built-ins `ssao` and
-`raytraced` are registered the same way), a broken plugin is reported by name and the others
-still load, and an unknown name gets the closest known one as a hint.
-
-The `state` protocol: whoever draws a view keeps one dict per view and passes it to every call.
-The core never reads it, with one exception it documents: a method whose estimate refines over
-calls (`converges=True`) keeps `state["samples_done"]` (int, per pixel, since its last reset)
-and `state["samples_goal"]` (int, the count after which more calls change nothing it promises);
-it resets its own sums when the frame's key (geometry, camera, radius) changes. The drawer
-may set `state["ray_budget"]` (int): about how many rays one call may trace, so a live view's
-step stays short; the method then refines in smaller steps to the same goal and picture.
+A method turns one frame's visible surfaces (`OcclusionInput`) into how open each pixel is, and
+the pipeline scales the ambient term by it, for every shading model alike. As with shading
+plugins the core holds no list of methods (`METHODS`, a util.registry.Registry, loads them) and
+a broken one is reported by name; plugins/README.md gives the `state` a method keeps per view.
 """
 
 from __future__ import annotations
@@ -77,7 +65,7 @@ class OcclusionInput:
     def geometry_key(self) -> str:
         """A digest of the occluders' world vertices and faces: equal while the geometry is
         unchanged (a spinning lamp cube does not change it), so a method keeps its
-        acceleration structure; about 2 ms per 70k triangles, paid only by methods that ask."""
+        acceleration structure; made on first use, so only methods that ask pay for it."""
         digest = hashlib.blake2b(digest_size=16)
         digest.update(self.vertices.tobytes())
         digest.update(self.faces.tobytes())

@@ -1,21 +1,10 @@
 """Screen-space ambient occlusion: how open the hemisphere above each pixel is, from the
-view-space position and normal buffers alone.
+view-space position and normal buffers alone, cheap enough for every frame of a live view.
 
-Each covered pixel p with normal n marches `samples // STEPS` directions, cosine-weighted about
-n (a Vogel spiral on the unit disk lifted to the hemisphere: every direction weighs the same,
-so an open point is exactly 1), STEPS points each out to `radius`. A direction is occluded at
-its first point behind the surface seen at the pixel that point projects to: that surface is
-the plane through its position with its normal, so a flat surface never occludes itself at any
-angle and no depth bias has to hide acne. An occluder nearer the camera than p by more than
-`radius` fades out by RANGE radii (the range check against halos); one seen edge-on is
-skipped (its plane says little a pixel away: convex silhouettes stayed dark). The spiral turns
-by one of PATTERN**2 angles over a PATTERN x PATTERN tile, and a PATTERN-tap blur across then
-down, over neighbours on p's surface only, averages the angles back together without crossing
-depth edges. Large frames sample every other row and column and upsample within surfaces.
-
-The passes run in numba over row bands on the frame's threads; every pixel is computed by the
-same arithmetic whichever band holds it, so the result does not depend on the count.
-See docs/ssao.md for what it computes, what it misses and what it costs.
+docs/ssao.md says what it computes (directions marched against the planes of the surfaces seen,
+a range check, a blur within surfaces, coarser grids on large frames), what it misses and what
+it costs. The passes run over row bands; a pixel's arithmetic is the same in any band, so the
+result does not depend on the thread count.
 """
 
 from __future__ import annotations
@@ -37,30 +26,24 @@ STEPS = 4
 BAND_PIXELS = 4096
 """Fewest pixels in a row band of the cheap passes (packing, blur, upsampling)..."""
 OCCLUDE_BAND_PIXELS = 1024
-"""...and of the occlusion, ~100 ns a pixel: the half grid of 200x120 (6000 pixels, 0.7 ms)
+"""...and of the occlusion, the costly pass: small enough that a small frame's half grid
 still splits over two threads."""
 HALF_ABOVE = 160 * 100
 """Frames of more pixels sample the occlusion on every other row and column and upsample it
-within surfaces: a quarter of the work where the blur already spans several pixels (at
-200x120 the rings' error is no worse, 0.02 against 0.03, and the mean error per pixel against
-the ray-traced reference on ao.toml 0.021 against 0.017; 0.036 against 0.033 at depth edges).
-Smaller frames stay whole: there 8 pixels of blur are a large share of an object."""
+within surfaces: a quarter of the work where the blur already spans several pixels, for about
+the same error (docs/ssao.md). Smaller frames stay whole: there 8 pixels of blur are a large
+share of an object."""
 QUARTER_ABOVE = 400 * 300
-"""Frames of more pixels sample it on every fourth row and column: at 640x480 the rings' error
-is no worse (16 samples, radius 4: 0.026 against 0.029 on the half grid) and the mean error per
-pixel against the ray-traced reference on ao.toml 0.021 against 0.019 (0.039 against 0.037
-within 4 px of a depth edge), for 40 % less time. The grid keeps at least 100 x 75 samples."""
+"""Frames of more pixels sample it on every fourth row and column, again for about the same
+error and less time (docs/ssao.md). The grid keeps at least 100 x 75 samples."""
 NEAREST = 0.05
 """The nearest sample, as a fraction of `radius`: nearer ones test little but the surface."""
 BIAS = 1e-4
 """Tolerance of the behind-the-surface test, as a fraction of the sample's depth."""
 RANGE = 1.5
 """The range check: an occluder nearer the camera than p by up to `radius` counts, fading out
-to nothing at RANGE radii. Within one radius only, no halo is left but a thick occluder whose
-near side is out of reach and whose hidden part is not counts for nothing (a sphere of the
-radius's size on a plane: rings 0.11 too light); fading to 2 radii, a ball 0.9 in front of a
-wall darkened it by 0.08 (0.18 at most) where nothing is within reach. At 1.5 neither shows
-(0.057, and none); docs/ssao.md has the figures."""
+to nothing at RANGE radii. Cut at one radius, a thick occluder whose near side is out of reach
+counts for nothing; faded out to two, halos come back; docs/ssao.md has the figures."""
 GRAZING = 0.1
 """An occluder seen this edge-on (the cosine of its normal with its view ray) is skipped."""
 BLUR_PLANE = 0.02
@@ -157,7 +140,7 @@ def ssao(position, normal, covered, proj, radius: float, samples: int,
     samples // STEPS directions; fewer than STEPS: one direction of that many points).
     With `view` (4x4, a rotation and a shift: a camera's view matrix) position and normal are
     in the space it maps to view space (world space), and the first pass moves them there:
-    cheaper than numpy's temporaries, which cost more than the whole occlusion at 640x480."""
+    cheaper than numpy's frame-sized temporaries."""
     h, w = _check(position, normal, covered, proj, radius, samples, out)
     if view is not None and np.shape(view) != (4, 4):
         raise ValueError(f"ssao: view must be 4x4, not {np.shape(view)}")

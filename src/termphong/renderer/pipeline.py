@@ -1,16 +1,9 @@
-"""From a Scene to a float32 linear frame: transform, clip, rasterize, shade.
+"""From a Scene to a float32 linear frame: place, rasterize, shade, occlude.
 
-`prepare` places every object in world space (the same triangles an OpenGL oracle can
-draw), `render` rasterizes them into a visibility buffer and lets the shading model colour
-it at the stage it asks for.
-
-`render` is an edge: it resolves a shader name once (`plugins.get_shader`), and the scene's
-ambient occlusion method once (`occlusion.get_method`). Below it only `ShadingModel` and
-`occlusion.Occlusion` objects travel; nothing here looks a name up again.
-
-Ambient occlusion scales the ambient term only: the frame is linear and unclamped and the
-ambient term is fixed by the lighting equations (`ambient_term`), so subtracting
-(1 - AO) * ambient from the shaded frame is exact for every shading model, plugins included.
+`render` is an edge: it resolves the shader name and the scene's occlusion method once; below it
+only `ShadingModel` and `occlusion.Occlusion` objects travel. Occlusion scales the ambient term
+alone (`ambient_term`): the frame is linear and that term is fixed by the lighting equations, so
+subtracting (1 - AO) * ambient is exact for every shading model, plugins included.
 """
 
 from __future__ import annotations
@@ -146,8 +139,8 @@ def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _placed(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`_place` done. In numba pieces: numpy's matmul and norm took half a millisecond a
-    frame for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
+    """`_place` done, in numba pieces on the pool: numpy's matmul and norm ran on one thread
+    while the others waited."""
     nv = len(mesh.positions)
     positions, normals = np.empty((nv, 3)), np.empty((nv, 3))
     normal = np.ascontiguousarray(camera.normal_matrix(model))
@@ -291,7 +284,7 @@ def _geometry(items: list[DrawItem]) -> tuple[np.ndarray, ...]:
 
 def _join(arrays: list[np.ndarray]) -> np.ndarray:
     """The arrays end to end; a lone one as it is when the kernels can take it as it is (a
-    placed item's own arrays: the bunny's were 1.6 MB copied every frame)."""
+    placed item's own arrays, which a large mesh would otherwise copy every frame)."""
     a = arrays[0]
     if len(arrays) == 1 and a.flags.c_contiguous and a.flags.writeable:
         return a
