@@ -21,7 +21,8 @@ import pytest
 
 import termphong
 from plugin_files import make_distribution, uncompilable_plugin
-from termphong.renderer import kernels, pipeline
+from termphong.renderer import kernels, pipeline, warmup
+from termphong.renderer.frame import ShadingFrame
 from termphong.scene import Camera, Light, Scene, SceneObject
 from termphong.shading import ShadingModel, Stage
 from termphong.shading.registry import (
@@ -78,9 +79,10 @@ PLUGIN_MODULES = ("tp_extra_plugin", "tp_broken_plugin", "tp_uncompilable_plugin
 
 
 @pytest.fixture
-def fresh_passes(monkeypatch: pytest.MonkeyPatch) -> None:
-    """An empty shading-pass registry (numba's compiled code stays: checks are quick)."""
-    monkeypatch.setattr(kernels, "_passes", {})
+def fresh_passes() -> Iterator[None]:
+    """No shading pass made before this test is found in it (numba's cache stays: quick)."""
+    with kernels.fresh_passes():
+        yield
 
 
 @pytest.fixture
@@ -202,11 +204,11 @@ def test_get_shader_of_a_broken_plugin_raises_its_error(fake_plugins: Path) -> N
 
 def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passes) -> None:
     """The wanted behaviour (plugins/README.md): "a plugin that fails to compile is reported by name
-    with its error; the others still load": its pass's `compile_check()` raises a
+    with its error; the others still load": `warmup.compile_check` of its pass raises a
     ShaderCompileError naming the plugin and moves it from `discover()[0]` to `discover()[1]`."""
     model = get_shader("uncompilable")
     with pytest.raises(ShaderCompileError, match="uncompilable") as info:
-        kernels.pass_for(model).compile_check()
+        warmup.compile_check(kernels.pass_for(model))
     assert "_TABLE" in str(info.value) and "\x1b[" not in str(info.value)
     models, errors = discover()
     assert "uncompilable" not in models
@@ -219,11 +221,10 @@ def test_uncompilable_plugin_is_reported_by_name(fake_plugins: Path, fresh_passe
     assert [e.name for e in discover()[1]].count("uncompilable") == 1
     # Rendering straight away (no compile_check first, a fresh pass) reports it the same way.
     discover(refresh=True)
-    kernels._passes.clear()
-    with pytest.raises(ShaderCompileError, match="uncompilable"):
+    with kernels.fresh_passes(), pytest.raises(ShaderCompileError, match="uncompilable"):
         termphong.render(lampless_scene(), 8, 6, shader="uncompilable")
     assert "uncompilable" not in discover()[0]
-    kernels.pass_for(get_shader("extra")).compile_check()  # a good plugin passes
+    warmup.compile_check(kernels.pass_for(get_shader("extra")))  # a good plugin passes
     assert "extra" in discover()[0]
 
 
@@ -249,6 +250,46 @@ def test_one_pass_per_illuminate_and_stage(fresh_passes) -> None:
     assert Path(kernels.pass_for(flat).module.__file__).parent == kernels.kernel_dir()
     with pytest.raises(TypeError, match="ShadingModel"):
         kernels.pass_for("phong")
+
+
+def test_a_frame_of_new_array_layouts_is_compiled_before_it_is_timed(seed_scene) -> None:
+    """The kernels take one frame.ShadingFrame: a frame whose arrays numba types differently
+    (read-only positions here) gets its own specialisation at `begin`, outside the timed run
+    where a compile would look like a hung plugin, and shades the same pixels."""
+    model = get_shader("phong")
+    setup = pipeline.prepare(seed_scene, 12, 8, model)
+    packed = pipeline.pack(setup.items)
+    _, tri_id, bary = pipeline.rasterize(setup, packed)
+    shading = kernels.pass_for(model)
+    expected = shading.shade(setup, packed, tri_id, bary)
+    kernel = shading.module.shade_pixels
+    before = set(kernel.overloads)
+    packed.positions = packed.positions.copy()
+    packed.positions.flags.writeable = False
+    shading.begin(setup, packed)
+    added = set(kernel.overloads) - before
+    (signature,) = added
+    assert not signature[0].types[ShadingFrame._fields.index("positions")].mutable
+    np.testing.assert_array_equal(shading.shade(setup, packed, tri_id, bary), expected)
+
+
+@pytest.mark.parametrize("numba_fingerprint", [True, False], ids=["numba's", "layouts"])
+def test_argument_keys_tell_array_layouts_apart(monkeypatch, numba_fingerprint) -> None:
+    """`_compile` skips numba's typing for arguments it has seen: its key must differ wherever
+    numba's type does, with numba's fingerprint and with the layouts it falls back to."""
+    if not numba_fingerprint:
+        monkeypatch.setattr(kernels, "_numba_fingerprint", None)
+    a = np.zeros((4, 3))
+    read_only = a.copy()
+    read_only.flags.writeable = False
+    variants = (a, read_only, np.asfortranarray(a), a.astype(np.float32), a[:, :2], a[0])
+
+    def key(positions: np.ndarray) -> object:
+        frame = ShadingFrame(positions, *(a,) * (len(ShadingFrame._fields) - 1))
+        return kernels._fingerprint((frame, 0, a))
+
+    assert len({key(v) for v in variants}) == len(variants)
+    assert key(a) == key(np.ones((9, 3)))  # sizes and values do not matter
 
 
 def test_the_viewer_warm_up_checks_every_models_own_pass(seed_scene, fresh_passes) -> None:
@@ -287,7 +328,7 @@ def test_a_pass_being_checked_blocks_no_frame(seed_scene, warm_shaders) -> None:
         assert not worker.is_alive() and len(frames) == 2
 
 
-def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_passes) -> None:
+def test_the_template_marker_is_required(tmp_path: Path, monkeypatch) -> None:
     template = kernels.TEMPLATE.read_text(encoding="utf-8")
     assert template.count(kernels.MARKER) == 1
     changed = template.replace(kernels.MARKER, "from termphong.shading import phong_lighting "
@@ -297,9 +338,8 @@ def test_the_template_marker_is_required(tmp_path: Path, monkeypatch, fresh_pass
     # Generation reads the template: without its marker, a new plugin fails loudly.
     (tmp_path / "shade_kernels.py").write_text(changed, encoding="utf-8")
     monkeypatch.setattr(kernels, "TEMPLATE", tmp_path / "shade_kernels.py")
-    monkeypatch.setattr(kernels, "_modules", {})
-    with pytest.raises(kernels.TemplateError):
-        kernels.pass_for(get_shader("blinn")).compile_check()
+    with kernels.fresh_passes(), pytest.raises(kernels.TemplateError):
+        warmup.compile_check(kernels.pass_for(get_shader("blinn")))
 
 
 # --- (d) the built-ins are ordinary entry points of the termphong distribution -------------

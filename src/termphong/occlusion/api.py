@@ -1,26 +1,13 @@
 """Ambient occlusion methods are plugins, found through the `termphong.occlusion` entry points.
 
-AO(p) = (1/pi) * integral over the hemisphere around n of V(p, w) (n . w) dw, where V = 0 when
-a ray from p in direction w meets scene geometry within `radius`. A method turns one frame's
-surfaces (`OcclusionInput`, built by the pipeline from its visibility buffer) into that number
-per pixel; the pipeline multiplies the ambient term by it, for every shading model alike.
-
-As with shading plugins, the core holds no list of methods (the built-ins `ssao` and
-`raytraced` are registered the same way), a broken plugin is reported by name and the others
-still load, and an unknown name gets the closest known one as a hint.
-
-The `state` protocol: whoever draws a view keeps one dict per view and passes it to every call.
-The core never reads it, with one exception it documents: a method whose estimate refines over
-calls (`converges=True`) keeps `state["samples_done"]` (int, per pixel, since its last reset)
-and `state["samples_goal"]` (int, the count after which more calls change nothing it promises);
-it resets its own sums when the frame's key (geometry, camera, radius) changes. The drawer
-may set `state["ray_budget"]` (int): about how many rays one call may trace, so a live view's
-step stays short; the method then refines in smaller steps to the same goal and picture.
+A method turns one frame's visible surfaces (`OcclusionInput`) into how open each pixel is, and
+the pipeline scales the ambient term by it, for every shading model alike. As with shading
+plugins the core holds no list of methods (`METHODS`, a util.registry.Registry, loads them) and
+a broken one is reported by name; plugins/README.md gives the `state` a method keeps per view.
 """
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import threading
 import time
@@ -31,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
-from termphong.shading.registry import load_group
+from termphong.util.registry import Registry
 
 GROUP = "termphong.occlusion"
 
@@ -78,7 +65,7 @@ class OcclusionInput:
     def geometry_key(self) -> str:
         """A digest of the occluders' world vertices and faces: equal while the geometry is
         unchanged (a spinning lamp cube does not change it), so a method keeps its
-        acceleration structure; about 2 ms per 70k triangles, paid only by methods that ask."""
+        acceleration structure; made on first use, so only methods that ask pay for it."""
         digest = hashlib.blake2b(digest_size=16)
         digest.update(self.vertices.tobytes())
         digest.update(self.faces.tobytes())
@@ -129,9 +116,6 @@ class OcclusionFailed(RuntimeError):
     naming the plugin (its traceback is the exception's __cause__)."""
 
 
-_cache: tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]] | None = None
-
-
 def _check_method(value: str, method: object) -> None:
     if not isinstance(method, OcclusionMethod):
         raise TypeError(f"{value} is a {type(method).__name__}, not an OcclusionMethod")
@@ -141,16 +125,16 @@ def _check_method(value: str, method: object) -> None:
         raise ValueError(f'"{AO_OFF}" is reserved: it means no occlusion')
 
 
+METHODS: Registry[OcclusionMethod, OcclusionPluginError] = Registry(
+    GROUP, _check_method, "method", OcclusionPluginError, UnknownOcclusion,
+    "ambient occlusion method")
+
+
 def discover(refresh: bool = False
              ) -> tuple[dict[str, OcclusionMethod], list[OcclusionPluginError]]:
-    """Load every entry point once (as shading plugins are: plugins.load_group); methods
-    ordered by (order, name)."""
-    global _cache
-    if _cache is not None and not refresh:
-        return _cache
-    found, broken = load_group(GROUP, _check_method, "method")
-    _cache = ({m.name: m for m in found}, [OcclusionPluginError(*b) for b in broken])
-    return _cache
+    """Load every entry point once (util.registry, as shading plugins are); methods ordered by
+    (order, name)."""
+    return METHODS.discover(refresh)
 
 
 def methods() -> list[OcclusionMethod]:
@@ -170,16 +154,7 @@ def get_method(name: str) -> OcclusionMethod | None:
         raise TypeError(f"an occlusion method name is a str, not {type(name).__name__}")
     if name == AO_OFF:
         return None
-    found, errors = discover()
-    if name in found:
-        return found[name]
-    broken = [e for e in errors if e.name == name]
-    if broken:
-        raise UnknownOcclusion(str(broken[0]))
-    close = difflib.get_close_matches(name, names(), n=1)
-    hint = f'; did you mean "{close[0]}"?' if close else ""
-    raise UnknownOcclusion(f'unknown ambient occlusion method "{name}"{hint} '
-                           f'(available: {", ".join(names())})')
+    return METHODS.get(name, also=(AO_OFF,))
 
 
 @dataclass

@@ -1,23 +1,15 @@
-"""From a Scene to a float32 linear frame: transform, clip, rasterize, shade.
+"""From a Scene to a float32 linear frame: place, rasterize, shade, occlude.
 
-`prepare` places every object in world space (the same triangles an OpenGL oracle can
-draw), `render` rasterizes them into a visibility buffer and lets the shading model colour
-it at the stage it asks for.
-
-`render` is an edge: it resolves a shader name once (`plugins.get_shader`), and the scene's
-ambient occlusion method once (`occlusion.get_method`). Below it only `ShadingModel` and
-`occlusion.Occlusion` objects travel; nothing here looks a name up again.
-
-Ambient occlusion scales the ambient term only: the frame is linear and unclamped and the
-ambient term is fixed by the lighting equations (`ambient_term`), so subtracting
-(1 - AO) * ambient from the shaded frame is exact for every shading model, plugins included.
+`render` is an edge: it resolves the shader name and the scene's occlusion method once; below it
+only `ShadingModel` and `occlusion.Occlusion` objects travel. Occlusion scales the ambient term
+alone (`ambient_term`): the frame is linear and that term is fixed by the lighting equations, so
+subtracting (1 - AO) * ambient is exact for every shading model, plugins included.
 """
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,6 +17,7 @@ from termphong import mesh as meshes  # the package: `mesh` names a Mesh here
 from termphong.mesh import lod, textures
 from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
 from termphong.renderer import kernels, raster, surfaces
+from termphong.renderer.frame import DrawItem, FrameSetup, Packed, Surface
 from termphong.renderer.tessellation import auto_segments, lod_level
 from termphong.scene import Scene, SceneObject, camera
 from termphong.shading import ShadingModel, expect_model
@@ -34,37 +27,6 @@ from termphong.util.limits import MAX_FRAME_SIDE
 
 LAMP_SPIN = 55.0  # degrees per second about z, as the original demo's lamp cube
 TOP_LEFT_RULE = True  # the fill-rule orientation that matches llvmpipe (see tests)
-
-
-@dataclass
-class DrawItem:
-    """One object in world space: the unit the pipeline and the GL oracle both draw."""
-
-    positions: np.ndarray  # (n, 3) float64
-    normals: np.ndarray  # (n, 3) float64, unit
-    faces: np.ndarray  # (m, 3) int32
-    material: np.ndarray  # (10,) float64
-    unlit: tuple[float, float, float] | None = None
-    name: str = ""
-    uvs: np.ndarray | None = None  # (n, 2) float64, with `texture`
-    colors: np.ndarray | None = None  # (n, 3) float64 vertex colours
-    texture: textures.Texture | None = None  # multiplies ambient and diffuse (texturing.py)
-
-
-@dataclass
-class FrameSetup:
-    items: list[DrawItem]
-    view: np.ndarray
-    proj: np.ndarray
-    eye: np.ndarray
-    lights: np.ndarray  # (k, 12)
-    background: np.ndarray  # (3,)
-    width: int
-    height: int
-
-    @property
-    def triangles(self) -> int:
-        return sum(int(i.faces.shape[0]) for i in self.items)
 
 
 def file_triangles(scene: Scene) -> int:
@@ -173,8 +135,8 @@ def _place(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _placed(mesh: meshes.Mesh, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`_place` done. In numba pieces: numpy's matmul and norm took half a millisecond a
-    frame for the 4.6k vertices of a torus, on the one thread, with the others waiting."""
+    """`_place` done, in numba pieces on the pool: numpy's matmul and norm ran on one thread
+    while the others waited."""
     nv = len(mesh.positions)
     positions, normals = np.empty((nv, 3)), np.empty((nv, 3))
     normal = np.ascontiguousarray(camera.normal_matrix(model))
@@ -255,34 +217,6 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
                       width, height)
 
 
-@dataclass
-class Packed:
-    """All items concatenated into one set of arrays, as the kernels take them."""
-
-    positions: np.ndarray
-    normals: np.ndarray
-    faces: np.ndarray
-    face_obj: np.ndarray
-    vertex_obj: np.ndarray
-    face_normals: np.ndarray
-    materials: np.ndarray
-    unlit: np.ndarray  # (k, 4): flag, r, g, b
-    surface: Surface | None = None  # textures and vertex colours; None for a plain frame
-
-
-@dataclass
-class Surface:
-    """What a frame with textures or vertex colours adds (texturing.py reads it)."""
-
-    uvs: np.ndarray  # (n, 2) per packed vertex (zeros where untextured)
-    colors: np.ndarray  # (n, 3) per packed vertex (ones where none)
-    obj_texture: np.ndarray  # (k,) int32 index into the atlas, -1 for none
-    atlas: textures.Atlas
-    lit_materials: np.ndarray  # (k, 10) the materials with ks zeroed: ambient + diffuse
-    spec_materials: np.ndarray  # (k, 10) with ka and kd zeroed: specular alone
-    spec_unlit: np.ndarray  # (k, 4) unlit flags with black colours (a lamp has no specular)
-
-
 def _surface(items: list[DrawItem], materials: np.ndarray, unlit: np.ndarray) -> Surface:
     uvs = np.concatenate([i.uvs if i.uvs is not None and i.texture is not None
                           else np.zeros((len(i.positions), 2)) for i in items])
@@ -346,7 +280,7 @@ def _geometry(items: list[DrawItem]) -> tuple[np.ndarray, ...]:
 
 def _join(arrays: list[np.ndarray]) -> np.ndarray:
     """The arrays end to end; a lone one as it is when the kernels can take it as it is (a
-    placed item's own arrays: the bunny's were 1.6 MB copied every frame)."""
+    placed item's own arrays, which a large mesh would otherwise copy every frame)."""
     a = arrays[0]
     if len(arrays) == 1 and a.flags.c_contiguous and a.flags.writeable:
         return a
