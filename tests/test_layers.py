@@ -98,12 +98,12 @@ def imports(modules: dict[str, ast.Module], root: Path) -> list[Import]:
                 if target == top or target.startswith(top + "."):
                     if target != name:
                         found.append(Import(name, target, node.lineno))
-                elif target.split(".")[0] in tests_modules():
+                elif target.split(".")[0] in _test_module_names():
                     found.append(Import(name, "tests." + target, node.lineno))
     return found
 
 
-def tests_modules() -> set[str]:
+def _test_module_names() -> set[str]:
     return {p.stem for p in (ROOT / "tests").glob("*.py")}
 
 
