@@ -20,6 +20,7 @@ from screen import cell_colors, read_screen_cell
 from termphong.shading import ShadingModel, Stage
 from termphong.shading.registry import discover
 from termphong.tui.app import TermphongApp
+from termphong.tui.keys import help_rows
 from termphong.tui.options import ViewerOptions
 
 SCENES = termphong.scene.scenes_dir()
@@ -38,10 +39,10 @@ def seed() -> termphong.Scene:
     return termphong.load_scene(SCENES / "seed.toml")
 
 
-def make_app(scene=None, **kw) -> TermphongApp:
+def make_app(scene=None, recovery=None, **kw) -> TermphongApp:
     kw.setdefault("paused", True)
     kw.setdefault("color_reason", "truecolor: test")
-    return TermphongApp(scene or seed(), ViewerOptions(**kw))
+    return TermphongApp(scene or seed(), ViewerOptions(**kw), recovery=recovery)
 
 
 async def settle(pilot, app: TermphongApp, timeout: float = 60.0) -> None:
@@ -96,7 +97,7 @@ async def test_cells_equal_the_frame_and_shader_keys_change_them():
             seen[name] = shown
         assert not np.array_equal(seen["flat"], seen["phong"])
         assert not np.array_equal(seen["phong"], seen["blinn"])
-        status = str(app.status.render())
+        status = app.status.text
         assert "flat" not in status and "blinn" in status and "truecolor: test" in status
 
 
@@ -216,11 +217,11 @@ async def test_quit_with_unsaved_edits_asks_first():
         assert type(app.screen).__name__ == "ConfirmQuit"
         await pilot.press("escape")
         await pilot.pause(0.1)
-        assert app.is_running and type(app.screen).__name__ == "_ViewerScreen"
+        assert app.is_running and type(app.screen).__name__ == "ViewerScreen"
         await pilot.press("question_mark")
         await pilot.pause(0.1)
         assert type(app.screen).__name__ == "HelpScreen"
-        rows = dict(app.help_rows())
+        rows = dict(help_rows(app, app.models))
         assert "1 .. 9" in rows and "mouse drag" in rows and "tab" in rows
         await pilot.press("escape", "q", "q")
         await pilot.pause(0.1)
@@ -320,7 +321,7 @@ async def test_a_still_scene_is_drawn_once_per_change():
         frames = app.stats.frames
         await pilot.pause(0.5)  # 30 frame periods at the default 60 fps cap
         assert app.stats.frames == frames
-        assert "still" in app.status_text()
+        assert "still" in app.status.text
         await pilot.press("w")  # an edit draws exactly the new picture
         await settle(pilot, app)
         assert app.stats.frames == frames + 1
@@ -364,7 +365,7 @@ async def test_names_from_files_and_plugins_show_literally():
         shown = screen_text(app)
         assert f"{name} ({scene.objects[0].mesh})" in shown  # the object picker
         assert f"◀ {name}\\x1b" in shown  # the compare label, the title's ESC escaped
-        assert "[i]blinn | " in str(app.status.render())
+        assert "[i]blinn | " in app.status.text
         await pilot.press("question_mark")
         await pilot.pause(0.2)
         assert "1 [i]blinn" in screen_text(app)
@@ -408,7 +409,10 @@ async def test_a_detail_chain_finishing_as_the_app_closes_is_no_error(monkeypatc
     app = make_app()
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot, app)
+    shown = app.view.frame
+    monkeypatch.setattr(lod, "progress", lambda: [("ball.ply", 0.5)])
+    app.update_status()  # a chain is being built, with the app closed
+    assert "(detail ball.ply 50%)" in app.status.text
     monkeypatch.setattr(lod, "progress", lambda: [])
-    app._building_detail = True  # a chain was being built at the last look
-    app._update_status()  # ... and is ready now, with the app closed
-    assert not app._building_detail
+    app.update_status()  # ... and is ready now: no redraw, nothing raised
+    assert app.view.up_to_date and app.view.frame is shown

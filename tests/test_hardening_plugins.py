@@ -294,7 +294,7 @@ def test_the_viewer_gives_up_on_a_hung_shader(install) -> None:
                        for n in _notices(app)), _notices(app)
             with pytest.raises(ShaderError, match="hung"):  # it never takes a thread again
                 warmup.compile_check(kernels.pass_for(warmed))
-            first, thread = app.view.frame, app.view._thread  # noqa: SLF001
+            first, thread = app.view.frame, app.view.render_thread
             app.set_shader(picked)
             await _until(pilot, lambda: any("hang: it hung" in n for n in _notices(app)),
                          "the hung frame to be reported")
@@ -303,7 +303,7 @@ def test_the_viewer_gives_up_on_a_hung_shader(install) -> None:
             assert app.shaders[0] == "flat"
             assert [m.name for m in app.view.frame.state.shaders] == ["flat"]
             assert any("Back to flat" in n for n in _notices(app))
-            assert app.view._thread is not thread and thread.is_alive()  # noqa: SLF001
+            assert app.view.render_thread is not thread and thread.is_alive()
             assert [list(s) for s in app.view.frame.strips] == [list(s) for s in first.strips]
             await pilot.press("q")
 
@@ -332,10 +332,10 @@ from pathlib import Path
 
 import termphong
 import termphong.tui.app
-from termphong.renderer.kernels import current_run
 from termphong.shading.registry import get_shader
 from termphong.tui.app import TermphongApp
 from termphong.tui.options import ViewerOptions
+from termphong.util import hang
 
 
 class App(TermphongApp):
@@ -349,9 +349,9 @@ class App(TermphongApp):
         self.set_interval(0.05, self.quit_once_stuck)
 
     def quit_once_stuck(self) -> None:
-        runs = [current_run(t) for t in threading.enumerate() if not t.daemon]
-        if any(run and run[0] >= 0.5 for run in runs):
-            self._stop()  # what q does on a scene without edits
+        watch = hang.Watch(0.5)
+        if any(watch.overdue(t) for t in threading.enumerate() if not t.daemon):
+            self.lifecycle.stop()  # what q does on a scene without edits
 
 
 flat = get_shader("flat")

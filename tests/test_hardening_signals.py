@@ -23,7 +23,7 @@ from PIL import Image
 
 import termphong
 from ptyterm import TermSession, spawn
-from termphong.tui import app as app_module
+from termphong.renderer.image import save_image
 from termphong.tui.recovery import Recovery
 from test_app import make_app, run_async, seed, settle
 from test_ssh_viewer import (
@@ -127,10 +127,10 @@ def test_a_hangup_keeps_edits_and_the_next_start_restores_them(viewer, tmp_path)
 # The viewer with a render thread that never stops (as one stuck in a plugin would not).
 STUCK_VIEWER = textwrap.dedent("""
     import sys, threading
-    import termphong.tui.app as app
+    import termphong.tui.lifecycle as lifecycle
     import termphong.tui.view as view
 
-    app.SIGNAL_GRACE = 1.0
+    lifecycle.SIGNAL_GRACE = 1.0
     view.RenderThread.stop = lambda self: threading.Event().wait()
     from termphong.cli.main import main
     sys.exit(main(sys.argv[1:]))
@@ -165,8 +165,7 @@ async def _keeps_edits(tmp_path: Path, kind: str) -> None:
     before = source.read_bytes()
     scene = termphong.load_scene(source)
     recovery = Recovery.of(scene, tmp_path / "recovery")
-    app = make_app(scene)
-    app.recovery = recovery
+    app = make_app(scene, recovery)
     async with app.run_test(size=(64, 20)) as pilot:
         await settle(pilot, app)
         await pilot.press("3")  # phong: the kept scene names the shader in use
@@ -175,10 +174,10 @@ async def _keeps_edits(tmp_path: Path, kind: str) -> None:
         app.scene_edited()
         os.kill(os.getpid(), signal.SIGTERM)
         end = time.monotonic() + 20
-        while app.ended_by is None and time.monotonic() < end:
+        while app.lifecycle.ended_by is None and time.monotonic() < end:
             await pilot.pause(0.02)
     assert app.return_code == 128 + signal.SIGTERM
-    assert str(recovery.path) in app.exit_note
+    assert str(recovery.path) in app.lifecycle.exit_note
     assert source.read_bytes() == before  # nothing saved over the scene
     kept = recovery.load()
     want = termphong.load_scene(source)
@@ -198,8 +197,7 @@ async def test_the_start_offers_kept_edits_restore_or_discard(tmp_path, warm_sha
         scene = termphong.load_scene(source)
         recovery = Recovery.of(scene, tmp_path / "recovery")
         recovery.keep(edited)
-        app = make_app(scene)
-        app.recovery = recovery
+        app = make_app(scene, recovery)
         async with app.run_test(size=(80, 24)) as pilot:
             await pilot.pause(0.1)
             assert type(app.screen).__name__ == "RecoverScreen"
@@ -320,19 +318,18 @@ async def _exports_done(pilot, app) -> None:
 
 
 @run_async
-async def test_five_quick_exports_write_five_pairs(tmp_path, warm_shaders, monkeypatch):
+async def test_five_quick_exports_write_five_pairs(tmp_path, warm_shaders):
     """Five presses of `e` while the first export is still being written (each export's
     first file waits until all five have started, as a 1920x1080 export is slow enough to)."""
-    real_save = app_module.save_image
     started = threading.Barrier(5, timeout=60)
 
     def slow_disk(image, path, gamma):
         if not path.stem.endswith("-48x27"):
             started.wait()
-        return real_save(image, path, gamma)
+        return save_image(image, path, gamma)
 
-    monkeypatch.setattr(app_module, "save_image", slow_disk)
     app = make_app(export_dir=tmp_path, export_size=(48, 27))
+    app.exports.write_image = slow_disk
     async with app.run_test(size=(64, 20)) as pilot:
         await settle(pilot, app)
         await pilot.press(*"eeeee")
@@ -348,19 +345,17 @@ async def test_five_quick_exports_write_five_pairs(tmp_path, warm_shaders, monke
 
 
 @run_async
-async def test_a_disk_full_between_the_two_files_leaves_neither(tmp_path, warm_shaders,
-                                                                monkeypatch):
-    real_save = app_module.save_image
+async def test_a_disk_full_between_the_two_files_leaves_neither(tmp_path, warm_shaders):
     calls = []
 
     def fills_up(image, path, gamma):
         calls.append(path)
         if len(calls) == 2:
             raise OSError(errno.ENOSPC, "No space left on device")
-        return real_save(image, path, gamma)
+        return save_image(image, path, gamma)
 
-    monkeypatch.setattr(app_module, "save_image", fills_up)
     app = make_app(export_dir=tmp_path, export_size=(48, 27))
+    app.exports.write_image = fills_up
     async with app.run_test(size=(64, 20)) as pilot:
         await settle(pilot, app)
         await pilot.press("e")

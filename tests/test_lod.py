@@ -115,14 +115,18 @@ def test_spinning_never_draws_more_than_still(sphere_file):
 
 
 def test_the_viewer_draws_the_spinning_level_only_while_playing():
-    from termphong.tui.view import Clock, ViewState, render_state
+    from termphong.renderer.compose import render_composition
+    from termphong.tui.live_occlusion import LiveOcclusion
+    from termphong.tui.view import Clock, ViewState
 
     scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
     scene.objects[0].spin = 30.0
     lod.chain(scene.objects[0].mesh_path)  # ready, as the viewer's background build makes it
     shaders = (get_shader("blinn"),)
-    _, playing = render_state(ViewState(scene, shaders, Clock(), (200, 60)), 0.0)
-    _, paused = render_state(ViewState(scene, shaders, Clock(playing=False), (200, 60)), 0.0)
+    _, playing = render_composition(ViewState(scene, shaders, Clock(), (200, 60)).composition,
+                                    0.0, [LiveOcclusion()])
+    _, paused = render_composition(ViewState(scene, shaders, Clock(playing=False),
+                                             (200, 60)).composition, 0.0, [LiveOcclusion()])
     assert playing < paused == 69451
 
 
@@ -252,7 +256,7 @@ def test_the_render_thread_hands_the_file_count_to_the_status_bar(warm_shaders, 
     twice a second) never loads a mesh file to know it."""
     import time
 
-    from termphong.tui.app import triangles_text
+    from termphong.tui.status import triangles_text
     from termphong.tui.view import Clock, RenderThread, ViewState
 
     scene = termphong.load_scene(mesh_file("stanford-bunny.obj"))
@@ -355,10 +359,12 @@ def test_the_viewer_builds_the_chain_in_the_background_and_then_draws_a_level(tm
             while time.monotonic() < end:
                 frame = app.view.frame
                 if frame is not None and not first:
-                    first = app.status_text()
+                    app.update_status()
+                    first = app.status.text
                     release.set()
                 if first and frame.triangles < 20480 and not lod.progress():
-                    return first, app.status_text()
+                    app.update_status()
+                    return first, app.status.text
                 await pilot.pause(0.05)
         return first, ""
 

@@ -29,9 +29,11 @@ from termphong.occlusion import raytrace
 from termphong.renderer import pipeline
 from termphong.tui import live_occlusion
 from termphong.tui.app import TermphongApp
+from termphong.tui.keys import help_rows
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Choice
 from termphong.tui.slider import Slider
+from termphong.util import hang
 
 SIZE = (110, 24)  # with the 40-column panel: a 70x21-cell view (70x42 pixels)
 BOX_ON_FLOOR = """
@@ -139,8 +141,8 @@ def pixel_of(scene: termphong.Scene, point, width: int, height: int) -> tuple[in
 
 def status(app: TermphongApp) -> str:
     """The status bar as it is now (it refreshes itself every STATUS_PERIOD)."""
-    app._update_status()  # noqa: SLF001
-    return str(app.status.render())
+    app.update_status()
+    return app.status.text
 
 
 async def pick_method(pilot, app: TermphongApp, name: str) -> None:
@@ -244,7 +246,7 @@ async def test_raytraced_accumulates_while_paused_until_its_goal_then_stops(box_
         assert moved[0].ao_status == "AO raytraced: ssao while moving"  # cheap, at once
         assert [f.ao_progress[0] for f in moved[1:]] == list(range(32, goal + 1, 32))
         frames = app.stats.frames
-        app.view._thread._wake.set()  # a wake without an edit renders nothing  # noqa: SLF001
+        app.view.render_thread.wake()  # a wake without an edit renders nothing
         await settle(pilot, app)
         assert app.stats.frames == frames
 
@@ -329,7 +331,7 @@ async def test_export_uses_the_converged_reference_and_help_lists_the_keys(box_s
     app = make_app(box_scene, show_panel=False, export_dir=out, export_size=(48, 30))
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(pilot, app)
-        rows = dict(app.help_rows())
+        rows = dict(help_rows(app, app.models))
         assert rows["o"].startswith("Ambient occlusion") and "grey" in rows["O"]
         await pilot.press("e")
         await wait_for(pilot, lambda: len(list(out.glob("*.png"))) >= 2, "no export")
@@ -430,8 +432,8 @@ def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, mon
     async def go() -> None:
         async with app.run_test(size=(80, 24)) as pilot:
             app.view.hang_seconds = 0.5
-            seen.append(app.view._thread)  # noqa: SLF001
-            await wait_for(pilot, lambda: termphong.occlusion.current_call(seen[0]),
+            seen.append(app.view.render_thread)
+            await wait_for(pilot, lambda: hang.current(seen[0]),
                            "the stuck call")
             hung = seen[0]
             await wait_for(pilot, lambda: app.view.frame is not None, "a frame without AO")
@@ -440,7 +442,7 @@ def test_a_hung_occlusion_plugin_is_given_up_on_and_q_still_quits(box_scene, mon
             said = r"occlusion plugin 'stuck' \(tp-\\x1b\[2Jstuck\) hung: no answer within 0\.5"
             assert any(re.search(said, n) for n in notices), notices
             assert not any("\x1b" in n for n in notices)
-            assert app.view._thread is not hung and hung.is_alive()  # noqa: SLF001
+            assert app.view.render_thread is not hung and hung.is_alive()
             assert app.shaders[0] == "phong"
             assert "AO failed" in status(app)
             w, h = view_size(app)

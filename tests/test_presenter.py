@@ -268,7 +268,7 @@ def test_paused_view_is_full_resolution():
 def test_compare_and_resize_in_pixels(still_seed):
     """Compare mode draws both halves (and the divider) into the one image; a resize sends an
     image of the new cell box at the new pixel size."""
-    from termphong.tui.view import DIVIDER
+    from termphong.renderer.compose import DIVIDER
 
     path, scene = still_seed
     with PixelTerm(_argv(path), child_env(PLAIN_ENV), "kitty") as s:
@@ -339,7 +339,7 @@ async def _panel_switch() -> None:
         await settle(pilot, app)
         assert app.view.graphics.name == HALFBLOCKS
         assert app.view.frame.state.presenter == HALFBLOCKS
-        assert "half-blocks" in str(app.query_one("#status").render())
+        assert "half-blocks" in app.status.text
         await pilot.press("escape")  # leave the panel, then g: back to pixels, panel follows
         app.action_graphics()
         await settle(pilot, app)

@@ -165,7 +165,7 @@ def test_a_path_is_never_taken_for_a_name(tmp_path: Path, monkeypatch: pytest.Mo
 
 
 def test_a_bundled_scene_saves_a_new_file_in_the_export_folder(tmp_path: Path) -> None:
-    from termphong.tui.app import save_target
+    from termphong.tui.export import save_target
 
     assert save_target(load_scene("seed"), tmp_path) == tmp_path / "seed.toml"
     (tmp_path / "seed.toml").write_text("")

@@ -17,6 +17,7 @@ from scene_files import torus_scene
 from termphong.renderer.image import save_animation
 from termphong.scene import Camera
 from termphong.scene.camera import turntable
+from termphong.tui.keys import help_rows
 from test_app import make_app, run_async, settle
 from test_cli import SEED, assert_user_error, run
 
@@ -142,7 +143,7 @@ async def test_shift_e_exports_a_turntable_gif_of_the_view(tmp_path, warm_shader
         await app.workers.wait_for_complete()
         w, rows = app.view.size
         scene = app.scene
-        assert dict(app.help_rows())["E"] == "Export a turntable GIF"
+        assert dict(help_rows(app, app.models))["E"] == "Export a turntable GIF"
     (path,) = tmp_path.glob("termphong-*.gif")
     image, frames = read_frames(path)
     assert len(frames) == 4 and image.info["loop"] == 0

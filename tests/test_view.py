@@ -1,5 +1,5 @@
 """The view's parts without Textual's event loop: the render thread's one-frame slot, the
-compare split, pixel aspect and camera navigation."""
+compare split, pixel aspect, camera navigation and the hang watch."""
 
 from __future__ import annotations
 
@@ -10,10 +10,14 @@ import numpy as np
 import pytest
 
 import termphong
+from termphong.renderer.compose import export_size, render_composition, render_part
+from termphong.scene.camera import FOV_RANGE, fly, orbit, zoom
 from termphong.shading.registry import get_shader
 from termphong.terminal.link import LinkMeter
-from termphong.tui.app import FOV_RANGE, export_names, fly, orbit, zoom
-from termphong.tui.view import Clock, RenderThread, ViewState, export_size, render_state
+from termphong.tui.export import export_names
+from termphong.tui.live_occlusion import LiveOcclusion
+from termphong.tui.view import Clock, RenderThread, ViewState
+from termphong.util import hang
 from test_app import expected, make_app, run_async, screen_pixels, settle
 
 SCENES = termphong.scene.scenes_dir()
@@ -27,6 +31,11 @@ def scene(warm_shaders):
 def state(scene, shaders=("blinn",), cells=(40, 12), version=1, playing=False, aspect=1.0):
     models = tuple(get_shader(s) for s in shaders)
     return ViewState(scene, models, Clock(0.5, time.monotonic(), playing), cells, aspect, version)
+
+
+def render_state(st: ViewState, t: float):
+    """The state's frame as the render thread composes it, each part's AO fresh."""
+    return render_composition(st.composition, t, [LiveOcclusion() for _ in st.shaders])
 
 
 def test_render_state_is_termphong_render(scene):
@@ -47,7 +56,7 @@ def test_compare_split_renders_each_half_at_its_own_size(scene):
 
 def test_non_square_pixels_keep_the_picture_undistorted(scene):
     st = state(scene, aspect=2.0)  # half-block pixels twice as wide as tall
-    assert export_size(st) == (40, 12)
+    assert export_size(st.composition) == (40, 12)
     wide, _ = render_state(st, 0.0)
     square = termphong.to_rgb8(termphong.render(scene, 40, 12, "blinn"))
     # Every other pixel row of the stretched view is the square picture's row.
@@ -168,8 +177,6 @@ def test_export_names_never_overwrite(tmp_path):
 def test_a_part_equals_render_for_its_own_shader_with_auto_spheres(warm_shaders):
     """`segments = "auto"` tessellates for the shader drawing the part, as render() does:
     flat asks for a far finer sphere than the scene's own Blinn."""
-    from termphong.tui.view import render_part
-
     scene = termphong.load_scene(SCENES / "seed.toml")
     scene.objects[2].segments = "auto"
     assert scene.shader == "blinn"
@@ -253,9 +260,8 @@ def test_the_hang_watch_hears_numbas_compiler_lock_in_any_thread():
     when another plugin compiles), counts while it is held and not once it is released."""
     from numba.core.compiler_lock import global_compiler_lock
 
-    from termphong.tui import view as view_module
-
-    assert view_module._compiler.listening
+    compiler = hang.compiler()
+    assert compiler.listening and hang.compiler() is compiler  # one listener per process
     held, release = threading.Event(), threading.Event()
 
     def hold() -> None:
@@ -266,41 +272,47 @@ def test_the_hang_watch_hears_numbas_compiler_lock_in_any_thread():
     holder = threading.Thread(target=hold)
     holder.start()
     held.wait()
-    assert view_module._compiling()
+    assert compiler.compiling()
     release.set()
     holder.join()
     end = time.monotonic() + 60.0  # a compile of another test's thread may still be running
-    while view_module._compiling():
+    while compiler.compiling():
         assert time.monotonic() < end, "numba's compiler lock seen held after its release"
         time.sleep(0.01)
 
 
-def test_the_hang_watch_does_not_count_time_numba_spends_compiling(monkeypatch):
-    """A frame's bands are filled inside the shading pass's timed window, so a raster kernel's
-    first use can compile there: the watch gives up on a frame only after hang_seconds of its
-    run with numba not compiling."""
-    from types import SimpleNamespace
+def test_the_hang_watch_does_not_count_time_numba_spends_compiling():
+    """A frame's bands are filled inside the shading pass's recorded call, so a raster
+    kernel's first use can compile there: a call counts as hung only after the watch's bound
+    of its run with numba not compiling (on the watch's own clock: no sleeping)."""
+    now, compiling, marked = [100.0], [True], []
+    watch = hang.Watch(3.0, clock=lambda: now[0], compiling=lambda: compiling[0])
+    me = threading.current_thread()
+    with hang.inside("plugin", marked.append, clock=lambda: 90.0) as call:  # 10 s ago
+        assert hang.current(me) is call and call.started == 90.0
+        assert watch.overdue(me) is None  # compiling right now
+        compiling[0] = False
+        assert watch.overdue(me) is None  # 10 s into the run, but compiling just now
+        now[0] = 102.9
+        assert watch.overdue(me) is None  # 2.9 s since the compile ended
+        now[0] = 103.0
+        assert watch.overdue(me) is call  # 3 s: hung
+        call.give_up(watch.bound(call))
+    assert marked == [3.0] and hang.current(me) is None
 
-    from termphong.tui import view as view_module
 
-    marked = []
-    shading_pass = SimpleNamespace(mark_hung=lambda s: marked.append(s) or SimpleNamespace(
-        error="hung"))
-    monkeypatch.setattr(view_module.kernels, "current_run", lambda thread: (10.0, shading_pass))
-    watcher = SimpleNamespace(_occlusion_hung=lambda: False, hang_seconds=3.0,
-                              _compiled_at=0.0, _thread=SimpleNamespace(rendering=None))
-    watcher._thread.rendering = SimpleNamespace(shaders=[get_shader("flat")])
-    watcher._fresh_thread = lambda: None
-    watcher._running_for = lambda started: view_module.ShadedView._running_for(watcher, started)
-    watcher.post_message = lambda message: None
-    watcher.Failed = view_module.ShadedView.Failed
-
-    monkeypatch.setattr(view_module, "_compiling", lambda: True)  # compiling right now
-    view_module.ShadedView._watch(watcher)
-    assert not marked
-    monkeypatch.setattr(view_module, "_compiling", lambda: False)
-    view_module.ShadedView._watch(watcher)  # 10 s into the run, but compiling just now
-    assert not marked
-    watcher._compiled_at = time.monotonic() - 5.0  # the compile ended 5 s ago
-    view_module.ShadedView._watch(watcher)
-    assert marked == [3.0]
+def test_a_call_handed_more_work_may_take_longer_and_calls_nest():
+    """An allowance scales the bound (an AO call on more triangles); a call inside another
+    is the one watched while it runs, and the outer one is watched again after."""
+    now = [0.0]
+    watch = hang.Watch(2.0, clock=lambda: now[0])
+    me = threading.current_thread()
+    with hang.inside("outer", lambda s: None, clock=lambda: 0.0) as outer:
+        with hang.inside("inner", lambda s: None, allowance=1.5, clock=lambda: 0.0) as inner:
+            now[0] = 2.5
+            assert watch.bound(inner) == 3.0 and watch.overdue(me) is None
+            now[0] = 3.0
+            assert watch.overdue(me) is inner
+        assert hang.current(me) is outer and watch.overdue(me) is outer
+    assert hang.current(me) is None
+    assert hang.current(None) is None and hang.current(threading.Thread()) is None

@@ -8,9 +8,8 @@ a broken one is reported by name; plugins/README.md gives the `state` a method k
 
 from __future__ import annotations
 
+import functools
 import hashlib
-import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -18,9 +17,13 @@ from functools import cached_property
 import numpy as np
 
 from termphong.scene.model import AO_OFF, AmbientOcclusion, SceneError
+from termphong.util import hang
 from termphong.util.registry import Registry
 
 GROUP = "termphong.occlusion"
+# A call may take a hang bound's time again per this many triangles drawn: raytraced builds its
+# BVH in the call, which legitimately takes longer on a bigger mesh.
+HANG_TRIANGLES = 100_000
 
 
 @dataclass(frozen=True)
@@ -179,21 +182,11 @@ class Occlusion:
         return self.state.get("samples_goal") if self.method.converges else None
 
 
-# thread id -> (monotonic start, method, triangles drawn) while it is inside a method's call
-_calls: dict[int, tuple[float, OcclusionMethod, int]] = {}
 _hung: dict[str, str] = {}  # method name -> the line saying it was given up on
 
 
 def _who(method: OcclusionMethod) -> str:
     return f"occlusion plugin {method.name!r} ({method.distribution or '?'})"
-
-
-def current_call(thread: threading.Thread | None
-                 ) -> tuple[float, OcclusionMethod, int] | None:
-    """(monotonic start, method, the frame's triangles) of the call `thread` is inside now,
-    None outside one: a viewer's watchdog reads it (a plugin's call may never return, as a
-    kernel may not; a BVH build legitimately takes longer on more triangles)."""
-    return _calls.get(thread.ident) if thread is not None and thread.ident else None
 
 
 def mark_hung(method: OcclusionMethod, seconds: float) -> str:
@@ -210,16 +203,15 @@ def occlude(frame: OcclusionInput, ao: Occlusion) -> np.ndarray:
     who = _who(ao.method)
     if ao.method.name in _hung:
         raise OcclusionFailed(_hung[ao.method.name])
-    me = threading.get_ident()
-    _calls[me] = (time.monotonic(), ao.method, len(frame.drawn_faces))
+    # recorded for the viewer's hang watch: a call may never return, as a kernel may not
+    allowance = 1.0 + len(frame.drawn_faces) / HANG_TRIANGLES
     try:
-        term = ao.method.occlusion(frame, ao.settings, ao.state)
+        with hang.inside(ao.method, functools.partial(mark_hung, ao.method), allowance):
+            term = ao.method.occlusion(frame, ao.settings, ao.state)
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:
         raise OcclusionFailed(f"{who} failed: {type(exc).__name__}: {exc}") from exc
-    finally:
-        _calls.pop(me, None)
     shape = (frame.height, frame.width)
     if not isinstance(term, np.ndarray) or term.shape != shape:
         found = getattr(term, "shape", type(term).__name__)

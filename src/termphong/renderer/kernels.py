@@ -16,7 +16,6 @@ import os
 import re
 import sys
 import threading
-import time
 import types
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -46,7 +45,7 @@ from termphong.shading.registry import (
     ShaderHung,
     report_broken,
 )
-from termphong.util import borrow, threads
+from termphong.util import borrow, hang, threads
 from termphong.util.files import atomic_write
 
 TEMPLATE = Path(__file__).with_name("shade_kernels.py")
@@ -91,8 +90,8 @@ class ShadingPass:
     """One `illuminate` at one stage: the generated kernels, checked once, called per frame.
 
     A plugin's kernel may never return, and a numba loop can be neither interrupted nor killed:
-    so every call of a plugin kernel is timed (`current_run`), compiling apart, and whoever
-    waits on a thread that runs one can give up on it (`mark_hung`) and let it spin.
+    so every call of a plugin kernel is recorded for its thread (`util.hang`), compiling apart,
+    and whoever waits on a thread that runs one can give up on it (`mark_hung`) and let it spin.
     """
 
     def __init__(self, model: ShadingModel) -> None:
@@ -297,16 +296,10 @@ class ShadingPass:
             kernel.compile(signature)
         _compiled.add(key)
 
-    @contextlib.contextmanager
-    def _timed(self):
-        """Time the plugin's kernels on the calling thread (`current_run`), however many
-        threads share the work: a band stuck on a helper thread holds the caller too."""
-        me = threading.get_ident()
-        _runs[me] = (time.monotonic(), self)
-        try:
-            yield
-        finally:
-            _runs.pop(me, None)
+    def _timed(self) -> contextlib.AbstractContextManager:
+        """Record the plugin's kernels as running on the calling thread (`util.hang`), however
+        many threads share the work: a band stuck on a helper thread holds the caller too."""
+        return hang.inside(self, self.mark_hung)
 
 
 def _fingerprint(args: tuple) -> object:
@@ -342,17 +335,6 @@ def first_line(text: str) -> str:
     useful = [line for line in lines if not re.match(r"Failed in .* pipeline", line)]
     line = (useful or lines or [""])[0]
     return line if len(line) <= 200 else line[:199] + "…"
-
-
-# thread id -> (monotonic start, pass) while that thread runs a compiled plugin kernel
-_runs: dict[int, tuple[float, ShadingPass]] = {}
-
-
-def current_run(thread: threading.Thread | None) -> tuple[float, ShadingPass] | None:
-    """(seconds so far, pass) of the plugin kernel `thread` is running, compiling apart;
-    None while it runs none."""
-    found = _runs.get(thread.ident) if thread is not None and thread.ident else None
-    return (time.monotonic() - found[0], found[1]) if found is not None else None
 
 
 # The registry lock guards the dicts only; it is never held while generating or compiling.

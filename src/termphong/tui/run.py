@@ -123,9 +123,10 @@ def run_viewer(args: Any) -> int:
     # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,
     # its and our frame cap, beat against each other and drop frames: let the cap be ours.
     os.environ.setdefault("TEXTUAL_FPS", str(int(min(max(2 * fps, 60), 240))))
-    from termphong.tui.app import TermphongApp, mesh_problem
+    from termphong.tui.app import TermphongApp
     from termphong.tui.options import ViewerOptions
     from termphong.tui.recovery import Recovery
+    from termphong.tui.shaders import mesh_problem
 
     problem = mesh_problem(scene)  # as render would: name the file, before the terminal is taken
     if problem is not None:
@@ -146,12 +147,12 @@ def run_viewer(args: Any) -> int:
     )
     app = TermphongApp(scene, options, recovery=Recovery.of(scene), driver_class=driver)
     status = app.run()
-    if app.exit_note:
+    if app.lifecycle.exit_note:
         try:
-            print(app.exit_note, file=sys.stderr)
+            print(app.lifecycle.exit_note, file=sys.stderr)
         except OSError:  # SIGHUP: the terminal has gone
             pass
     if opt.get("exit_after") is not None:
-        stats = app.stats.summary(meter.total, app.stopped_at)  # all written: the writer ended
+        stats = app.stats.summary(meter.total, app.lifecycle.stopped_at)  # the writer ended
         print(json.dumps(stats), file=sys.stderr)
     return int(status or 0) if app.return_code in (None, 0) else int(app.return_code)

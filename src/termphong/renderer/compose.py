@@ -1,0 +1,140 @@
+"""A view's frame: one shader, or two side by side with a divider column (compare mode), each
+part an ordinary render of the scene at its own width. The viewer's live frames and its
+exports are both made here, below the viewer, so what the view shows and what an export
+writes are one computation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Protocol
+
+import numpy as np
+
+from termphong.occlusion import Occlusion, OcclusionFailed
+from termphong.renderer import pipeline
+from termphong.renderer.image import to_rgb8
+from termphong.scene import Scene
+from termphong.scene.model import AmbientOcclusion
+from termphong.shading import ShadingModel
+
+DIVIDER = np.array([24, 24, 24], dtype=np.uint8)  # the column between compare halves
+
+
+@dataclass(frozen=True)
+class Composition:
+    """What one frame of a view is made of; never mutate `scene` once it is in one."""
+
+    scene: Scene
+    shaders: tuple[ShadingModel, ...]  # one, or two in compare mode (left, right)
+    pixels: tuple[int, int]  # (width, height) of the whole frame
+    pixel_aspect: float = 1.0  # on-screen width / height of one pixel
+    playing: bool = False  # scene time runs: a spinning mesh may be drawn at a coarser level
+    ao_only: bool = False  # the ambient occlusion term alone, as grey
+
+    @cached_property
+    def moving(self) -> bool:
+        """Whether scene time changes the picture; a still scene is rendered once per edit."""
+        return pipeline.animated(self.scene)
+
+    @property
+    def still(self) -> bool:
+        """Nothing changes with time: a converging AO method may accumulate samples."""
+        return not (self.playing and self.moving)
+
+    def halves(self) -> list[tuple[ShadingModel, int]]:
+        """(shader, pixel width) of each part, left to right; compare leaves a divider column."""
+        width = self.pixels[0]
+        if len(self.shaders) == 1:
+            return [(self.shaders[0], width)]
+        left = (width - 1) // 2
+        return [(self.shaders[0], left), (self.shaders[1], width - 1 - left)]
+
+
+def export_size(composition: Composition) -> tuple[int, int]:
+    """The view's own size in square pixels: what the view shows, as a PNG."""
+    width, height = composition.pixels
+    return width, max(1, round(height / composition.pixel_aspect))
+
+
+def shown_gamma(composition: Composition) -> str:
+    """How the frame is encoded: the scene's gamma, or linear for the AO term (a grey level
+    of round(255 * AO), the number itself)."""
+    return "linear" if composition.ao_only else composition.scene.gamma
+
+
+def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
+                pixel_aspect: float = 1.0, lod_wait: bool = True,
+                playing: bool = False, *,
+                ao: Occlusion | None = None, ao_only: bool = False,
+                converged: bool = False, progress: pipeline.Progress | None = None
+                ) -> tuple[np.ndarray, int]:
+    """The float frame of one part and its triangle count; = termphong.render when square
+    (and, with `lod_wait=False`, once the mesh files' detail chains are built) and still
+    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level). With `ao`
+    the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
+    gives the AO term itself as a grey frame (all white without `ao`), to be shown linear."""
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing)
+    if not ao_only:
+        return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
+    if ao is None:
+        term = np.ones((height, width), np.float32)
+    else:
+        term = pipeline.occlusion_setup(setup, ao, converged, progress)
+    return np.repeat(term[..., None], 3, axis=2), setup.triangles
+
+
+class ShaderFailed(Exception):
+    """A part's shader raised, or returned colours that are not finite; `index` says which."""
+
+    def __init__(self, index: int, message: str) -> None:
+        super().__init__(message)
+        self.index = index
+
+
+class PartOcclusion(Protocol):
+    """What a live view keeps for one part's ambient occlusion across frames (the viewer's
+    `LiveOcclusion`): the Occlusion for the next frame, and word that it failed."""
+
+    def pick(self, settings: AmbientOcclusion, still: bool, cheap: bool = False
+             ) -> Occlusion | None: ...
+
+    def failed(self, error: OcclusionFailed) -> None: ...
+
+
+def render_composition(composition: Composition, t: float,
+                       occlusions: Sequence[PartOcclusion], cheap: bool = False
+                       ) -> tuple[np.ndarray, int]:
+    """The whole frame as 8-bit RGB, and its triangles; raises ShaderFailed naming the part
+    that broke. `occlusions` holds one per part, kept by the caller across frames; `cheap`: a
+    converging AO method shows its stand-in in this frame."""
+    c = composition
+    halves = c.halves()
+    if len(occlusions) < len(halves):
+        raise ValueError(f"{len(halves)} parts need as many occlusions, got {len(occlusions)}")
+    _, height = c.pixels
+    parts: list[np.ndarray] = []
+    triangles = 0
+    for index, (model, width) in enumerate(halves):
+        ao = occlusions[index].pick(c.scene.ambient_occlusion, c.still, cheap)
+        try:
+            try:
+                frame, count = render_part(c.scene, max(width, 1), height, model, t,
+                                           c.pixel_aspect, lod_wait=False, playing=c.playing,
+                                           ao=ao, ao_only=c.ao_only)
+            except OcclusionFailed as exc:  # the AO plugin's fault: drawn without it
+                occlusions[index].failed(exc)
+                frame, count = render_part(c.scene, max(width, 1), height, model, t,
+                                           c.pixel_aspect, lod_wait=False, playing=c.playing,
+                                           ao_only=c.ao_only)
+        except Exception as exc:  # a plugin may raise anything, even while compiling
+            raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
+        if not np.isfinite(frame).all():
+            raise ShaderFailed(index, "it returned NaN or infinite colours")
+        if index:
+            parts.append(np.broadcast_to(DIVIDER, (height, 1, 3)))
+        parts.append(to_rgb8(frame, shown_gamma(c))[:, :width])
+        triangles = max(triangles, count)
+    return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles

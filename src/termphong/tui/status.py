@@ -1,0 +1,143 @@
+"""The status bar: shader, fps and its cap, output rate, colour mode, then the last frame's
+costs, on one line. Each entry is a small label repainted only when its own text changes
+(every repaint costs bytes on a slow link), and the line is cut where one wrapped line of it
+all would end, so a narrow terminal loses the last entries first.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from textual.containers import Horizontal
+from textual.content import Content
+from textual.widgets import Label
+
+from termphong.mesh import lod
+from termphong.terminal.link import LinkMeter, StatusGate, format_rate
+from termphong.tui.view import LINK_POLL, Frame
+from termphong.util.text import safe_text
+
+STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
+BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
+SEPARATOR = " │ "
+# The entries, left to right: the last are the first to be cut off in a narrow terminal.
+ENTRIES = ("shaders", "fps", "link", "colours", "occlusion", "edited", "render", "encode",
+           "triangles", "presenter")
+
+
+def triangles_text(frame: Frame) -> str:
+    """The triangles drawn, out of those in the mesh files (as the render thread counted
+    them), and a detail chain's progress."""
+    text = f"{frame.triangles:,} triangles"
+    if frame.file_triangles:
+        text = f"{frame.triangles:,}/{frame.file_triangles:,} triangles"
+    building = lod.progress()
+    if building:
+        text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
+    return text
+
+
+class LinkRate:
+    """The measured output rate, and "(link behind)" while the render thread spent more than
+    BEHIND of the time since the last look waiting for the link. (LinkMeter.status flags any
+    byte still in flight, which every frame is for a moment: it would flicker.)"""
+
+    def __init__(self, meter: LinkMeter, clock: Callable[[], float] = time.monotonic) -> None:
+        self._meter, self._clock = meter, clock
+        self._skips = (clock(), 0)  # (when, meter.skipped) at the last look
+        self._behind = False
+
+    def text(self) -> str:
+        now = self._clock()
+        then, before = self._skips
+        if now - then >= STATUS_PERIOD:
+            waited = (self._meter.skipped - before) * LINK_POLL  # one poll per skip
+            self._behind = waited > BEHIND * (now - then)
+            self._skips = (now, self._meter.skipped)
+        rate = format_rate(self._meter.rate(now))
+        return f"{rate} (link behind)" if self._behind else rate
+
+
+class Entry(Label):
+    """One entry of the status bar, repainted only when its text changed."""
+
+    DEFAULT_CSS = "Entry { width: auto; height: 1; text-wrap: nowrap; }"
+
+    def __init__(self, id: str) -> None:
+        # markup=False: plugin and file names show as written ("[bold]" is no style here)
+        super().__init__("", markup=False, id=id)
+        self._gate = StatusGate()
+
+    def show(self, text: str) -> None:
+        if self._gate.changed(text):
+            self.update(text)
+
+
+class StatusBar(Horizontal):
+    """The status line. Attributes down: the app `show`s what it knows at each look; the link
+    entry measures for itself, on `clock`."""
+
+    def __init__(self, meter: LinkMeter, *, fps_cap: float, fps_reason: str, colours: str,
+                 clock: Callable[[], float] = time.monotonic, id: str | None = None) -> None:
+        """`fps_reason`: why the cap is not the local default ("SSH session"), or ""."""
+        super().__init__(id=id)
+        self.link = LinkRate(meter, clock)
+        self._cap, self._reason, self._colours = fps_cap, fps_reason, colours
+        self._entries = [Entry(f"status-{name}") for name in ENTRIES]
+        self._texts: list[str | None] = [None] * len(ENTRIES)  # None: the entry is absent
+
+    def compose(self):
+        yield from self._entries
+
+    def show(self, *, shaders: str, paused: bool, fps: float, frame: Frame | None,
+             edited: bool, presenter: str) -> None:
+        """Every figure settles while the view is idle (paused shows "PAUSED", not a falling
+        fps; the rate is in whole KB/s), so an idle status line stops changing."""
+        if paused:
+            rate = "PAUSED"
+        elif frame is not None and not frame.state.moving:
+            rate = "still (nothing spins: drawn once per change)"
+        else:
+            rate = f"{fps:.0f}/{self._cap:g} fps" + (f": {self._reason}" if self._reason else "")
+        texts: dict[str, str | None] = dict.fromkeys(ENTRIES)
+        texts.update(shaders=shaders, fps=rate, link=self.link.text(), colours=self._colours,
+                     presenter=presenter)  # "kitty 960x640: why"
+        if frame is not None and frame.ao_status:
+            texts["occlusion"] = frame.ao_status + (" (term alone)" if frame.state.ao_only
+                                                    else "")
+        if edited:
+            texts["edited"] = "edited"
+        if frame is not None:
+            texts.update(render=f"render {frame.render_ms:.1f} ms",
+                         encode=f"encode {frame.encode_ms:.1f} ms",
+                         triangles=triangles_text(frame))
+        # mesh file names (detail) and reasons from the environment: escaped
+        self._texts = [None if t is None else safe_text(t) for t in texts.values()]
+        self._fit()
+
+    @property
+    def text(self) -> str:
+        """The whole line, uncut."""
+        return SEPARATOR.join(t for t in self._texts if t is not None)
+
+    def on_resize(self) -> None:
+        self._fit()
+
+    def _fit(self) -> None:
+        """Give each entry its share of the line's first wrapped row (as one label of the whole
+        text would show it); an absent entry, or one cut off, shows nothing."""
+        shown = [t for t in self._texts if t is not None]
+        pieces = [t if i == 0 else SEPARATOR + t for i, t in enumerate(shown)]
+        whole = "".join(pieces)
+        width = self.content_size.width
+        rows = Content(whole).wrap(width) if width > 0 else []
+        line = rows[0].plain if rows else ""
+        if not whole.startswith(line):  # a safety net: wrapping only ever cuts the text
+            line = whole
+        it = iter(pieces)
+        at = 0
+        for entry, text in zip(self._entries, self._texts, strict=True):
+            piece = "" if text is None else next(it)
+            entry.show(line[at:at + len(piece)])
+            at += len(piece)

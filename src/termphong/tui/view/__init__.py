@@ -1,0 +1,29 @@
+"""The live view: the state handed to the render thread and the frame it hands back (`state`),
+the thread (`thread`), the widget that shows its frames (`widget`, with `picture` for pixel
+presenters) and the frame statistics (`stats`). The frames themselves are composed below the
+viewer, in `termphong.renderer.compose`.
+"""
+
+from termphong.tui.view.state import Clock, Frame, ViewState, dithered
+from termphong.tui.view.stats import Stats
+from termphong.tui.view.thread import LINK_POLL, RenderThread
+from termphong.tui.view.widget import (
+    HANG_SECONDS,
+    WATCH_PERIOD,
+    ShadedView,
+    pixel_aspect_of_tty,
+)
+
+__all__ = [
+    "HANG_SECONDS",
+    "LINK_POLL",
+    "WATCH_PERIOD",
+    "Clock",
+    "Frame",
+    "RenderThread",
+    "ShadedView",
+    "Stats",
+    "ViewState",
+    "dithered",
+    "pixel_aspect_of_tty",
+]

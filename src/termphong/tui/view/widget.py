@@ -1,0 +1,368 @@
+"""The live view, a Textual widget: the render thread's frames as half-block cells (Textual's
+Line API) or a pixel picture over them. Attributes go down (`show`, `paused`), messages up.
+It watches its render thread too: a plugin call that never returns is given up on, and a
+fresh thread takes over (the stuck one cannot be stopped, and is left to spin).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from rich.segment import Segment
+from textual import events
+from textual.binding import Binding
+from textual.geometry import Region
+from textual.message import Message
+from textual.strip import Strip
+from textual.widget import Widget
+
+from termphong.renderer import kernels
+from termphong.scene import Scene
+from termphong.shading import ShadingModel
+from termphong.terminal.link import should_send
+from termphong.terminal.presenters import GraphicsChoice, make_presenter
+from termphong.tui.view.picture import Picture
+from termphong.tui.view.state import Clock, Frame, ViewState, dithered
+from termphong.tui.view.thread import RenderThread
+from termphong.util import hang
+
+COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
+HANG_SECONDS = 3.0  # a plugin call running this long is hung (compiling apart)
+WATCH_PERIOD = 0.25  # seconds between looks at the render thread
+
+
+def pixel_aspect_of_tty(fd: int) -> float:
+    """Width / height of a half-block pixel from the tty's reported pixel size (1.0 if none)."""
+    import fcntl
+    import struct
+    import termios
+
+    try:
+        rows, cols, xpix, ypix = struct.unpack(
+            "HHHH", fcntl.ioctl(fd, termios.TIOCGWINSZ, b"\0" * 8))
+    except OSError:
+        return 1.0
+    if not (rows and cols and xpix and ypix):
+        return 1.0
+    aspect = (xpix / cols) / (ypix / rows / 2.0)
+    return aspect if 0.25 <= aspect <= 4.0 else 1.0
+
+
+class ShadedView(Widget, can_focus=True):
+    """The frame as `▀` cells. Attributes down (`show`, `paused`), messages up."""
+
+    BINDINGS = [Binding("tab", "app.next_shader", "Next shader", show=False)]
+
+    class FrameShown(Message):
+        def __init__(self, frame: Frame) -> None:
+            super().__init__()
+            self.frame = frame
+
+    class Failed(Message):
+        """A shader raised or produced NaN: the app restores the previous one."""
+
+        def __init__(self, index: int, shader: str, error: str) -> None:
+            super().__init__()
+            self.index, self.shader, self.error = index, shader, error
+
+    class Orbit(Message):
+        def __init__(self, dx: float, dy: float) -> None:
+            super().__init__()
+            self.dx, self.dy = dx, dy
+
+    class Zoom(Message):
+        def __init__(self, steps: int) -> None:
+            super().__init__()
+            self.steps = steps
+
+    class Ready(Message, bubble=False):
+        """Posted by the render thread: the slot holds a frame."""
+
+    def __init__(self, *, mode: str = "truecolor", bits: int = 8, fps: float = 60.0,
+                 clock: Clock | None = None, aspect: Callable[[], float] | None = None,
+                 link_ready: Callable[[], bool] | None = None, id: str | None = None,
+                 graphics: GraphicsChoice | None = None,
+                 cell_pixels: Callable[[], tuple[int, int] | None] | None = None) -> None:
+        super().__init__(id=id)
+        self.graphics = graphics or GraphicsChoice()
+        self._mode, self._bits = mode, bits
+        self._presenter = make_presenter(self.graphics, mode, bits, dithered(mode, bits))
+        self._cell_pixels = cell_pixels or (lambda: self.graphics.cell_pixels)
+        # A fresh thread replaces one stuck in a hung plugin (it keeps the presenter in use).
+        self._make_thread = lambda: RenderThread(lambda: self.post_message(self.Ready()), mode,
+                                                 bits, fps, link_ready=link_ready,
+                                                 presenter=self._presenter)
+        self._thread = self._make_thread()
+        self._picture = Picture(self, lambda: self._presenter)
+        self._clock = clock or Clock(0.0, time.monotonic(), True)
+        self._aspect = aspect or (lambda: 1.0)
+        self._scene: Scene | None = None
+        self._shaders: tuple[ShadingModel, ...] = ()
+        self._ao_only = False
+        self._version = 0
+        self._strips: list[Strip] = []
+        self._repaint = True  # the screen shows no frame: the next one is sent whole
+        self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
+        self._drag: tuple[int, int] | None = None
+        self.frame: Frame | None = None
+        # A frame's bands are filled inside the shading's recorded call: a raster kernel's
+        # first use may compile there, which is not a hang (nor is another thread compiling).
+        self._hangs = hang.Watch(HANG_SECONDS, compiling=hang.compiler().compiling)
+        self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
+
+    # attributes down ---------------------------------------------------------------------
+
+    def show(self, scene: Scene, shaders: tuple[ShadingModel, ...]) -> None:
+        """Render `scene` (copied now, so later edits cannot race the thread) from now on."""
+        import copy
+
+        self._scene = copy.deepcopy(scene)
+        self._shaders = shaders
+        self._submit()
+
+    def set_graphics(self, choice: GraphicsChoice) -> None:
+        """Switch presenter (g in the app): the old picture is removed, the next frame drawn
+        the new way from scratch."""
+        if choice == self.graphics:
+            return
+        self._picture.write(self._presenter.close())
+        self.graphics = choice
+        self._presenter = make_presenter(choice, self._mode, self._bits,
+                                         dithered(self._mode, self._bits))
+        self._thread.use(self._presenter)
+        self._picture.clear()
+        self._strips, self.frame = [], None
+        self.refresh()
+        self._submit()
+
+    @property
+    def up_to_date(self) -> bool:
+        """True once the frame shown was rendered from the latest `show` (tests wait on it)."""
+        return self.frame is not None and self.frame.state.version == self._version
+
+    @property
+    def paused(self) -> bool:
+        return not self._clock.playing
+
+    @paused.setter
+    def paused(self, value: bool) -> None:
+        self._clock = self._clock.set_playing(not value)
+        self._submit()
+
+    @property
+    def ao_only(self) -> bool:
+        """Whether the view shows the ambient occlusion term alone, as grey (O in the app)."""
+        return self._ao_only
+
+    @ao_only.setter
+    def ao_only(self, value: bool) -> None:
+        self._ao_only = value
+        self._submit()
+
+    @property
+    def hang_seconds(self) -> float:
+        """How long a plugin call may run before it counts as hung (the warm-up's bound too)."""
+        return self._hangs.seconds
+
+    @hang_seconds.setter
+    def hang_seconds(self, seconds: float) -> None:
+        self._hangs.seconds = seconds
+
+    @property
+    def render_thread(self) -> RenderThread:
+        """The thread drawing now: a fresh one replaces a thread stuck in a hung plugin."""
+        return self._thread
+
+    @property
+    def idle(self) -> bool:
+        """True while the render thread sleeps until an edit: the frame shown is final (a
+        converging AO method has met its goal). Tests wait on it."""
+        return self._thread.waiting and self.up_to_date
+
+    def _submit(self) -> None:
+        if self._scene is None or not self._shaders:
+            return
+        self._version += 1
+        cells = (self.size.width, self.size.height)
+        if self._presenter.pixels:  # real pixels are square
+            resolution = self._presenter.resolution(cells, self._cell_pixels()
+                                                    or self.graphics.cell_pixels)
+            state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
+                              self._version, resolution, self._presenter.name, self._ao_only)
+        else:
+            state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
+                              self._version, ao_only=self._ao_only)
+        self._thread.submit(state)
+
+    @property
+    def presenter_label(self) -> str:
+        """"kitty 960x640: the terminal answers kitty's query", for the status bar."""
+        size = "x".join(map(str, self.frame.state.pixels)) if self.frame else ""
+        label = f"{self.graphics.label} {size}".rstrip()
+        return f"{label}: {self.graphics.reason}" if self.graphics.reason else label
+
+    # lifecycle -----------------------------------------------------------------------------
+
+    def on_mount(self) -> None:
+        self._thread.start()
+        self.set_interval(COVER_POLL, self._picture.check_cover)
+        self.set_interval(WATCH_PERIOD, self._watch)
+
+    def on_unmount(self) -> None:
+        self._thread.stop()
+        self._picture.write(self._presenter.close(), final=True)
+
+    def _watch(self) -> None:
+        """Give up on a frame stuck in a plugin call: mark the plugin hung, leave the thread
+        spinning and start a fresh one. A hung shader is the app's to replace (Failed: it goes
+        back to the last shader); without a hung AO method the fresh thread draws, its frames
+        carrying the line the app tells."""
+        call, state = self._hangs.overdue(self._thread), self._thread.rendering
+        if call is None or state is None:
+            return
+        report = call.give_up(self._hangs.bound(call))
+        self._fresh_thread()
+        if isinstance(call.plugin, kernels.ShadingPass):
+            index = next((i for i, m in enumerate(state.shaders)
+                          if kernels.pass_for(m) is call.plugin), 0)
+            self.post_message(self.Failed(index, state.shaders[index].name,
+                                          f"it hung: {report.error}"))
+        else:
+            self._submit()  # the fresh thread has no state yet (a Failed's redraw gives one)
+
+    def _fresh_thread(self) -> None:
+        """Leave the stuck thread to spin (it ends if its call ever returns) and start anew."""
+        self._thread.stop(wait=False)
+        self._thread = self._make_thread()
+        self._thread.start()
+
+    def on_resize(self, event: events.Resize) -> None:
+        # Textual repaints the whole widget at its new size now, and render_line shows no
+        # frame of the old size: the first frame for this size must be sent whole.
+        self._repaint = True
+        self._submit()
+
+    def on_shaded_view_ready(self, message: Ready) -> None:
+        frame = self._thread.take()
+        if frame is None:
+            return
+        if frame.failure is not None:
+            index, error = frame.failure
+            self.post_message(self.Failed(index, frame.state.shaders[index].name, error))
+            return
+        if frame.state.cells != (self.size.width, self.size.height):
+            return  # rendered for a size we no longer have; a new one is on its way
+        if frame.state.presenter != self._presenter.name:
+            return  # drawn for the presenter before a switch
+        full = bool(self.message) or self._repaint or self.frame is None
+        if self._presenter.pixels:
+            self.frame, self.message = frame, ""
+            self._repaint = False
+            if full:  # blank the cells first; the picture goes on top once they are drawn
+                self._picture.unsent = frame.graphics or self._picture.unsent
+                self.refresh()
+            elif frame.graphics is not None:
+                self._picture.show(frame.graphics)
+            self.post_message(self.FrameShown(frame))
+            return
+        self._strips, self.frame, self.message = frame.strips, frame, ""
+        self._repaint = False
+        if should_send(frame.changed, forced=full):  # an unchanged frame sends nothing
+            if full:
+                self.refresh()
+            else:
+                self._refresh_rows(sorted(frame.changed))
+        self.post_message(self.FrameShown(frame))
+
+    def _refresh_rows(self, rows: list[int]) -> None:
+        """One region per run of consecutive changed rows: unchanged rows are never re-sent."""
+        width = self.size.width
+        start = prev = None
+        for r in [*rows, None]:
+            if start is not None and (r is None or r != prev + 1):
+                self.refresh(Region(0, start, width, prev - start + 1))
+                start = None
+            if r is not None and start is None:
+                start = r
+            prev = r
+
+    # drawing -------------------------------------------------------------------------------
+
+    def get_line_filters(self):
+        """None: the strips are final colours (the app's ANSI filter would rebuild them)."""
+        return ()
+
+    def render_lines(self, crop: Region) -> list[Strip]:
+        """The frame's own strips, handed to the compositor as they are.
+
+        Textual's StylesCache would rebuild every row as a new Strip (padding, borders, tint,
+        opacity: none of which the view has), so the escapes the encoder joined in the render
+        thread (``Strip._render_cache``) would be thrown away and every segment rendered again
+        on the UI thread. Anything else (a message, pixels, no frame yet, a styled view) goes
+        Textual's usual way."""
+        frame, styles, size = self.frame, self.styles, tuple(self.size)
+        if (self.message or self._presenter.pixels or frame is None
+                or frame.state.cells != size or tuple(self.outer_size) != size
+                or len(self._strips) < crop.bottom or styles.tint.a or styles.opacity != 1.0
+                or styles.text_opacity != 1.0):
+            return super().render_lines(crop)
+        strips = self._strips[crop.y:crop.bottom]
+        if crop.column_span != (0, self.size.width):
+            strips = [strip.crop(crop.x, crop.right) for strip in strips]
+        return strips
+
+    def render_line(self, y: int) -> Strip:
+        """Row y of the frame, only if it was rendered for the view's current size: between a
+        resize and the first frame for the new size the view is blank, never a cropped or
+        padded frame of the old size (what is on screen is always render() at the view's size).
+        """
+        width, height = self.size
+        if self.message:
+            return self._message_line(y, width)
+        if self._presenter.pixels:
+            self._picture.drawn_soon()
+            return Strip.blank(width)
+        frame = self.frame
+        if frame is None or frame.state.cells != (width, height) or y >= len(self._strips):
+            return Strip.blank(width, self.rich_style if self._blank_style else None)
+        return self._strips[y]
+
+    def _message_line(self, y: int, width: int) -> Strip:
+        lines = _wrap(self.message, max(width - 2, 8))
+        top = (self.size.height - len(lines)) // 2
+        text = lines[y - top] if 0 <= y - top < len(lines) else ""
+        return Strip([Segment(text.center(width)[:width], self.rich_style)], width)
+
+    # mouse -----------------------------------------------------------------------------
+
+    def on_mouse_down(self, event: events.MouseDown) -> None:
+        if event.button == 1:
+            self._drag = (event.screen_x, event.screen_y)
+            self.capture_mouse()
+
+    def on_mouse_move(self, event: events.MouseMove) -> None:
+        if self._drag is None:
+            return
+        dx, dy = event.screen_x - self._drag[0], event.screen_y - self._drag[1]
+        if dx or dy:
+            self._drag = (event.screen_x, event.screen_y)
+            self.post_message(self.Orbit(dx, dy))
+
+    def on_mouse_up(self, event: events.MouseUp) -> None:
+        if self._drag is not None:
+            self._drag = None
+            self.release_mouse()
+
+    def on_mouse_scroll_up(self, event: events.MouseScrollUp) -> None:
+        self.post_message(self.Zoom(-1))
+
+    def on_mouse_scroll_down(self, event: events.MouseScrollDown) -> None:
+        self.post_message(self.Zoom(1))
+
+
+
+def _wrap(text: str, width: int) -> list[str]:
+    import textwrap
+
+    return textwrap.wrap(text, width) or [""]
