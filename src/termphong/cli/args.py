@@ -79,6 +79,18 @@ def finite(text: str) -> float:
     return value
 
 
+def shader_for(name: str | None, scene):
+    """The ShadingModel `--shader` (or else the scene) names, resolved at the command's edge,
+    once; a name from the scene is reported with the scene's file and key (UsageError)."""
+    from termphong.shading.registry import ShaderError, get_shader
+
+    try:
+        return get_shader(name or scene.shader)
+    except ShaderError as exc:
+        where = "" if name or scene.path is None else f"{scene.path}: shader: "
+        raise UsageError(f"{where}{exc}") from None
+
+
 def viewer_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="termphong",

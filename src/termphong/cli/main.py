@@ -18,6 +18,7 @@ from termphong.cli.args import (
     g,
     listing_parser,
     render_parser,
+    shader_for,
     viewer_parser,
 )
 from termphong.util.limits import LimitError
@@ -69,18 +70,6 @@ def _load(path: str):
         return load_scene(path)
     except SceneError as exc:
         raise UsageError(str(exc)) from None
-
-
-def _shader(name: str | None, scene):
-    """The ShadingModel `--shader` (or else the scene) names: resolved here, once. A name
-    from the scene is reported with the scene's file and key."""
-    from termphong.shading.registry import ShaderError, get_shader
-
-    try:
-        return get_shader(name or scene.shader)
-    except ShaderError as exc:
-        where = "" if name or scene.path is None else f"{scene.path}: shader: "
-        raise UsageError(f"{where}{exc}") from None
 
 
 def _occlusion(scene):
@@ -199,7 +188,7 @@ def cmd_render(argv: list[str]) -> int:
     except NotRegularFile as exc:
         raise UsageError(f"{exc.filename}: cannot write: {exc.strerror}") from None
     scene = _load(args.scene)
-    shader = _shader(args.shader, scene)
+    shader = shader_for(args.shader, scene)
     occlusion = _occlusion(scene)  # one per run: a converging method keeps its tree in it
     import dataclasses
 

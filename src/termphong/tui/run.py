@@ -1,8 +1,7 @@
-"""`run_viewer(args)`: what `termphong [SCENE]` runs. Checks the terminal, then runs the app.
-
-Returns the exit status: 0 done, 2 bad input or no usable terminal, 128 + N ended by signal N
-(unsaved edits then go to a recovery file, tui/recovery.py). With --exit-after, prints the
-JSON stats line (docs/cli.md) to stderr once the terminal is restored.
+"""`run_viewer(args)`: what `termphong [SCENE]` runs. It checks the input and the terminal
+before Textual takes the terminal, so a mistake is one line on a normal screen. It returns
+the exit status (docs/cli.md: 0, 2 bad input or no usable terminal, 128 + N ended by signal
+N) and, with --exit-after, prints the JSON stats line once the terminal is restored.
 """
 
 from __future__ import annotations
@@ -14,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from termphong.cli.args import UsageError, shader_for
 from termphong.scene import SceneError, default_scene, load_scene
 from termphong.terminal.link import (
     LinkMeter,
@@ -22,8 +22,10 @@ from termphong.terminal.link import (
     default_fps,
     default_quality,
 )
+from termphong.tui.options import ViewerOptions
 from termphong.util.text import safe_text
 
+MAX_EXPORT_SIDE = 16384  # pixels a side of the viewer's --export-size
 NOT_A_TERMINAL = ("termphong: {reason}. The viewer needs a full-screen terminal; to write an "
                   "image instead use: termphong render {scene} -o frame.png")
 
@@ -35,17 +37,12 @@ def _error(message: str) -> int:
     return 2
 
 
-def _size(text: str | tuple[int, int]) -> tuple[int, int]:
-    """'WxH' (or an already parsed (w, h)) as a checked pair."""
-    if isinstance(text, tuple):
-        w, h = text
-        text = f"{w}x{h}"
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise SceneError(f"--export-size: expected WxH such as 1920x1080, found {text!r}") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise SceneError(f"--export-size: {w}x{h} is outside 1x1 .. 16384x16384")
+def _export_size(size: tuple[int, int]) -> tuple[int, int]:
+    """--export-size as the command line parsed it, within what the viewer exports."""
+    w, h = size
+    if not (1 <= w <= MAX_EXPORT_SIDE and 1 <= h <= MAX_EXPORT_SIDE):
+        raise SceneError(f"--export-size: {w}x{h} is outside 1x1 .. "
+                         f"{MAX_EXPORT_SIDE}x{MAX_EXPORT_SIDE}")
     return w, h
 
 
@@ -85,7 +82,7 @@ def run_viewer(args: Any) -> int:
     opt = vars(args)
     try:
         scene = load_scene(opt["scene"]) if opt.get("scene") else default_scene()
-        export_size = _size(opt.get("export_size") or "1920x1080")
+        export_size = _export_size(opt.get("export_size") or ViewerOptions.export_size)
         fps, fps_reason = default_fps(os.environ, opt.get("fps"))
         if not 0 < fps <= 1000:
             raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps:g}")
@@ -112,19 +109,15 @@ def run_viewer(args: Any) -> int:
                                    cell_pixels_of_tty(sys.stdout.fileno()))
     except ValueError as exc:
         return _error(str(exc))
-    from termphong.shading.registry import ShaderError, get_shader
-
     try:  # resolved here, once: the app and everything below it take the ShadingModel
-        shader = get_shader(opt.get("shader") or scene.shader)
-    except ShaderError as exc:  # a name from the scene: say which file
-        where = "" if opt.get("shader") or scene.path is None else f"{scene.path}: shader: "
-        return _error(f"{where}{exc}")
+        shader = shader_for(opt.get("shader"), scene)
+    except UsageError as exc:  # a name from the scene says which file
+        return _error(str(exc))
 
     # Textual batches screen updates at TEXTUAL_FPS (read once, at import). Two 60 Hz clocks,
     # its and our frame cap, beat against each other and drop frames: let the cap be ours.
     os.environ.setdefault("TEXTUAL_FPS", str(int(min(max(2 * fps, 60), 240))))
     from termphong.tui.app import TermphongApp
-    from termphong.tui.options import ViewerOptions
     from termphong.tui.recovery import Recovery
     from termphong.tui.shaders import mesh_problem
 
