@@ -18,7 +18,7 @@ from textual.app import ComposeResult
 from textual.containers import VerticalScroll
 from textual.widgets import Collapsible
 
-from termphong.scene import Light, Scene, SceneObject
+from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.tui.panel.editor import (
     Choice,
@@ -133,16 +133,6 @@ class Panel(VerticalScroll, can_focus=False):
     def shader(self) -> str:
         """The name of the shader marked as in use."""
         return self.shader_list.current
-
-    @property
-    def current_object(self) -> SceneObject | None:
-        """The object the Object section edits, if the scene has any."""
-        return self.material_editor.subject
-
-    @property
-    def current_light(self) -> Light | None:
-        """The light the Lights section edits, if the scene has any."""
-        return self.light_editor.subject
 
     def sync_from_scene(self, scene: Scene) -> None:
         """Show `scene` (a new one, or the same one edited elsewhere) without posting anything.
