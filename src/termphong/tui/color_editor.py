@@ -1,17 +1,6 @@
-"""A compact RGB colour editor: swatch, hex field and three channel sliders.
-
-Fits a 36-40 column side panel in four lines::
-
-    diffuse              ████ #cc6633
-    R ━━━━━━━━━━━━━━━━━━━━━●───── 0.800
-    G ━━━━━━━━━━━●─────────────── 0.400
-    B ━━━━━●───────────────────── 0.200
-
-The editor owns the colour (`ColorEditor.rgb`); sliders and hex field are views
-of it. User edits post one `ColorEditor.Changed`; the children's own messages
-are stopped here. Setting `rgb` from code updates the children and posts nothing.
-A 6-digit hex code applies as it is typed, a 3-digit one on enter or blur; an
-invalid code is kept in the field, marked `-invalid`, and changes nothing.
+"""A compact RGB colour editor for the side panel: a swatch, a hex field and three channel
+sliders in four lines. The editor owns the colour and its children are views of it, so a
+user's edit posts exactly one message and setting the colour from code posts none.
 """
 
 from __future__ import annotations
@@ -59,7 +48,18 @@ def to_hex(rgb: RGB) -> str:
 
 
 class ColorEditor(Widget):
-    """Edit an RGB colour with sliders or a hex code, kept in sync both ways."""
+    """Edit an RGB colour with sliders or a hex code, kept in sync both ways::
+
+        diffuse              ████ #cc6633
+        R ━━━━━━━━━━━━━━━━━━━━━●───── 0.800
+        G ━━━━━━━━━━━●─────────────── 0.400
+        B ━━━━━●───────────────────── 0.200
+
+    The editor owns the colour (`rgb`); user edits post one `ColorEditor.Changed` and the
+    children's own messages stop here; setting `rgb` from code updates the children and posts
+    nothing. A 6-digit hex code applies as it is typed, a 3-digit one on enter or blur; an
+    invalid code is kept in the field, marked `-invalid`, and changes nothing.
+    """
 
     DEFAULT_CSS = """
     ColorEditor {

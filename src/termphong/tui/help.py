@@ -1,4 +1,7 @@
-"""Modal screens: the `?` list of every binding, and the unsaved-edits question on quit."""
+"""Modal screens: the `?` list of every binding, and the unsaved-edits question on quit. The
+list is read from the app's own key table (keys.py), so it cannot go stale, and it says how to
+get more colours where there is a known way (256 colours over SSH).
+"""
 
 from __future__ import annotations
 

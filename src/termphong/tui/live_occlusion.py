@@ -1,25 +1,7 @@
-"""Ambient occlusion in the live view: which `Occlusion` a part of the view uses for a frame.
-
-A method's state must live across frames (a converging method accumulates samples in it, and
-keeps its BVH while the geometry is unchanged), so each part of the view (one, or two in
-compare mode) keeps one `LiveOcclusion` in the render thread, rebuilt only when the scene's
-method, radius or samples change.
-
-A converging method (raytraced) is the reference, and too slow to start afresh every frame
-(a batch of 16 rays per pixel costs about 25 ms at 200x120, over a second at 960x640): a
-frame that moves gets the screen-space method `STAND_IN` with the same radius and samples
-instead, which costs a few milliseconds and keeps no state. Moving means playing while
-something spins (the geometry changes: its BVH would be rebuilt every frame), and the first
-frame after the camera or the view's size changed (orbit, zoom, fly, resize). Once the view is
-still, the method itself runs and its samples accumulate frame after frame until its goal
-(`Occlusion.samples_goal`); the render thread then stops. Each such frame traces at most
-FRAME_RAYS rays (fewer rays per pixel than `samples` in a big pixel view): the goal and the
-converged picture are the same as export's, only reached in more, shorter steps.
-
-A method that raises (or returns something other than the frame's AO) is a plugin's fault,
-not the shader's: `occlusion.occlude` says so in one line (OcclusionFailed), the part is drawn
-without AO from then on, and the frame carries that line for the app to tell once
-(`LiveOcclusion.error`).
+"""Ambient occlusion in the live view: which `Occlusion` each part of the view uses for a
+frame. A method's state lives across frames (samples accumulate, a BVH is kept), and the
+converging reference is too slow to start afresh while the view moves: a moving view shows
+the screen-space stand-in, and a still one refines the method itself, step by step.
 """
 
 from __future__ import annotations
@@ -32,15 +14,29 @@ from termphong.scene import SceneError
 from termphong.scene.model import AmbientOcclusion
 
 STAND_IN = "ssao"  # what a moving view shows for a converging method
-# Rays a still view's refinement step may trace (the state's "ray_budget"): about 0.1 s on
-# one core (5-8 million rays a second measured), so a key or an edit never waits behind a
-# batch. At 960x640 that is one ray per pixel a frame; at 80x48 the whole batch.
+# Rays a still view's refinement step may trace (the state's "ray_budget"): a short step, so
+# a key or an edit never waits behind a batch. At 960x640 that is one ray per pixel a frame;
+# at 80x48 the whole batch.
 FRAME_RAYS = 1 << 19
 
 
 @dataclass
 class LiveOcclusion:
-    """One view part's ambient occlusion, kept from frame to frame (render thread only)."""
+    """One view part's ambient occlusion, kept from frame to frame (render thread only): one
+    per part of the view (one, or two in compare mode), its `Occlusion` rebuilt only when
+    the scene's method, radius or samples change.
+
+    Moving means playing while something spins (the geometry changes: a BVH would be rebuilt
+    every frame), and the first frame after the camera or the view's size changed. A moving
+    frame of a converging method (raytraced) gets `STAND_IN` with the same radius and samples
+    and no state; once the view is still the method itself runs, its samples accumulating
+    frame after frame until its goal (`Occlusion.samples_goal`), at most FRAME_RAYS rays a
+    frame: the goal and the picture are export's, reached in more, shorter steps.
+
+    A method that raises (or returns anything but the frame's AO) is a plugin's fault, not
+    the shader's: the part is drawn without AO from then on, and `error` carries the line
+    (OcclusionFailed's) for the app to tell once.
+    """
 
     settings: AmbientOcclusion | None = None  # what `own` was made for
     own: Occlusion | None = None  # the scene's method; None when "off" (or unknown)

@@ -1,9 +1,7 @@
 """Unsaved edits kept across a lost session, and the start-up question that brings them back.
-
-A signal (a closed SSH connection's SIGHUP, a SIGTERM) ends the viewer without asking about
-unsaved edits. Saving them over the user's scene would be a silent save; dropping them a silent
-loss. So they go to a recovery file of that scene, in the user's cache, and the next start on
-the same scene asks: restore them or discard them.
+A signal (a closed SSH connection's SIGHUP, a SIGTERM) ends the viewer without asking: saving
+over the user's scene would be a silent save, dropping the edits a silent loss, so they go to
+a recovery file of that scene in the user's cache, and the next start on it asks.
 """
 
 from __future__ import annotations

@@ -1,14 +1,6 @@
-"""A one-line numeric slider widget, driven by keyboard and mouse.
-
-Textual ships no slider, and the side panel edits many continuous values
-(colours, light positions, shininess, field of view) live, so this is a small
-widget in the style of Textual's own `Switch` and `ProgressBar`.
-
-Setting `Slider.value` from code posts `Slider.Changed` like a user edit does.
-To set it silently, use Textual's message prevention::
-
-    with slider.prevent(Slider.Changed):
-        slider.value = 0.5
+"""A one-line numeric slider, driven by keyboard and mouse. Textual ships none, and the side
+panel edits many continuous values live (colours, light positions, shininess, field of view),
+so this is a small widget in the style of Textual's own `Switch` and `ProgressBar`.
 """
 
 from __future__ import annotations
@@ -36,6 +28,12 @@ class Slider(Widget, can_focus=True):
 
     Renders on one line as `label ━━━━●──── value`. The bar takes whatever
     width is left over by the label and the value text.
+
+    Setting `value` from code posts `Slider.Changed` like a user edit does. To set it
+    silently, use Textual's message prevention::
+
+        with slider.prevent(Slider.Changed):
+            slider.value = 0.5
     """
 
     BINDINGS: ClassVar[list[BindingType]] = [

@@ -1,12 +1,7 @@
-"""The side panel: pick the shader and edit materials, lights, the view and ambient
-occlusion, live.
-
-The panel's editors change the `Scene` it was given IN PLACE (data flows one way: panel ->
-scene -> next frame) and post `SceneEdited` after every edit, so the app can render again.
-Picking a shader posts `ShaderPicked`; the app owns the current shader and reports changes
-made elsewhere back with `show_shader`. Where the terminal draws pixels, picking the presenter
-posts `PresenterPicked` (`show_presenter` reports a switch made with g). Outside the panel only
-these messages appear: the child widgets' own messages stop in the editor that holds them.
+"""The side panel: pick the shader and edit materials, lights, the view and ambient occlusion,
+live. The editors change the `Scene` they were given in place (data flows one way: panel ->
+scene -> next frame) and only the panel's own messages leave it, so the app needs to know
+nothing of the editors inside.
 """
 
 from __future__ import annotations
@@ -54,7 +49,14 @@ __all__ = [
 
 class Panel(VerticalScroll, can_focus=False):
     """A vertically scrolling column of editors for a Scene: shader, object, lights, scene,
-    ambient occlusion."""
+    ambient occlusion.
+
+    Every edit posts `SceneEdited`, so the app can render again. Picking a shader posts
+    `ShaderPicked`; the app owns the current shader and reports changes made elsewhere back
+    with `show_shader`. Where the terminal draws pixels, picking the presenter posts
+    `PresenterPicked` (`show_presenter` reports a switch made with g). The child widgets' own
+    messages stop in the editor that holds them.
+    """
 
     DEFAULT_CSS = """
     Panel {

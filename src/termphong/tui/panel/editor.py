@@ -1,9 +1,8 @@
 """What every editor of the side panel shares: its two messages, showing the scene silently,
 and the one handler that applies a scalar slider's change through the table (scalars.py).
-
-Editors post `SceneEdited` only for real user edits, never on mount and never while they
-show the scene. Every handler reads its control's *current* value and compares it with the
-scene, so a message left over from before a sync cannot write stale values back.
+Editors post `SceneEdited` only for a user's edit, never on mount or while they show the
+scene, and every handler compares its control's current value with the scene, so a message
+left over from before a sync cannot write stale values back.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""The light editor: pick, add and remove lights; a light's position, colours and lamp."""
+"""The Lights section of the side panel: pick, add and remove lights, and edit a light's
+position, colours and lamp. Its sliders come from the one table of scalars (scalars.py);
+what is its own is the list of lights, its buttons, the colour editors and the lamp.
+"""
 
 from __future__ import annotations
 

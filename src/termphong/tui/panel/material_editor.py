@@ -1,23 +1,7 @@
-"""The object editor: pick an object; its material (preset, mix or custom), position, size, spin.
-
-Switching an object's material mode keeps its look wherever possible:
-
-- to custom: starts from the effective material (a preset's or a mix's values);
-- to mix: the mix last used for this object, else both parents = the current preset (or the
-  preset nearest a custom material) at the default t, so the look is unchanged until you pick
-  another parent;
-- to preset: the preset last used for this object, else the dominant parent of a mix
-  (a if t >= 0.5), else the preset nearest a custom material.
-
-A mode switch replaces the object's MaterialSpec with a fresh one holding only the active
-mode's fields (so a saved scene loads back equal, and a render thread never reads a spec half
-converted); what the other modes held is remembered per object for as long as the editor
-shows that scene.
-
-A mesh file has a fourth mode, "file": its own materials, listed by name and each edited
-(ka, kd, ks and the Phong exponent itself, as the file gives it). The edits live in the
-spec (`MaterialSpec.file_edits`, saved as `[objects.file_materials.NAME]`); any other mode
-overrides all of the file's materials, and switching back to "file" brings the edits back.
+"""The Object section of the side panel: pick an object, and edit its material (preset, mix,
+custom, or a mesh file's own), position, size and spin. Switching the material mode keeps the
+object's look wherever possible, and what the other modes held is remembered, so trying a
+mode and going back loses nothing.
 """
 
 from __future__ import annotations
@@ -99,7 +83,28 @@ def converted(spec: MaterialSpec, kind: str, memo: dict[str, MaterialSpec]) -> M
 
 
 class MaterialEditor(Editor):
-    """The Object section of the side panel."""
+    """The Object section of the side panel.
+
+    Switching an object's material mode keeps its look wherever possible:
+
+    - to custom: starts from the effective material (a preset's or a mix's values);
+    - to mix: the mix last used for this object, else both parents = the current preset (or
+      the preset nearest a custom material) at the default t, so the look is unchanged until
+      you pick another parent;
+    - to preset: the preset last used for this object, else the dominant parent of a mix
+      (a if t >= 0.5), else the preset nearest a custom material.
+
+    A mode switch replaces the object's MaterialSpec with a fresh one holding only the active
+    mode's fields (so a saved scene loads back equal, and a render thread never reads a spec
+    half converted); what the other modes held is remembered per object for as long as the
+    editor shows that scene.
+
+    A mesh file has a fourth mode, "file": its own materials, listed by name and each edited
+    (ka, kd, ks and the Phong exponent itself, as the file gives it). The edits live in the
+    spec (`MaterialSpec.file_edits`, saved as `[objects.file_materials.NAME]`); any other
+    mode overrides all of the file's materials, and switching back to "file" brings the edits
+    back.
+    """
 
     def __init__(self, scene: Scene, *, id: str | None = "object-editors") -> None:
         super().__init__(scene, id=id)

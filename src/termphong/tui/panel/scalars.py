@@ -1,9 +1,7 @@
-"""Every scalar slider of the side panel, declared once: id, label, range, step, getter, setter.
-
-An editor composes its sliders from this table, shows the scene in them through `get` and
-`bounds`, and applies a user's change through `set` in one handler (`Editor`). The subject a
-row reads and writes is what its editor edits: the picked object, the picked light, or the
-scene.
+"""Every scalar slider of the side panel, declared once: id, label, range, step, getter and
+setter. An editor composes its sliders from this table, shows the scene in them and applies a
+user's change through one handler, so a new slider is one row here; a row reads and writes
+what its editor edits: the picked object, the picked light, or the scene.
 """
 
 from __future__ import annotations

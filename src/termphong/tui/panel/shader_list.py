@@ -1,5 +1,7 @@
-"""The shader list: every shading model, ● marking the one in use; picking one posts
-ShaderPicked (the app owns the current shader and reports changes back through `current`)."""
+"""The shader list of the side panel: every shading model, ● marking the one in use. Picking
+one posts ShaderPicked; the app owns the current shader (it may change it with a key, or go
+back after a failure) and reports it back through `current`.
+"""
 
 from __future__ import annotations
 

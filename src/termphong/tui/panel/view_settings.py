@@ -1,5 +1,7 @@
-"""The view settings: background colour, gamma, the camera's field of view and, where the
-terminal draws pixels, the presenter (pixels or half-blocks)."""
+"""The View section of the side panel: background colour, gamma, the camera's field of view
+and, where the terminal draws pixels, the presenter (pixels or half-blocks). These belong to
+the scene or the view, not to an object, so they have a section of their own.
+"""
 
 from __future__ import annotations
 
