@@ -16,7 +16,7 @@ from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Label, Static
 
-from termphong.terminal.link import is_ssh
+from termphong.terminal.env import is_ssh
 
 SSH_COLOUR_HINT = (
     "256 colours over SSH: OpenSSH does not forward COLORTERM. If your terminal draws 24-bit "

@@ -69,14 +69,10 @@ def _metered_driver(meter: LinkMeter) -> type:
 
 
 def run_viewer(args: Any) -> int:
-    """Run the viewer for an argparse Namespace (see cli.py); returns the exit status."""
+    """Run the viewer for an argparse Namespace (cli/args.py); returns the exit status."""
     from termphong.terminal.colors import DUMB, decided_without_asking, detect_color_mode
-    from termphong.terminal.presenters import (
-        HALFBLOCKS,
-        cell_pixels_of_tty,
-        choose_graphics,
-        in_multiplexer,
-    )
+    from termphong.terminal.env import cell_pixels_of_tty, in_multiplexer
+    from termphong.terminal.presenters import HALFBLOCKS, choose_graphics
     from termphong.terminal.probe import probe_terminal
 
     opt = vars(args)

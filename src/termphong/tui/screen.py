@@ -11,8 +11,8 @@ from textual.screen import Screen
 from textual.widgets import Label, Static
 
 from termphong.terminal.colors import ColorMode
-from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice, cell_pixels_of_tty
-from termphong.tui.view import pixel_aspect_of_tty
+from termphong.terminal.env import cell_pixels_of_tty, pixel_aspect_of_tty
+from termphong.terminal.presenters import HALFBLOCKS, GraphicsChoice
 from termphong.util.text import safe_text
 
 MIN_SIZE = (30, 10)  # terminal columns, rows below which the view gives way to a message

@@ -11,7 +11,6 @@ from termphong.tui.view.widget import (
     HANG_SECONDS,
     WATCH_PERIOD,
     ShadedView,
-    pixel_aspect_of_tty,
 )
 
 __all__ = [
@@ -25,5 +24,4 @@ __all__ = [
     "Stats",
     "ViewState",
     "dithered",
-    "pixel_aspect_of_tty",
 ]

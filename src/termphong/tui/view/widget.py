@@ -32,23 +32,6 @@ HANG_SECONDS = 3.0  # a plugin call running this long is hung (compiling apart)
 WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
 
-def pixel_aspect_of_tty(fd: int) -> float:
-    """Width / height of a half-block pixel from the tty's reported pixel size (1.0 if none)."""
-    import fcntl
-    import struct
-    import termios
-
-    try:
-        rows, cols, xpix, ypix = struct.unpack(
-            "HHHH", fcntl.ioctl(fd, termios.TIOCGWINSZ, b"\0" * 8))
-    except OSError:
-        return 1.0
-    if not (rows and cols and xpix and ypix):
-        return 1.0
-    aspect = (xpix / cols) / (ypix / rows / 2.0)
-    return aspect if 0.25 <= aspect <= 4.0 else 1.0
-
-
 class ShadedView(Widget, can_focus=True):
     """The frame as `▀` cells. Attributes down (`show`, `paused`), messages up."""
 
