@@ -110,6 +110,8 @@ async def press_on(pilot: Pilot[None], widget: Widget, *keys: str) -> None:
 async def click(pilot: Pilot[None], widget: Widget) -> None:
     widget.scroll_visible(animate=False, immediate=True)
     await pilot.pause()
+    while widget.has_class("-active"):  # a Button ignores clicks while it shows the last one
+        await pilot.pause(0.02)
     assert await pilot.click(widget)
     await settle(pilot)
 
