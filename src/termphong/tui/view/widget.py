@@ -1,7 +1,7 @@
 """The live view, a Textual widget: the render thread's frames as half-block cells (Textual's
-Line API) or a pixel picture over them. Attributes go down (`show`, `paused`), messages up.
-It watches its render thread too: a plugin call that never returns is given up on, and a
-fresh thread takes over (the stuck one cannot be stopped, and is left to spin).
+Line API) or a pixel picture over them. Attributes go down (`show`, `paused`), messages up:
+a frame shown, a shader that failed or hung (the app picks another), a drag or a wheel turn
+(the app moves the camera).
 """
 
 from __future__ import annotations
@@ -25,11 +25,9 @@ from termphong.terminal.presenters import GraphicsChoice, make_presenter
 from termphong.tui.view.picture import Picture
 from termphong.tui.view.state import Clock, Frame, ViewState, dithered
 from termphong.tui.view.thread import RenderThread
-from termphong.util import hang
+from termphong.tui.view.watch import WATCH_PERIOD, WatchedThread
 
 COVER_POLL = 0.25  # seconds between looks at what covers a pixel view (a toast that left)
-HANG_SECONDS = 3.0  # a plugin call running this long is hung (compiling apart)
-WATCH_PERIOD = 0.25  # seconds between looks at the render thread
 
 
 class ShadedView(Widget, can_focus=True):
@@ -73,10 +71,9 @@ class ShadedView(Widget, can_focus=True):
         self._presenter = make_presenter(self.graphics, mode, bits, dithered(mode, bits))
         self._cell_pixels = cell_pixels or (lambda: self.graphics.cell_pixels)
         # A fresh thread replaces one stuck in a hung plugin (it keeps the presenter in use).
-        self._make_thread = lambda: RenderThread(lambda: self.post_message(self.Ready()), mode,
-                                                 bits, fps, link_ready=link_ready,
-                                                 presenter=self._presenter)
-        self._thread = self._make_thread()
+        self._threads = WatchedThread(lambda: RenderThread(
+            lambda: self.post_message(self.Ready()), mode, bits, fps, link_ready=link_ready,
+            presenter=self._presenter))
         self._picture = Picture(self, lambda: self._presenter)
         self._clock = clock or Clock(0.0, time.monotonic(), True)
         self._aspect = aspect or (lambda: 1.0)
@@ -89,9 +86,6 @@ class ShadedView(Widget, can_focus=True):
         self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
         self.frame: Frame | None = None
-        # A frame's bands are filled inside the shading's recorded call: a raster kernel's
-        # first use may compile there, which is not a hang (nor is another thread compiling).
-        self._hangs = hang.Watch(HANG_SECONDS, compiling=hang.compiler().compiling)
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
     # attributes down ---------------------------------------------------------------------
@@ -113,7 +107,7 @@ class ShadedView(Widget, can_focus=True):
         self.graphics = choice
         self._presenter = make_presenter(choice, self._mode, self._bits,
                                          dithered(self._mode, self._bits))
-        self._thread.use(self._presenter)
+        self.render_thread.use(self._presenter)
         self._picture.clear()
         self._strips, self.frame = [], None
         self.refresh()
@@ -146,22 +140,22 @@ class ShadedView(Widget, can_focus=True):
     @property
     def hang_seconds(self) -> float:
         """How long a plugin call may run before it counts as hung (the warm-up's bound too)."""
-        return self._hangs.seconds
+        return self._threads.hangs.seconds
 
     @hang_seconds.setter
     def hang_seconds(self, seconds: float) -> None:
-        self._hangs.seconds = seconds
+        self._threads.hangs.seconds = seconds
 
     @property
     def render_thread(self) -> RenderThread:
         """The thread drawing now: a fresh one replaces a thread stuck in a hung plugin."""
-        return self._thread
+        return self._threads.thread
 
     @property
     def idle(self) -> bool:
         """True while the render thread sleeps until an edit: the frame shown is final (a
         converging AO method has met its goal). Tests wait on it."""
-        return self._thread.waiting and self.up_to_date
+        return self.render_thread.waiting and self.up_to_date
 
     def _submit(self) -> None:
         if self._scene is None or not self._shaders:
@@ -176,7 +170,7 @@ class ShadedView(Widget, can_focus=True):
         else:
             state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
                               self._version, ao_only=self._ao_only)
-        self._thread.submit(state)
+        self.render_thread.submit(state)
 
     @property
     def presenter_label(self) -> str:
@@ -188,37 +182,29 @@ class ShadedView(Widget, can_focus=True):
     # lifecycle -----------------------------------------------------------------------------
 
     def on_mount(self) -> None:
-        self._thread.start()
+        self.render_thread.start()
         self.set_interval(COVER_POLL, self._picture.check_cover)
         self.set_interval(WATCH_PERIOD, self._watch)
 
     def on_unmount(self) -> None:
-        self._thread.stop()
+        self.render_thread.stop()
         self._picture.write(self._presenter.close(), final=True)
 
     def _watch(self) -> None:
-        """Give up on a frame stuck in a plugin call: mark the plugin hung, leave the thread
-        spinning and start a fresh one. A hung shader is the app's to replace (Failed: it goes
-        back to the last shader); without a hung AO method the fresh thread draws, its frames
-        carrying the line the app tells."""
-        call, state = self._hangs.overdue(self._thread), self._thread.rendering
-        if call is None or state is None:
+        """A hung shader is the app's to replace (Failed: it goes back to the last shader);
+        after a hung AO method the fresh thread draws without it, its frames carrying the
+        line the app tells."""
+        hung = self._threads.check()
+        if hung is None:
             return
-        report = call.give_up(self._hangs.bound(call))
-        self._fresh_thread()
-        if isinstance(call.plugin, kernels.ShadingPass):
-            index = next((i for i, m in enumerate(state.shaders)
-                          if kernels.pass_for(m) is call.plugin), 0)
-            self.post_message(self.Failed(index, state.shaders[index].name,
-                                          f"it hung: {report.error}"))
+        if isinstance(hung.call.plugin, kernels.ShadingPass):
+            shaders = hung.state.shaders
+            index = next((i for i, m in enumerate(shaders)
+                          if kernels.pass_for(m) is hung.call.plugin), 0)
+            self.post_message(self.Failed(index, shaders[index].name,
+                                          f"it hung: {hung.report.error}"))
         else:
             self._submit()  # the fresh thread has no state yet (a Failed's redraw gives one)
-
-    def _fresh_thread(self) -> None:
-        """Leave the stuck thread to spin (it ends if its call ever returns) and start anew."""
-        self._thread.stop(wait=False)
-        self._thread = self._make_thread()
-        self._thread.start()
 
     def on_resize(self, event: events.Resize) -> None:
         # Textual repaints the whole widget at its new size now, and render_line shows no
@@ -227,7 +213,7 @@ class ShadedView(Widget, can_focus=True):
         self._submit()
 
     def on_shaded_view_ready(self, message: Ready) -> None:
-        frame = self._thread.take()
+        frame = self.render_thread.take()
         if frame is None:
             return
         if frame.failure is not None:
