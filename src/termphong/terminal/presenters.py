@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from . import kitty, sixel
-from .env import cell_pixels_of_tty as cell_pixels_of_tty  # old path: tui/run.py, tui/app.py
 from .env import in_multiplexer, is_ssh
 
 HALFBLOCKS, KITTY, SIXEL = "halfblocks", "kitty", "sixel"

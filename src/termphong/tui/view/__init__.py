@@ -4,7 +4,7 @@ shows its frames (`widget`, with `picture` for pixel presenters) and the frame s
 (`stats`). The frames themselves are composed below the viewer, in `renderer.compose`.
 """
 
-from termphong.tui.view.state import Clock, Frame, ViewState, dithered
+from termphong.tui.view.state import Clock, Frame, ViewState
 from termphong.tui.view.stats import Stats
 from termphong.tui.view.thread import LINK_POLL, RenderThread
 from termphong.tui.view.watch import HANG_SECONDS, WATCH_PERIOD
@@ -20,5 +20,4 @@ __all__ = [
     "ShadedView",
     "Stats",
     "ViewState",
-    "dithered",
 ]

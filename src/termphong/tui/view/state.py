@@ -17,13 +17,6 @@ from termphong.shading import ShadingModel
 from termphong.terminal.presenters import HALFBLOCKS
 
 
-def dithered(mode: str, bits: int) -> bool:
-    """Whether the encoder dithers: always in the indexed modes, never for truecolor below 8
-    bits, where each dithered pixel starts a new colour run and so costs more bytes than the
-    undithered frame; fewer bits then save bytes at the price of some banding."""
-    return mode != "truecolor" or bits >= 8
-
-
 @dataclass(frozen=True)
 class Clock:
     """Scene time: `base` at monotonic `wall`, advancing only while playing."""

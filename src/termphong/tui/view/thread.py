@@ -15,9 +15,10 @@ from termphong.mesh import MeshError
 from termphong.renderer import pipeline
 from termphong.renderer.compose import ShaderFailed, render_composition
 from termphong.scene import Scene
+from termphong.terminal.colors import dithered
 from termphong.terminal.presenters import Presenter, make_presenter
 from termphong.tui.live_occlusion import LiveOcclusion, status
-from termphong.tui.view.state import Frame, ViewState, dithered
+from termphong.tui.view.state import Frame, ViewState
 from termphong.util import hang
 
 LINK_POLL = 0.002  # seconds between looks at a link that is behind

@@ -20,10 +20,11 @@ from textual.widget import Widget
 from termphong.renderer import kernels
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
+from termphong.terminal.colors import dithered
 from termphong.terminal.link import should_send
 from termphong.terminal.presenters import GraphicsChoice, make_presenter
 from termphong.tui.view.picture import Picture
-from termphong.tui.view.state import Clock, Frame, ViewState, dithered
+from termphong.tui.view.state import Clock, Frame, ViewState
 from termphong.tui.view.thread import RenderThread
 from termphong.tui.view.watch import WATCH_PERIOD, WatchedThread
 
