@@ -457,3 +457,59 @@ def test_installed_toon_is_listed_after_the_builtins() -> None:
     assert get_shader("toon").distribution == "termphong-toon"
     frame = termphong.render(lampless_scene(), 40, 30, shader="toon")
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= 3
+
+
+# --- the plugins plugins/README.md shows, written against its import paths ----------------
+
+README = Path(__file__).resolve().parents[1] / "plugins" / "README.md"
+
+
+def readme_blocks() -> list[str]:
+    """The README's fenced python blocks, in order."""
+    text = README.read_text(encoding="utf-8")
+    return [b.split("\n", 1)[1] for b in text.split("```")[1::2] if b.startswith("python\n")]
+
+
+@pytest.fixture
+def readme_plugins(tmp_path: Path) -> Iterator[None]:
+    """The README's Half-Lambert model and its occlusion method, installed as two distributions
+    with the entry points the README gives; discovery restored afterwards."""
+    blocks = readme_blocks()
+    wrap = next(b for b in blocks if "# termphong_wrap.py" in b)
+    ao = next(b for b in blocks if "OcclusionMethod(" in b)
+    make_distribution(tmp_path, "termphong-wrap", "0.1", {"wrap": "termphong_wrap:model"},
+                      {"termphong_wrap": wrap})
+    make_distribution(tmp_path, "readme-ao", "0.1", {"mine": "readme_ao:method"},
+                      {"readme_ao": ao}, group=termphong.occlusion.GROUP)
+    sys.path.insert(0, str(tmp_path))
+    try:
+        discover(refresh=True)
+        termphong.occlusion.discover(refresh=True)
+        yield
+    finally:
+        sys.path.remove(str(tmp_path))
+        for module in ("termphong_wrap", "readme_ao"):
+            sys.modules.pop(module, None)
+        importlib.invalidate_caches()
+        discover(refresh=True)
+        termphong.occlusion.discover(refresh=True)
+
+
+def test_the_readme_plugins_load_and_draw(readme_plugins, fresh_passes) -> None:
+    from termphong.scene.model import AmbientOcclusion
+
+    models, errors = discover()
+    assert models["wrap"].distribution == "termphong-wrap" and errors == []
+    methods, ao_errors = termphong.occlusion.discover()
+    assert methods["mine"].distribution == "readme-ao" and ao_errors == []
+    scene = lampless_scene()
+    covered = coverage(scene, 48, 36)
+    wrapped = termphong.render(scene, 48, 36, shader="wrap")
+    blinn = termphong.render(scene, 48, 36, shader="blinn")
+    assert np.isfinite(wrapped).all()
+    # Half-Lambert lights the side Blinn leaves dark: the frames differ on the object only.
+    assert (wrapped[covered] != blinn[covered]).any()
+    assert (wrapped[~covered] == blinn[~covered]).all()
+    # The README's method answers 1 everywhere (open): the frame is the one without AO.
+    scene.ambient_occlusion = AmbientOcclusion("mine")
+    assert (termphong.render(scene, 48, 36, shader="wrap") == wrapped).all()
