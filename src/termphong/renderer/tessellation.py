@@ -1,29 +1,8 @@
 """How finely to tessellate a procedural sphere, and which level of detail of a mesh file to
-draw (`lod_level`, at the end): no finer than the view and the shader need.
-
-`auto_segments` is called by the pipeline for every frame, so it is closed-form: no rendering.
-It takes the coarsest UV sphere (sectors = 2 * rings, square quads at the equator) that meets
-two criteria at the current frame size, field of view and distance:
-
-1. Silhouette: the outline deviates from the true circle by < 0.5 px. A regular n-gon inscribed
-   in a circle of radius r misses it by r (1 - cos(pi / n)); the UV sphere's outline has
-   n = sectors sides in the worst direction.
-2. Shading: the predicted mean error on interior pixels, against the true sphere lit by the same
-   model, stays under `shading_threshold(r)`: half the colour step between neighbouring pixels
-   of the true image (the frame cannot resolve finer detail at this size), but never asked to be
-   finer than half an 8-bit display step. The predicted error is a fit to `termphong bench`
-   measurements (640x480, exponents 8 to 2048, sectors = 2 * rings; docs/speed-accuracy.md):
-
-       mean error ~= intensity * C[stage] / rings ** P[stage]
-
-   flat (Stage.FACE) falls linearly, Gouraud (VERTEX) and per-pixel models (PIXEL)
-   quadratically. C is the largest measured over those exponents (Gouraud at high exponents,
-   Blinn at low ones), so the fit over-predicts slightly. `intensity` rescales it to the
-   scene's material and lights (lighting is linear in kd, ks and the light colours; ambient is
-   constant over the surface and adds no tessellation error).
-
-Picks are rounded up to a short geometric ladder, so a slow zoom re-tessellates rarely and the
-pipeline's mesh cache keeps hitting.
+draw (`lod_level`): no finer than the view and the shader need. Called every frame, so it is
+closed form: the coarsest UV sphere whose outline is within half a pixel and whose predicted
+shading error (a fit to `termphong bench`) is under what the frame can show. The criteria and
+the fit: docs/speed-accuracy.md, `segments = "auto"`.
 """
 
 from __future__ import annotations
