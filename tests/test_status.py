@@ -1,6 +1,6 @@
-"""The viewer's status bar: what each entry says, the link entry on an injected clock, and a
-narrow terminal's cut, which must be where one label of the whole line would end (the bar
-was one such label before it was made of an entry per figure)."""
+"""The viewer's status bar: what each entry says, the link entry on an injected clock, a
+narrow terminal's cut (where one label of the whole line ends), and no repaint while the
+line is unchanged."""
 
 from __future__ import annotations
 
@@ -104,20 +104,18 @@ async def test_a_narrow_terminal_cuts_the_line_as_one_label_of_it_would():
 
 
 @run_async
-async def test_an_entry_repaints_only_when_its_own_text_changed():
+async def test_the_bar_repaints_only_when_its_text_changed():
     app = Both(dict(shaders="blinn", paused=True, fps=0.0, frame=None, edited=False,
                     presenter="half-blocks"))
     async with app.run_test(size=(120, 3)) as pilot:
         await pilot.pause()
-        entries = {e.id: e for e in app.bar.query("Entry")}
-        painted = {name: [] for name in entries}
-        for name, entry in entries.items():
-            entry.update = lambda text, name=name: painted[name].append(text)
+        painted: list[str] = []
+        app.bar.update = painted.append
         app.bar.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
                      presenter="half-blocks")
-        await pilot.pause()
-        assert {n: p for n, p in painted.items() if p} == {"status-edited": [" │ edited"]}
+        assert painted == ["blinn │ PAUSED │ 0 KB/s │ 256 colours: 日本語 TERM │ edited │ "
+                           "half-blocks"]
         # the same again: an idle status line sends nothing
         app.bar.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
                      presenter="half-blocks")
-        assert {n: p for n, p in painted.items() if p} == {"status-edited": [" │ edited"]}
+        assert len(painted) == 1

@@ -1,7 +1,7 @@
 """The status bar: shader, fps and its cap, output rate, colour mode, then the last frame's
-costs, on one line. Each entry is a small label repainted only when its own text changes
-(every repaint costs bytes on a slow link), and the line is cut where one wrapped line of it
-all would end, so a narrow terminal loses the last entries first.
+costs, on one line. It is one label, repainted only when its text changes (every repaint
+costs bytes on a slow link); a narrow terminal loses the last entries first. (A label per
+entry, each of auto width, cost a layout per change: a frame more from key to picture.)
 """
 
 from __future__ import annotations
@@ -9,9 +9,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from textual.containers import Horizontal
-from textual.content import Content
-from textual.widgets import Label
+from textual.widgets import Static
 
 from termphong.mesh import lod
 from termphong.terminal.link import LinkMeter, StatusGate, format_rate
@@ -59,36 +57,19 @@ class LinkRate:
         return f"{rate} (link behind)" if self._behind else rate
 
 
-class Entry(Label):
-    """One entry of the status bar, repainted only when its text changed."""
-
-    DEFAULT_CSS = "Entry { width: auto; height: 1; text-wrap: nowrap; }"
-
-    def __init__(self, id: str) -> None:
-        # markup=False: plugin and file names show as written ("[bold]" is no style here)
-        super().__init__("", markup=False, id=id)
-        self._gate = StatusGate()
-
-    def show(self, text: str) -> None:
-        if self._gate.changed(text):
-            self.update(text)
-
-
-class StatusBar(Horizontal):
+class StatusBar(Static):
     """The status line. Attributes down: the app `show`s what it knows at each look; the link
     entry measures for itself, on `clock`."""
 
     def __init__(self, meter: LinkMeter, *, fps_cap: float, fps_reason: str, colours: str,
                  clock: Callable[[], float] = time.monotonic, id: str | None = None) -> None:
         """`fps_reason`: why the cap is not the local default ("SSH session"), or ""."""
-        super().__init__(id=id)
+        # markup=False: plugin and file names show as written ("[bold]" is no style here)
+        super().__init__("", markup=False, id=id)
         self.link = LinkRate(meter, clock)
         self._cap, self._reason, self._colours = fps_cap, fps_reason, colours
-        self._entries = [Entry(f"status-{name}") for name in ENTRIES]
         self._texts: list[str | None] = [None] * len(ENTRIES)  # None: the entry is absent
-
-    def compose(self):
-        yield from self._entries
+        self._gate = StatusGate()
 
     def show(self, *, shaders: str, paused: bool, fps: float, frame: Frame | None,
              edited: bool, presenter: str) -> None:
@@ -114,30 +95,10 @@ class StatusBar(Horizontal):
                          triangles=triangles_text(frame))
         # mesh file names (detail) and reasons from the environment: escaped
         self._texts = [None if t is None else safe_text(t) for t in texts.values()]
-        self._fit()
+        if self._gate.changed(self.text):
+            self.update(self.text)
 
     @property
     def text(self) -> str:
-        """The whole line, uncut."""
+        """The whole line (a narrow bar shows its first wrapped row)."""
         return SEPARATOR.join(t for t in self._texts if t is not None)
-
-    def on_resize(self) -> None:
-        self._fit()
-
-    def _fit(self) -> None:
-        """Give each entry its share of the line's first wrapped row (as one label of the whole
-        text would show it); an absent entry, or one cut off, shows nothing."""
-        shown = [t for t in self._texts if t is not None]
-        pieces = [t if i == 0 else SEPARATOR + t for i, t in enumerate(shown)]
-        whole = "".join(pieces)
-        width = self.content_size.width
-        rows = Content(whole).wrap(width) if width > 0 else []
-        line = rows[0].plain if rows else ""
-        if not whole.startswith(line):  # a safety net: wrapping only ever cuts the text
-            line = whole
-        it = iter(pieces)
-        at = 0
-        for entry, text in zip(self._entries, self._texts, strict=True):
-            piece = "" if text is None else next(it)
-            entry.show(line[at:at + len(piece)])
-            at += len(piece)
