@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from typing import Protocol
 
 import numpy as np
@@ -118,17 +118,15 @@ def render_composition(composition: Composition, t: float,
     parts: list[np.ndarray] = []
     triangles = 0
     for index, (model, width) in enumerate(halves):
-        ao = occlusions[index].pick(c.scene.ambient_occlusion, c.still, cheap)
+        part = partial(render_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
+                       lod_wait=False, playing=c.playing, ao_only=c.ao_only)
         try:
             try:
-                frame, count = render_part(c.scene, max(width, 1), height, model, t,
-                                           c.pixel_aspect, lod_wait=False, playing=c.playing,
-                                           ao=ao, ao_only=c.ao_only)
+                frame, count = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,
+                                                              c.still, cheap))
             except OcclusionFailed as exc:  # the AO plugin's fault: drawn without it
                 occlusions[index].failed(exc)
-                frame, count = render_part(c.scene, max(width, 1), height, model, t,
-                                           c.pixel_aspect, lod_wait=False, playing=c.playing,
-                                           ao_only=c.ao_only)
+                frame, count = part()
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
