@@ -8,6 +8,7 @@ tmux, which answers DA1 itself, tmux is asked for its client's features instead.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import select
@@ -57,6 +58,8 @@ class TerminalReport:
     attributes: tuple[int, ...] = ()  # DA1 parameters
     kitty_graphics: bool | None = None
     cell_pixels: tuple[int, int] | None = None  # (width, height) of one cell
+    typed: bytes = b""  # what came back that is no answer: keys typed during the probe
+
 
     @property
     def sixel(self) -> bool:
@@ -97,6 +100,17 @@ def parse_replies(data: bytes) -> TerminalReport:
     )
 
 
+_ANSWERS = (_DA1, _DECRQSS, _TCAP, _KITTY, _CELL)
+
+
+def typed_ahead(data: bytes) -> bytes:
+    """What is left of ``data`` once every answer to QUERIES is taken out: the user's keys,
+    typed while the probe waited, which the viewer must still act upon, in order."""
+    for answer in _ANSWERS:
+        data = answer.sub(b"", data)
+    return data
+
+
 def exchange(fd_in: int, fd_out: int, queries: str = QUERIES,
              timeout: float = TIMEOUT) -> bytes:
     """Write ``queries`` to fd_out with fd_in in raw mode; return what came back until the DA1
@@ -106,6 +120,7 @@ def exchange(fd_in: int, fd_out: int, queries: str = QUERIES,
     that arrived after Textual took stdin would be read as key presses."""
     saved = termios.tcgetattr(fd_in)
     data = b""
+    when = termios.TCSAFLUSH  # no DA1 yet: a late answer must not be read as keys
     try:
         tty.setraw(fd_in, termios.TCSANOW)
         os.write(fd_out, queries.encode())
@@ -118,8 +133,10 @@ def exchange(fd_in: int, fd_out: int, queries: str = QUERIES,
             if not chunk:
                 break
             data += chunk
+        if _DA1.search(data):  # the last answer is in: what follows is the user's typing
+            when = termios.TCSADRAIN
     finally:
-        termios.tcsetattr(fd_in, termios.TCSAFLUSH, saved)
+        termios.tcsetattr(fd_in, when, saved)
     return data
 
 
@@ -152,6 +169,7 @@ def probe_terminal(fd_in: int, fd_out: int, env: Mapping[str, str],
         return ask_tmux(env) if colour else TerminalReport()
     queries = (COLOUR_QUERIES if colour else "") + (GRAPHICS_QUERIES if graphics else "") + END
     try:
-        return parse_replies(exchange(fd_in, fd_out, queries, timeout=timeout))
+        data = exchange(fd_in, fd_out, queries, timeout=timeout)
+        return dataclasses.replace(parse_replies(data), typed=typed_ahead(data))
     except (OSError, termios.error):
         return TerminalReport()

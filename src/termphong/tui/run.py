@@ -46,14 +46,17 @@ def _export_size(size: tuple[int, int]) -> tuple[int, int]:
     return w, h
 
 
-def _metered_driver(meter: LinkMeter) -> type:
-    """Textual's LinuxDriver, its output metered for the link policy and the stats.
+def _metered_driver(meter: LinkMeter, typed: bytes = b"") -> type:
+    """Textual's LinuxDriver, its output metered for the link policy and the stats, its input
+    starting with the keys ``typed`` while the start-up probe held the terminal.
 
     ``LinuxDriver.write`` only queues text for Textual's writer thread, which writes it to the
     driver's ``_file``: wrapping that file in a MeteredFile times the writes that wait for the
     link and counts their bytes, and telling the meter how many characters were queued (no
-    encode on the UI thread) lets it see a link that has fallen behind.
+    encode on the UI thread) lets it see a link that has fallen behind. The typed keys go
+    through Textual's own parser on the input thread, before anything it reads: in order.
     """
+    from textual._xterm_parser import XTermParser
     from textual.drivers.linux_driver import LinuxDriver
 
     class MeteredDriver(LinuxDriver):
@@ -64,6 +67,13 @@ def _metered_driver(meter: LinkMeter) -> type:
         def write(self, data: str) -> None:
             meter.queued(len(data))
             super().write(data)
+
+        def run_input_thread(self) -> None:
+            if typed:
+                parser = XTermParser()
+                for event in [*parser.feed(typed.decode(errors="replace")), *parser.feed("")]:
+                    self.process_message(event)
+            super().run_input_thread()
 
     return MeteredDriver
 
@@ -124,7 +134,7 @@ def run_viewer(args: Any) -> int:
     meter = LinkMeter(fps, budget=default_budget(os.environ, mode, graphics.name,
                                                   opt.get("bandwidth")))
     halfblocks_budget = default_budget(os.environ, mode, HALFBLOCKS, opt.get("bandwidth"))
-    driver = _metered_driver(meter)
+    driver = _metered_driver(meter, report.typed if report is not None else b"")
     graphics = dataclasses.replace(graphics, budget=meter.budget)
     options = ViewerOptions(
         shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
