@@ -291,9 +291,10 @@ def test_the_stats_line_reports_triangles():
 
     state = ViewState(termphong.load_scene("seed"), (), Clock(), (40, 12))
     stats = Stats()
-    for n in (100, 300, 200):
+    for n in (100, 200, 300):
         stats.add(Frame(state=state, time=0.0, triangles=n))
-    assert stats.summary(0)["triangles"] == 200
+    assert stats.summary(0)["triangles"] == 200  # the median
+    assert stats.summary(0)["triangles_last"] == 300 and Stats().summary(0)["triangles_last"] == 0
 
 
 @pytest.mark.parametrize("text, found", [

@@ -33,6 +33,7 @@ class Composition:
     pixel_aspect: float = 1.0  # on-screen width / height of one pixel
     playing: bool = False  # scene time runs: a spinning mesh may be drawn at a coarser level
     ao_only: bool = False  # the ambient occlusion term alone, as grey
+    motion: bool = False  # the view changes from frame to frame: mesh files drawn coarser
 
     @cached_property
     def moving(self) -> bool:
@@ -43,6 +44,13 @@ class Composition:
     def still(self) -> bool:
         """Nothing changes with time: a converging AO method may accumulate samples."""
         return not (self.playing and self.moving)
+
+    def coarser_in_motion(self) -> bool:
+        """Whether `motion` draws some part coarser than a still view would."""
+        _, height = self.pixels
+        return any(pipeline.coarser_in_motion(self.scene, max(width, 1), height, model,
+                                              self.pixel_aspect)
+                   for model, width in self.halves())
 
     def halves(self) -> list[tuple[ShadingModel, int]]:
         """(shader, pixel width) of each part, left to right; compare leaves a divider column."""
@@ -67,16 +75,18 @@ def shown_gamma(composition: Composition) -> str:
 
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0, lod_wait: bool = True,
-                playing: bool = False, *,
+                playing: bool = False, *, motion: bool = False,
                 ao: Occlusion | None = None, ao_only: bool = False,
                 converged: bool = False, progress: pipeline.Progress | None = None
                 ) -> tuple[np.ndarray, int]:
     """The float frame of one part and its triangle count; = termphong.render when square
     (and, with `lod_wait=False`, once the mesh files' detail chains are built) and still
-    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level). With `ao`
+    (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level; `motion`:
+    the view moves, any mesh may). With `ao`
     the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
     gives the AO term itself as a grey frame (all white without `ao`), to be shown linear."""
-    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing)
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
+                             motion)
     if not ao_only:
         return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
     if ao is None:
@@ -119,7 +129,7 @@ def render_composition(composition: Composition, t: float,
     triangles = 0
     for index, (model, width) in enumerate(halves):
         part = partial(render_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
-                       lod_wait=False, playing=c.playing, ao_only=c.ao_only)
+                       lod_wait=False, playing=c.playing, motion=c.motion, ao_only=c.ao_only)
         try:
             try:
                 frame, count = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,

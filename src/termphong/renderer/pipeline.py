@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -44,10 +45,12 @@ def animated(scene: Scene) -> bool:
 
 def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
                 model: ShadingModel, pixel_aspect: float = 1.0,
-                lod_wait: bool = True, playing: bool = False) -> meshes.Mesh:
+                lod_wait: bool = True, playing: bool = False,
+                motion: bool = False) -> meshes.Mesh:
     """`obj`'s mesh; an auto-tessellated sphere is as fine as `model` needs at this size, a
     mesh file's level of detail as fine as this size and zoom can show (`playing`: scene time
-    runs, a spinning object may be drawn coarser; tessellation.lod_level). With
+    runs, a spinning object may be drawn coarser; `motion`: so may any, while the view moves;
+    tessellation.lod_level). With
     `lod_wait=False` a detail chain still being built is not waited for: the file's own mesh
     is drawn."""
     shape = meshes.SHAPES.get(obj.mesh)
@@ -61,7 +64,23 @@ def object_mesh(scene: Scene, obj: SceneObject, width: int, height: int,
     chain = lod.chain(obj.mesh_path, obj.smooth, wait=lod_wait)
     if chain is None:
         return meshes.load_file(obj.mesh_path, obj.smooth)
-    return lod_level(scene, obj, chain, width, height, model, pixel_aspect, playing)
+    return lod_level(scene, obj, chain, width, height, model, pixel_aspect, playing, motion)
+
+
+def coarser_in_motion(scene: Scene, width: int, height: int, model: ShadingModel,
+                      pixel_aspect: float = 1.0) -> bool:
+    """Whether the motion rule draws some mesh file of `scene` coarser than the still rule at
+    this size: only then does a view that stops moving owe an exact frame."""
+    for obj in scene.objects:
+        if obj.mesh in meshes.SHAPES or obj.lod != "auto":
+            continue
+        chain = lod.chain(obj.mesh_path, obj.smooth, wait=False)
+        if chain is None or len(chain.levels) == 1:
+            continue
+        level = partial(lod_level, scene, obj, chain, width, height, model, pixel_aspect)
+        if level(motion=True) is not level(motion=False):
+            return True
+    return False
 
 
 _parts: dict[int, tuple[meshes.Mesh, list]] = {}
@@ -181,7 +200,7 @@ def lamps(scene: Scene, time: float) -> list[tuple[np.ndarray, tuple[float, floa
 
 def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: float = 0.0,
             pixel_aspect: float = 1.0, lod_wait: bool = True,
-            playing: bool = False) -> FrameSetup:
+            playing: bool = False, motion: bool = False) -> FrameSetup:
     """Every object (and lamp) of `scene` at scene time `time`, in world space; spheres with
     `segments = "auto"` are tessellated for this view size and the `model` that draws them,
     mesh files drawn at the level of detail this size can show (object_mesh)."""
@@ -189,7 +208,8 @@ def prepare(scene: Scene, width: int, height: int, model: ShadingModel, time: fl
     _memo("place").next_frame()
     items = []
     for obj in scene.objects:
-        mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait, playing)
+        mesh = object_mesh(scene, obj, width, height, model, pixel_aspect, lod_wait, playing,
+                           motion)
         placed = object_model(obj, time)
         if obj.material.kind == "file" and mesh.face_material is not None:
             for part, material in by_material(mesh):

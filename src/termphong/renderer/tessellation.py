@@ -127,7 +127,7 @@ def _nearest_and_focal(scene, obj, centre: np.ndarray, radius: float, height: in
 
 
 def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
-              pixel_aspect: float = 1.0, playing: bool = False):
+              pixel_aspect: float = 1.0, playing: bool = False, motion: bool = False):
     """The level of `chain` to draw `obj` with: `lod = "full"` the file's own mesh; a triangle
     count the coarsest level with at least that many; "auto" the coarsest level that
 
@@ -137,7 +137,8 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
        at the object's projected radius): predicted as NORMAL_GAIN * intensity * the level's
        normal error (its facet error for flat shading).
 
-    While the object spins (`playing` and a spin), a level also passes with about one
+    While the object spins (`playing` and a spin) or the view is in `motion` (the camera, a
+    light or the size changing from frame to frame), a level also passes with about one
     front-facing triangle per pixel the object covers (a mean triangle area on screen of at
     most SPINNING_TRIANGLE_PX) and its surface within SPINNING_LOD_PX, whatever its shading
     (so spinning never draws more than still).
@@ -162,7 +163,7 @@ def lod_level(scene, obj, chain, width: int, height: int, model: ShadingModel,
     radius_px = focal * world_radius / (nearest + world_radius)  # at the centre's depth
     allowed = shading_threshold(radius_px) / (NORMAL_GAIN * max(_intensity(scene, obj), 1e-9))
     face = expect_model(model).stage == Stage.FACE
-    spinning = playing and obj.spin != 0.0
+    spinning = motion or (playing and obj.spin != 0.0)
     # the surface's area in square pixels, at the centre's depth
     area_px = chain.area * (radius_px / max(chain.radius, 1e-300)) ** 2
     chosen = levels[0]

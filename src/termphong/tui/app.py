@@ -347,4 +347,5 @@ class TermphongApp(App[int]):
         self._building_detail = building
         self.status.show(shaders=" | ".join(m.name for m in self.choice.shown),
                          paused=self.view.paused, fps=self.stats.fps(), frame=self.view.frame,
-                         edited=self.dirty, presenter=self.view.presenter_label)
+                         edited=self.dirty, presenter=self.view.presenter_label,
+                         activity=self.view.activity)

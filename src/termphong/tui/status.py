@@ -72,15 +72,16 @@ class StatusBar(Static):
         self._gate = StatusGate()
 
     def show(self, *, shaders: str, paused: bool, fps: float, frame: Frame | None,
-             edited: bool, presenter: str) -> None:
+             edited: bool, presenter: str, activity: str = "still") -> None:
         """Every figure settles while the view is idle (paused shows "PAUSED", not a falling
         fps; the rate is in whole KB/s), so an idle status line stops changing."""
-        if paused:
-            rate = "PAUSED"
-        elif frame is not None and not frame.state.moving:
-            rate = "still (nothing spins: drawn once per change)"
+        moving = f"{fps:.0f}/{self._cap:g} fps" + (f": {self._reason}" if self._reason else "")
+        if activity == "refining":
+            rate = "refining"
+        elif activity == "moving" or (frame is None and not paused):
+            rate = f"PAUSED, {moving}" if paused else moving
         else:
-            rate = f"{fps:.0f}/{self._cap:g} fps" + (f": {self._reason}" if self._reason else "")
+            rate = "PAUSED" if paused else "still (nothing moves: drawn once per change)"
         texts: dict[str, str | None] = dict.fromkeys(ENTRIES)
         texts.update(shaders=shaders, fps=rate, link=self.link.text(), colours=self._colours,
                      presenter=presenter)  # "kitty 960x640: why"

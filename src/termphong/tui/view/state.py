@@ -45,6 +45,7 @@ class ViewState:
     resolution: tuple[int, int] | None = None  # pixel presenters: the render size
     presenter: str = HALFBLOCKS
     ao_only: bool = False  # show the ambient occlusion term alone, as grey
+    motion: bool = False  # set by the render thread: drawn by the motion rule (coarser)
 
     @property
     def pixels(self) -> tuple[int, int]:
@@ -54,7 +55,7 @@ class ViewState:
     def composition(self) -> Composition:
         """The frame this state asks for, as the renderer's compose draws it."""
         return Composition(self.scene, self.shaders, self.pixels, self.pixel_aspect,
-                           self.clock.playing, self.ao_only)
+                           self.clock.playing, self.ao_only, self.motion)
 
     @property
     def moving(self) -> bool:

@@ -63,6 +63,7 @@ class Stats:
             "presenter": self.presenter,
             "resolution": "x".join(map(str, self.resolution)),
             "triangles": round(_median(self.triangles)),
+            "triangles_last": self.triangles[-1] if self.triangles else 0,
         }
 
 

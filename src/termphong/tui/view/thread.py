@@ -28,6 +28,10 @@ LINK_POLL = 0.002  # seconds between looks at a link that is behind
 ADAPT_FPS = 30.0
 MIN_SCALE = 0.25
 REFINE_DELAY = 0.15  # seconds after an edit before a still view's AO samples accumulate
+# Cheap while anything moves, exact once it stops: for SETTLE seconds after an edit (a key
+# held repeats every 30-50 ms, a drag moves every few) a mesh file is drawn by the motion rule,
+# then once more exactly. Above a key's repeat interval, below what reads as a wait.
+SETTLE = 0.3
 
 
 def _carry(older: Frame, frame: Frame) -> None:
@@ -62,6 +66,9 @@ class RenderThread(threading.Thread):
         self._occlusions: list[LiveOcclusion] = []  # per part, kept across frames
         self._framing: tuple | None = None  # camera and size of the last frame rendered
         self._refine_at = 0.0  # monotonic time before which AO samples do not accumulate
+        self.settle = SETTLE  # seconds an edit keeps the view in motion
+        self._settle_at = 0.0  # monotonic time until which the view is in motion
+        self._owed = False  # the last frame was drawn coarser in motion: an exact one is owed
         self.waiting = False  # asleep until an edit: nothing to render (tests wait on it)
 
     def submit(self, state: ViewState) -> None:
@@ -95,6 +102,16 @@ class RenderThread(threading.Thread):
             self.join(timeout=5.0)
 
     @property
+    def in_motion(self) -> bool:
+        """An edit came less than SETTLE seconds ago: the view is moving."""
+        return time.monotonic() < self._settle_at
+
+    @property
+    def refining(self) -> bool:
+        """The view has stopped moving and its exact frame is still to come."""
+        return self._owed and not self.in_motion
+
+    @property
     def rendering(self) -> ViewState | None:
         """The state whose frame is being rendered now, if any."""
         return self._busy
@@ -112,19 +129,22 @@ class RenderThread(threading.Thread):
                 self._wake.wait()
                 continue
             fresh = state.version != done
-            if not fresh and (failed or state.still) and not (self._refining(state)
-                                                              and not failed):
+            if not fresh and (failed or state.still) and not self._owed and not (
+                    self._refining(state) and not failed):
                 self.waiting = True  # nothing moves, AO converged: sleep until an edit
                 self._wake.wait()
                 self.waiting = False
                 continue
             now = time.monotonic()
             start = max(due, self._refine_at) if state.still else due
+            if self._owed and not fresh:  # the exact frame, once the edits have paused
+                start = max(start, self._settle_at)
             if not fresh and now < start:
                 self._wake.wait(start - now)
                 continue
             if fresh:  # an edit: AO samples accumulate once edits pause (no flicker while
                 self._refine_at = now + REFINE_DELAY  # a key repeats or the mouse drags)
+                self._settle_at = now + self.settle
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
             due = max(due, now - self._period) + self._period
@@ -144,6 +164,7 @@ class RenderThread(threading.Thread):
             if self._stopping:
                 break
             done, failed = state.version, frame.failure is not None
+            self._owed = frame.state.motion and not failed
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
                     _carry(self._slot, frame)
@@ -173,8 +194,10 @@ class RenderThread(threading.Thread):
         return True
 
     def _render(self, state: ViewState) -> Frame:
+        if self.in_motion and state.composition.coarser_in_motion():
+            state = replace(state, motion=True)
         shown = state.resolution
-        adapting = shown is not None and state.clock.playing and state.moving
+        adapting = shown is not None and (state.motion or state.clock.playing and state.moving)
         if adapting and self.scale < 1.0:
             state = replace(state, resolution=(max(1, round(shown[0] * self.scale)),
                                                max(1, round(shown[1] * self.scale))))

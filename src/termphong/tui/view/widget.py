@@ -116,8 +116,22 @@ class ShadedView(Widget, can_focus=True):
 
     @property
     def up_to_date(self) -> bool:
-        """True once the frame shown was rendered from the latest `show` (tests wait on it)."""
-        return self.frame is not None and self.frame.state.version == self._version
+        """True once the frame shown was rendered from the latest `show`, exactly (not by the
+        motion rule while the view moved). Tests wait on it."""
+        return (self.frame is not None and self.frame.state.version == self._version
+                and not self.frame.state.motion)
+
+    @property
+    def activity(self) -> str:
+        """"moving" (edits are coming, or something spins and plays), "refining" (the exact
+        frame after a move is being drawn) or "still", for the status bar."""
+        thread, frame = self.render_thread, self.frame
+        if thread.refining:
+            return "refining"
+        if thread.in_motion or (frame is not None and frame.state.clock.playing
+                                and frame.state.moving):
+            return "moving"
+        return "still"
 
     @property
     def paused(self) -> bool:
