@@ -154,7 +154,7 @@ def test_measured_throughput_expires_after_quiet_period():
     clock = FakeClock()
     meter = LinkMeter(60, clock=clock)
     start = clock()
-    meter.record(10_000, start, clock.advance(0.02))
+    meter.record(20_000, start, clock.advance(0.02))
     assert meter.throughput is not None
     clock.advance(11.0)
     assert meter.ready()
@@ -164,8 +164,39 @@ def test_measured_throughput_expires_after_quiet_period():
 def test_short_writes_do_not_count_as_blocked():
     clock = FakeClock()
     meter = LinkMeter(60, clock=clock)
-    meter.record(10_000, clock(), clock() + BLOCKED / 2)
+    meter.record(20_000, clock(), clock() + BLOCKED / 2)
     assert meter.throughput is None
+
+
+def test_a_small_write_that_waited_measures_latency_not_throughput():
+    """A status line blocked 0.9 s behind a slow terminal's full buffer: no throughput is
+    learnt from it, so once the terminal keeps up the next frames go at once (before, it read
+    as 333 B/s and held the view for ten seconds)."""
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    start = clock()
+    meter.record(300, start, clock.advance(0.9))
+    assert meter.throughput is None
+    clock.advance(0.9)  # the hold-off after a blocked write, as long as it blocked
+    shown = 0
+    for _ in range(60):  # the terminal keeps up again: a second of 200 KB frames
+        if meter.ready():
+            shown += 1
+            meter.record(200_000, clock(), clock() + 0.0005)
+        clock.advance(1 / 60)
+    assert shown == 60
+
+
+def test_a_slow_link_holds_a_frame_at_most_a_stall():
+    """Measured at 20 KB/s, a 200 KB frame would hold the view for 10 s: fewer frames, never
+    none for more than a second."""
+    clock = FakeClock()
+    meter = LinkMeter(60, clock=clock)
+    start = clock()
+    meter.record(20_000, start, clock.advance(1.0 - 0.001))  # 20 KB/s, blocked under a stall
+    meter.record(200_000, clock(), clock() + 0.0005)
+    clock.advance(STALL + 0.01)
+    assert meter.ready()
 
 
 def test_budget_paces_average_output():
@@ -239,17 +270,18 @@ def test_metered_file_records_each_flushed_batch():
     meter = LinkMeter(30, clock=clock)
     raw = SlowFile(clock, 0.1)
     out = MeteredFile(raw, meter)
-    meter.queued(len("hélloabc"))  # the queue in characters: no encode on the UI thread
+    text = "héllo" + "abc" * 6000
+    meter.queued(len(text))  # the queue in characters: no encode on the UI thread
     out.write("héllo")  # 6 bytes in UTF-8
-    out.write("abc")
-    assert meter.total == 0 and meter.pending == 8  # not flushed yet
+    out.write("abc" * 6000)
+    assert meter.total == 0 and meter.pending == len(text)  # not flushed yet
     out.flush()
-    assert raw.getvalue() == "hélloabc"
-    assert meter.total == 9 and meter.pending == 0  # the link in bytes
-    assert meter.throughput == pytest.approx(90)  # 9 bytes in 0.1 s
+    assert raw.getvalue() == text
+    assert meter.total == len(text) + 1 and meter.pending == 0  # the link in bytes
+    assert meter.throughput == pytest.approx(180_060)  # 18,006 bytes in 0.1 s
     assert not meter.ready()  # blocked 100 ms > 33 ms: hold off
     out.flush()  # nothing written: nothing recorded
-    assert meter.total == 9
+    assert meter.total == len(text) + 1
     assert out.fileno() == 99 and out.isatty()
 
 
@@ -324,3 +356,46 @@ def test_the_metered_driver_counts_exact_bytes_without_encoding_on_the_ui_thread
     assert raw.getvalue() == frame + "ascii"
     assert meter.total == len((frame + "ascii").encode()) and meter.pending == 0
     assert meter.ready()
+
+
+def test_after_the_terminal_lags_and_catches_up_frames_come_every_second():
+    """A real viewer on a pty whose reader takes 1 KB every 0.2 s for 3 s (a terminal starved
+    of CPU) and then reads as fast as it can: from a second after it caught up, every second
+    brings frames (the scene spins). Before, a status line's write that waited behind the
+    full buffer read as a 5 KB/s link and held the view for ten seconds."""
+    import os
+    import select
+    import sys
+    import threading
+    import time
+
+    from ptyterm import DrainSession, child_env
+
+    class Lagging(DrainSession):
+        lagging = False
+
+        def _read_loop(self) -> None:
+            while not self._stop.is_set():
+                try:
+                    if not select.select([self.master_fd], [], [], 0.1)[0]:
+                        continue
+                    data = os.read(self.master_fd, 1024 if self.lagging else 65536)
+                except (OSError, ValueError):
+                    break
+                if not data:
+                    break
+                self._ingest(data)
+                if self.lagging:
+                    self._stop.wait(0.2)  # the terminal's pace: the scenario, not a wait
+            self._eof.set()
+
+    argv = [sys.executable, "-m", "termphong", "seed", "--exit-after", "120"]
+    with Lagging(argv, 120, 30, child_env({"COLORTERM": "truecolor"})) as term:
+        term.wait_for(lambda t: t.bytes_received > 200_000, timeout=120, what="frames")
+        term.lagging = True
+        threading.Event().wait(3.0)
+        term.lagging = False
+        caught_up = time.monotonic()
+        term.wait_for(lambda t: time.monotonic() > caught_up + 4.0, timeout=30)
+        per_second = [term.byte_rate(caught_up + s, caught_up + s + 1) for s in (1, 2, 3)]
+        assert min(per_second) > 5_000, per_second  # a frame of this view is 20-60 KB

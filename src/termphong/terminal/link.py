@@ -26,6 +26,11 @@ BLOCKED = 0.004
 #: a suspended ssh client), not a slow one: it teaches nothing about the throughput, and once
 #: it ends the buffers have room again, so the hold-off after it is at most this long.
 STALL = 1.0
+#: Only a write of at least this many bytes that blocked measures the link's throughput: a small
+#: one (a status line, kitty's file reference) waited for the bytes before it to drain, so its
+#: bytes / seconds is the terminal's latency, not its rate (a 300-byte write blocked 0.9 s read
+#: as 333 B/s held every later frame for ten seconds).
+MIN_SAMPLE = 16_384
 
 Clock = Callable[[], float]
 
@@ -193,14 +198,14 @@ class LinkMeter:
             self._trim(end)
             if self.budget is not None:
                 self._paid_until = max(self._paid_until, start) + nbytes / self.budget
-            if BLOCKED < busy <= STALL and nbytes:
+            if BLOCKED < busy <= STALL and nbytes >= MIN_SAMPLE:
                 sample = nbytes / busy
                 old = self._throughput
                 self._throughput = sample if old is None else 0.5 * old + 0.5 * sample
                 self._throughput_at = end
-            if self._throughput is not None:
-                self._link_paid_until = (max(self._link_paid_until, start)
-                                         + nbytes / self._throughput)
+            if self._throughput is not None:  # never held more than a stall's time: a frame
+                self._link_paid_until = min(max(self._link_paid_until, start)  # a second
+                                            + nbytes / self._throughput, end + STALL)
             if busy > self.interval:
                 self._stall_end, self._stall = end, min(busy, STALL)
 
