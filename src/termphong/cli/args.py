@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 
+from termphong.renderer.terms import TERMS
 from termphong.util.limits import MAX_FRAME_SIDE
 from termphong.util.text import safe_text
 
@@ -158,6 +159,12 @@ def render_parser() -> argparse.ArgumentParser:
                    "else the frames of one animation")
     p.add_argument("--fps", type=positive(float), default=30.0,
                    help="frames per second of scene time and of the animation (default 30)")
+    p.add_argument("--term", choices=TERMS,
+                   help="one term of the lighting equation alone (docs/lighting.md), drawn by "
+                   "the shader itself; the three add up to the full frame")
+    p.add_argument("--light", type=int, metavar="I",
+                   help="only light I's share (the scene's lights in file order, from 1, as "
+                   "the viewer's panel numbers them)")
     p.add_argument("--turntable", action="store_true",
                    help="orbit the camera one turn about its up axis through the target over "
                    "the --frames (frame i at i/N of a turn, so the loop is seamless); scene "

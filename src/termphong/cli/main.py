@@ -189,6 +189,10 @@ def cmd_render(argv: list[str]) -> int:
         raise UsageError(f"{exc.filename}: cannot write: {exc.strerror}") from None
     scene = _load(args.scene)
     shader = shader_for(args.shader, scene)
+    light = None if args.light is None else args.light - 1  # the panel's numbers, from 1
+    if light is not None and not 0 <= light < len(scene.lights):
+        raise UsageError(f"--light {args.light}: the scene has lights 1..{len(scene.lights)}"
+                         if scene.lights else f"--light {args.light}: the scene has no lights")
     occlusion = _occlusion(scene)  # one per run: a converging method keeps its tree in it
     import dataclasses
 
@@ -211,7 +215,8 @@ def cmd_render(argv: list[str]) -> int:
                   if args.turntable else scene)
         image = _in_thread(lambda: render(placed, w, h, shader=shader,
                                           time=args.time + i / args.fps, occlusion=occlusion,
-                                          converged=True, progress=ao_progress))
+                                          converged=True, progress=ao_progress,
+                                          term=args.term, light=light))
         if not np.isfinite(image).all():  # black in a PNG, NaN in an NPY: never written
             raise UsageError(f"shading plugin {shader.name!r} ({shader.distribution or '?'}) "
                              f"returned NaN or infinite colours (frame {i}: not written)")

@@ -14,7 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from termphong.occlusion import Occlusion, OcclusionFailed
-from termphong.renderer import pipeline
+from termphong.renderer import pipeline, terms
 from termphong.renderer.image import to_rgb8
 from termphong.scene import Scene
 from termphong.scene.model import AmbientOcclusion
@@ -34,6 +34,8 @@ class Composition:
     playing: bool = False  # scene time runs: a spinning mesh may be drawn at a coarser level
     ao_only: bool = False  # the ambient occlusion term alone, as grey
     motion: bool = False  # the view changes from frame to frame: mesh files drawn coarser
+    term: str | None = None  # one term of the equation alone (renderer/terms.py); None: all
+    light: int | None = None  # only this light's share; None: every light
 
     @cached_property
     def moving(self) -> bool:
@@ -76,6 +78,7 @@ def shown_gamma(composition: Composition) -> str:
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0, lod_wait: bool = True,
                 playing: bool = False, *, motion: bool = False,
+                term: str | None = None, light: int | None = None,
                 ao: Occlusion | None = None, ao_only: bool = False,
                 converged: bool = False, progress: pipeline.Progress | None = None
                 ) -> tuple[np.ndarray, int]:
@@ -84,9 +87,12 @@ def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: f
     (`playing`: scene time runs, a spinning mesh may be drawn at a coarser level; `motion`:
     the view moves, any mesh may). With `ao`
     the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
-    gives the AO term itself as a grey frame (all white without `ao`), to be shown linear."""
+    gives the AO term itself as a grey frame (all white without `ao`), to be shown linear;
+    `term` and `light` one term of the equation, of one light (renderer/terms.py)."""
     setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
                              motion)
+    if (term is not None or light is not None) and not ao_only:
+        setup = terms.only(setup, term, light)
     if not ao_only:
         return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
     if ao is None:
@@ -129,7 +135,8 @@ def render_composition(composition: Composition, t: float,
     triangles = 0
     for index, (model, width) in enumerate(halves):
         part = partial(render_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
-                       lod_wait=False, playing=c.playing, motion=c.motion, ao_only=c.ao_only)
+                       lod_wait=False, playing=c.playing, motion=c.motion, term=c.term,
+                       light=c.light, ao_only=c.ao_only)
         try:
             try:
                 frame, count = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,
