@@ -1,4 +1,5 @@
-"""The command line's grammar: argparse with one-line errors, and the value types it checks.
+"""The command line's grammar: the table of sub-commands, argparse with one-line errors, and
+the value types it checks.
 
 Kept apart from the commands so the benchmark (a face of its own) can build its parser with
 the same errors without importing the commands, which import it.
@@ -7,11 +8,40 @@ the same errors without importing the commands, which import it.
 from __future__ import annotations
 
 import argparse
+import importlib
+import textwrap
+from dataclasses import dataclass
+from pathlib import Path
 
 from termphong.util.limits import MAX_FRAME_SIDE
 from termphong.util.text import safe_text
 
-COMMANDS = ("render", "shaders", "materials", "scenes", "bench")
+
+@dataclass(frozen=True)
+class Command:
+    """A sub-command: its line in `termphong --help`, and the function that runs it, named as
+    "module:function" and imported only when the command runs (its heavy imports stay its own)."""
+
+    summary: str
+    target: str
+
+    def function(self):
+        module, _, name = self.target.partition(":")
+        return getattr(importlib.import_module(module), name)
+
+
+# The sub-commands, in the order `termphong --help` lists them; a new command is one entry.
+COMMANDS: dict[str, Command] = {
+    "render": Command("Render a scene or mesh to PNG, NPY, GIF, APNG or WebP, no terminal",
+                      "termphong.cli.main:cmd_render"),
+    "scenes": Command("List the bundled scenes: name and title",
+                      "termphong.cli.main:cmd_scenes"),
+    "shaders": Command("List the shading plugins and the ambient occlusion methods",
+                       "termphong.cli.main:cmd_shaders"),
+    "materials": Command("List the material presets", "termphong.cli.main:cmd_materials"),
+    "bench": Command("Measure speed against accuracy of every shading model, with charts",
+                     "termphong.cli.main:cmd_bench"),
+}
 MAX_PIXELS = 8192 * 8192
 MAX_FRAMES = 100_000
 MAX_TIME = 1e9  # seconds of scene time: spin * time stays finite (spin < 1e6 degrees/s)
@@ -91,16 +121,62 @@ def shader_for(name: str | None, scene):
         raise UsageError(f"{where}{exc}") from None
 
 
+SOURCE_PYPROJECT = Path(__file__).resolve().parents[3] / "pyproject.toml"  # in a checkout
+
+
+def version(pyproject: Path = SOURCE_PYPROJECT) -> str:
+    """The installed distribution's version; run from a source tree that was never installed
+    (PYTHONPATH=src), the tree's pyproject.toml says it; else "unknown"."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("termphong")
+    except metadata.PackageNotFoundError:
+        pass
+    import tomllib
+
+    try:
+        project = tomllib.loads(pyproject.read_text(encoding="utf-8"))["project"]
+        if project["name"] == "termphong":
+            return str(project["version"])
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
+        pass
+    return "unknown"
+
+
+class _Version(argparse.Action):
+    """`--version`, looked up only when asked: the metadata scan costs the viewer's start 10 ms."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"termphong {version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
+def commands_help() -> str:
+    """The sub-commands, one line each, as git and pip list theirs."""
+    column = max(map(len, COMMANDS)) + 4
+    lines = [f"  {name:<{column - 2}}{command.summary}" for name, command in COMMANDS.items()]
+    return "commands (termphong COMMAND --help for its options):\n" + "\n".join(lines)
+
+
 def viewer_parser() -> argparse.ArgumentParser:
+    intro = ("A shading-model viewer for the terminal: flat, Gouraud, Phong and Blinn-Phong, "
+             "live, on a scene or a mesh file; or one of the commands below.")
     p = ArgumentParser(
         prog="termphong",
-        description="A shading-model viewer for the terminal: flat, Gouraud, Phong and "
-        "Blinn-Phong, live. Other commands: " + ", ".join(COMMANDS) + " (termphong CMD --help).",
+        usage="termphong [SCENE|MESH] [options]\n       termphong COMMAND [options]",
+        description=f"{textwrap.fill(intro, 79)}\n\n{commands_help()}",
         epilog="Inside the viewer press ? for every key binding.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,  # the commands' lines as written
     )
-    p.add_argument("scene", nargs="?", help="a scene (.toml), a mesh file (OBJ, STL, PLY, GLB, "
-                   "OFF) or a bundled scene's name (termphong scenes lists them); default: the "
-                   "bundled demo scene, seed")
+    p.add_argument("--version", action=_Version, help="print termphong's version and exit")
+    p.add_argument("scene", nargs="?", metavar="SCENE|MESH",
+                   help="a scene (.toml), a mesh file (OBJ, STL, PLY, GLB, OFF) or a bundled "
+                   "scene's name (termphong scenes lists them); default: the bundled demo "
+                   "scene, seed")
     p.add_argument("--shader", help="the shader to start with (termphong shaders lists them)")
     p.add_argument("--fps", type=positive(float), help="frame cap (default 60; 30 over SSH)")
     p.add_argument("--colors", choices=("auto", "truecolor", "256", "16"), default="auto",

@@ -1,4 +1,4 @@
-"""The `termphong` command: the viewer, and `render`, `shaders`, `materials`, `scenes`, `bench`.
+"""The `termphong` command: the viewer, and the sub-commands of `args.COMMANDS`.
 
 Exit status: 0 done, 2 bad input (one clear message, no traceback), 1 a fault of our own.
 Heavy modules (numba kernels, Textual) are imported only by the subcommand that needs them.
@@ -38,8 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if argv and argv[0] in COMMANDS:
-            return {"render": cmd_render, "shaders": cmd_shaders, "materials": cmd_materials,
-                    "scenes": cmd_scenes, "bench": cmd_bench}[argv[0]](argv[1:])
+            return COMMANDS[argv[0]].function()(argv[1:])
         return cmd_view(argv)
     except (UsageError, LimitError) as exc:  # the message may quote a file: escape it
         # one line; with TERMPHONG_DEBUG a plugin's whole numba report follows, line by line
