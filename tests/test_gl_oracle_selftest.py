@@ -19,8 +19,13 @@ try:  # pyglm >= 2.8 namespace; a plain `import glm` warns of deprecation there
 except ImportError:  # pragma: no cover - older pyglm
     import glm
 
-_OK, _WHY = gl_oracle.available()
-pytestmark = pytest.mark.skipif(not _OK, reason=f"OpenGL oracle unavailable: {_WHY}")
+
+@pytest.fixture(scope="module", autouse=True)
+def need_gl():
+    ok, why = gl_oracle.available()
+    if not ok:
+        pytest.skip(f"no OpenGL oracle here: {why}")
+
 
 W, H = 160, 120
 BG = np.array([0.2, 0.3, 0.3])
@@ -151,13 +156,26 @@ def render(items, model, lights=LIGHTS, view=VIEW, proj=PROJ, eye=EYE, w=W, h=H)
 
 
 def sample_pixels(mask, n=25, seed=1) -> list[tuple[int, int]]:
-    """A few pixels well inside a mask (eroded twice), reproducibly."""
+    """`n` pixels well inside a mask (eroded twice), reproducibly; fewer fail the test, so a
+    loop over them cannot pass by checking nothing."""
     rows, cols = np.nonzero(gl_oracle.interior(mask, 2))
-    idx = np.random.default_rng(seed).choice(len(rows), size=min(n, len(rows)), replace=False)
+    assert len(rows) >= n, f"{len(rows)} interior pixels, fewer than the {n} to sample"
+    idx = np.random.default_rng(seed).choice(len(rows), size=n, replace=False)
     return [(int(rows[i]), int(cols[i])) for i in idx]
 
 
 # --------------------------------------------------------------------------- (a) coverage
+
+
+def test_sampling_too_small_a_mask_fails():
+    """The loops over sample_pixels check something: an empty or thin mask is a failure."""
+    with pytest.raises(AssertionError, match="0 interior pixels"):
+        sample_pixels(np.zeros((H, W), bool))
+    thin = np.zeros((H, W), bool)
+    thin[10:16, 10:40] = True  # 2 rows x 26 columns left after two erosions
+    with pytest.raises(AssertionError, match="52 interior pixels"):
+        sample_pixels(thin, 100)
+    assert len(set(sample_pixels(thin, 52))) == 52
 
 
 def test_info_and_output_shapes():

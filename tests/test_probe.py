@@ -24,7 +24,10 @@ def test_a_palette_answer_and_the_other_replies():
     assert report.truecolor is False
     assert report.kitty_graphics is True and report.cell_pixels == (7, 14) and report.sixel
     assert parse_replies(b"\x1bP1+r524742=\x1b\\\x1b[?1;2c").truecolor is True  # XTGETTCAP RGB
-    assert parse_replies(b"\x1b[?6c") == parse_replies(b"\x1b[?6c")
+    da1_alone = parse_replies(b"\x1b[?6c")  # answered, and nothing else is known
+    assert da1_alone.answered and da1_alone.attributes == (6,) and not da1_alone.sixel
+    assert da1_alone.truecolor is None and da1_alone.why == "no answer"
+    assert da1_alone.kitty_graphics is None and da1_alone.cell_pixels is None
     assert parse_replies(b"").truecolor is None and not parse_replies(b"").answered
 
 

@@ -52,11 +52,14 @@ def test_the_lamp_is_drawn_unlit_in_the_lights_colour(seed_scene, warm_shaders):
     scene.lights[0].diffuse = (1.0, 0.5, 0.25)
     phong = get_shader("phong")
     setup = pipeline.prepare(scene, 320, 240, phong)
-    lamp = next(i for i in setup.items if i.unlit is not None)
+    j, lamp = next((j, i) for j, i in enumerate(setup.items) if i.unlit is not None)
     assert lamp.unlit == (1.0, 0.5, 0.25)
     frame = pipeline.render_setup(setup, phong)
-    y, x = np.argwhere(np.all(frame == np.float32([1.0, 0.5, 0.25]), axis=2))[0]
-    assert (y, x) is not None
+    packed = pipeline.pack(setup.items)
+    _, tri_id, _ = pipeline.rasterize(setup, packed)
+    on_lamp = (tri_id >= 0) & (packed.face_obj[tri_id] == j)
+    assert on_lamp.sum() > 20, "the lamp is not in view"
+    assert (frame[on_lamp] == np.float32([1.0, 0.5, 0.25])).all()  # no light, no shade on it
     scene.lights[0].lamp = 0.0
     assert all(i.unlit is None for i in pipeline.prepare(scene, 320, 240, phong).items)
 

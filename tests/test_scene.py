@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import os
 import shutil
+import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -513,21 +516,44 @@ def test_save_into_missing_directory(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root ignores directory permissions")
+@contextlib.contextmanager
+def unwritable(directory: Path) -> Iterator[None]:
+    """`directory` closed to new files: by its mode, or as root (whom modes do not stop) by the
+    immutable attribute, `chattr +i`, which binds root too; opened again afterwards."""
+    if os.geteuid() != 0:
+        directory.chmod(0o555)
+        try:
+            yield
+        finally:
+            directory.chmod(0o755)
+        return
+    if shutil.which("chattr") is None:
+        pytest.skip("running as root without chattr (e2fsprogs): no way to refuse root a write")
+    done = subprocess.run(["chattr", "+i", str(directory)], capture_output=True, text=True)
+    if done.returncode != 0:  # tmpfs, or no CAP_LINUX_IMMUTABLE
+        pytest.skip(f"chattr +i fails here: {done.stderr.strip()}")
+    try:
+        yield
+    finally:
+        subprocess.run(["chattr", "-i", str(directory)], check=True)
+
+
 def test_save_into_read_only_directory(tmp_path: Path) -> None:
     ro = tmp_path / "ro"
     ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        with pytest.raises(SceneError, match="cannot save"):
+    with unwritable(ro):
+        with pytest.raises(OSError):
+            (ro / "probe").write_text("")  # the directory does refuse a new file
+        with pytest.raises(SceneError, match=f"^{ro / 'x.toml'}: cannot save: "):
             save_scene(default_scene(), ro / "x.toml")
         assert list(ro.iterdir()) == []
-    finally:
-        ro.chmod(0o755)
+    save_scene(default_scene(), ro / "x.toml")  # open again: the same call saves
+    assert [p.name for p in ro.iterdir()] == ["x.toml"]
 
 
 def test_unwritable_directory_message(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """As root the read-only test above cannot run; simulate the EACCES it would get."""
+    """The whole message for EACCES, the error a read-only directory gives a user (the test
+    above, as root, gets EPERM from the immutable attribute)."""
     import tempfile
 
     def denied(*args: object, **kwargs: object) -> None:

@@ -7,14 +7,13 @@ import shlex
 import sys
 
 import numpy as np
-import pytest
 
 import termphong
 from graphics_decode import sixel_images
 from termphong.terminal import sixel
 from termphong.terminal.presenters import Sixel
-from test_kitty import _best_match, xdisplay  # noqa: F401 (a fixture)
-from xvfb import read_tty_size, tty_size_command
+from test_kitty import _best_match
+from xvfb import read_tty_size, tty_size_command, xdisplay_fixture
 
 PERCENT = 2  # colours travel in whole percent: up to 1.3/255 off
 
@@ -67,12 +66,10 @@ def test_seed_render_mean_error():
 
 # -- real xterm as a VT340 under Xvfb ---------------------------------------------------------
 
+xdisplay = xdisplay_fixture("xterm")  # needs Xvfb and xterm, not kitty's xdotool
 
-def test_real_xterm_sixel_mean_error(xdisplay, still_seed, tmp_path):  # noqa: F811
-    import shutil
 
-    if not shutil.which("xterm"):
-        pytest.skip("xterm is not installed")
+def test_real_xterm_sixel_mean_error(xdisplay, still_seed, tmp_path):
     path, scene = still_seed
     size_file = tmp_path / "size"
     viewer = shlex.join([sys.executable, "-m", "termphong", str(path), "--exit-after", "40"])
