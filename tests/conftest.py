@@ -85,3 +85,51 @@ def plugin_discovery_kept():
 
     with SHADERS.kept():
         yield
+
+
+# -- TERMPHONG_STRICT=1 (.ci/run sets it): the accuracy evidence may not skip -------------------
+
+STRICT = os.environ.get("TERMPHONG_STRICT") == "1"
+# The fixtures that skip when a tool of the accuracy evidence is missing: the OpenGL oracle
+# (need_gl; test_bench's gl), a real terminal under Xvfb (xdisplay), OpenSSH's server. A test
+# that skips by itself (tmux, a browser) is evidence by @pytest.mark.evidence.
+EVIDENCE_FIXTURES = frozenset({"need_gl", "gl", "xdisplay", "ssh_server"})
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "evidence: accuracy evidence (a real GL, terminal, sshd, "
+                            "tmux or browser); its skip fails the run under TERMPHONG_STRICT=1")
+
+
+def is_evidence(item: pytest.Item) -> bool:
+    return (item.get_closest_marker("evidence") is not None
+            or not EVIDENCE_FIXTURES.isdisjoint(getattr(item, "fixturenames", ())))
+
+
+def _skip_reason(report: pytest.TestReport | pytest.CollectReport) -> str:
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    return reason.removeprefix("Skipped: ")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """Under TERMPHONG_STRICT=1 a skipped piece of evidence is reported failed, with the
+    reason it gave: in CI a missing tool must not pass as a green run."""
+    report = yield
+    if STRICT and report.skipped and not hasattr(report, "wasxfail") and is_evidence(item):
+        report.outcome = "failed"
+        report.longrepr = f"TERMPHONG_STRICT=1: evidence may not skip: {_skip_reason(report)}"
+    return report
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_make_collect_report(collector: pytest.Collector):
+    """Under TERMPHONG_STRICT=1 a test file that skips whole (importorskip at its top) is a
+    collection error: a file of tests must not vanish quietly either."""
+    report = yield
+    if STRICT and report.skipped and isinstance(collector, pytest.Module):
+        report.outcome = "failed"
+        report.longrepr = (f"TERMPHONG_STRICT=1: {collector.path.name} may not skip whole: "
+                           f"{_skip_reason(report)}")
+    return report

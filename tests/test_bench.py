@@ -96,6 +96,7 @@ def test_ambient_occlusion_rows(run):
     assert min(e for _, e, _ in ssao) > 2 * err  # the reference is the better estimate
 
 
+@pytest.mark.evidence
 def test_gl_column_where_gl_exists(run):
     _, out = run
     if sweep.references.gl_oracle_module() is None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import threading
 
+import pytest
+
 from termphong.terminal.colors import detect_color_mode
 from termphong.terminal.probe import QUERIES, exchange, parse_replies, probe_terminal
 
@@ -63,14 +65,13 @@ def test_a_terminal_that_answers_ends_the_wait_at_its_da1_reply():
     assert parse_replies(data).truecolor is True
 
 
+@pytest.mark.evidence
 def test_in_tmux_tmux_is_asked(tmp_path):
     """Inside tmux the answer comes from tmux's own settings, not from the terminal behind it."""
     import shutil
     import subprocess
     import sys
     import time
-
-    import pytest
 
     if not shutil.which("tmux"):
         pytest.skip("tmux is not installed")

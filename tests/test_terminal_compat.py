@@ -140,6 +140,7 @@ def test_stdout_not_a_tty(tmp_path: Path):
     assert out.read_text() == ""
 
 
+@pytest.mark.evidence
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 def test_inside_tmux(seed, tmp_path: Path):
     """tmux as the terminal: its TERM, colours through tmux, q restores the pane."""

@@ -148,6 +148,7 @@ class Tmux:
                        timeout=20)
 
 
+@pytest.mark.evidence
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
 def test_tmux_view_is_render_at_its_size(still):
     """tmux at 120x40 with a client attached, so its status line takes a row (the pane is
