@@ -94,6 +94,7 @@ def test_bad_terms_and_lights(term, light, message):
         termphong.render(termphong.load_scene("seed"), 8, 6, term=term, light=light)
 
 
+@pytest.mark.evidence
 @pytest.mark.parametrize("term", TERMS)
 @pytest.mark.parametrize("shader", BUILTIN)
 def test_each_term_against_opengl(shader, term):
