@@ -20,6 +20,7 @@ from textual.widgets import Footer, Static
 
 from termphong import occlusion
 from termphong.mesh import lod
+from termphong.renderer.terms import TERMS
 from termphong.scene import Camera, Scene
 from termphong.scene.camera import fly, orbit, zoom
 from termphong.shading import ShadingModel
@@ -32,6 +33,7 @@ from termphong.tui.keys import KEYS, help_rows
 from termphong.tui.lifecycle import Lifecycle
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, PresenterPicked, SceneEdited, ShaderPicked
+from termphong.tui.panel.light_editor import LightEditor
 from termphong.tui.recovery import RecoverScreen, Recovery
 from termphong.tui.screen import (
     CompareBar,
@@ -258,6 +260,22 @@ class TermphongApp(App[int]):
         self.panel.sync_from_scene(self.scene)
         self.scene_edited()
 
+    def action_terms(self) -> None:
+        """t: the next term of the equation alone (ambient, diffuse, specular; the occlusion
+        factor while AO is on), then the full colour again."""
+        steps = [None, *TERMS] + (["occlusion"]
+                                  if self.scene.ambient_occlusion.method != "off" else [])
+        now = "occlusion" if self.view.ao_only else self.view.term
+        shown = steps[(steps.index(now) + 1) % len(steps)] if now in steps else None
+        self.view.term = shown if shown in TERMS else None
+        self.view.ao_only = shown == "occlusion"
+        self.update_status()
+
+    def on_light_editor_solo(self, message: LightEditor.Solo) -> None:
+        """The panel's "only this light": the view shows that light's share alone."""
+        self.view.light = message.index
+        self.update_status()
+
     def action_occlusion_only(self) -> None:
         """O: the ambient occlusion term alone, as grey (white: open), or the picture again."""
         self.view.ao_only = not self.view.ao_only
@@ -348,4 +366,12 @@ class TermphongApp(App[int]):
         self.status.show(shaders=" | ".join(m.name for m in self.choice.shown),
                          paused=self.view.paused, fps=self.stats.fps(), frame=self.view.frame,
                          edited=self.dirty, presenter=self.view.presenter_label,
-                         activity=self.view.activity)
+                         activity=self.view.activity, showing=self._showing())
+
+    def _showing(self) -> str:
+        """What the view shows if not the whole equation: "diffuse term, light 2"."""
+        term = f"{self.view.term} term" if self.view.term else ""
+        light = self.view.light
+        if light is not None and light < len(self.scene.lights):
+            term = f"{term or 'all terms'}, light {light + 1} only"
+        return term

@@ -43,6 +43,8 @@ KEYS = [
     Binding("f2,backslash", "toggle_panel", "Panel"),
     Binding("g", "graphics", "Pixels or half-blocks", show=False),
     Binding("o", "occlusion_method", "Ambient occlusion: next method", show=False),
+    Binding("t", "terms", "The equation's terms alone: ambient, diffuse, specular, AO, all",
+            show=False),
     Binding("O,shift+o", "occlusion_only", "Ambient occlusion term alone (grey)",
             show=False, key_display="O"),
     Binding("escape", "focus_view", "Focus the view", show=False),

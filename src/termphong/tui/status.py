@@ -20,8 +20,8 @@ STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes on
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 SEPARATOR = " │ "
 # The entries, left to right: the last are the first to be cut off in a narrow terminal.
-ENTRIES = ("shaders", "fps", "link", "colours", "occlusion", "edited", "render", "encode",
-           "triangles", "presenter")
+ENTRIES = ("shaders", "showing", "fps", "link", "colours", "occlusion", "edited", "render",
+           "encode", "triangles", "presenter")
 
 
 def triangles_text(frame: Frame) -> str:
@@ -72,7 +72,7 @@ class StatusBar(Static):
         self._gate = StatusGate()
 
     def show(self, *, shaders: str, paused: bool, fps: float, frame: Frame | None,
-             edited: bool, presenter: str, activity: str = "still") -> None:
+             edited: bool, presenter: str, activity: str = "still", showing: str = "") -> None:
         """Every figure settles while the view is idle (paused shows "PAUSED", not a falling
         fps; the rate is in whole KB/s), so an idle status line stops changing."""
         moving = f"{fps:.0f}/{self._cap:g} fps" + (f": {self._reason}" if self._reason else "")
@@ -83,8 +83,8 @@ class StatusBar(Static):
         else:
             rate = "PAUSED" if paused else "still (nothing moves: drawn once per change)"
         texts: dict[str, str | None] = dict.fromkeys(ENTRIES)
-        texts.update(shaders=shaders, fps=rate, link=self.link.text(), colours=self._colours,
-                     presenter=presenter)  # "kitty 960x640: why"
+        texts.update(shaders=shaders, showing=showing or None, fps=rate, link=self.link.text(),
+                     colours=self._colours, presenter=presenter)  # "kitty 960x640: why"
         if frame is not None and frame.ao_status:
             texts["occlusion"] = frame.ao_status + (" (term alone)" if frame.state.ao_only
                                                     else "")

@@ -8,6 +8,7 @@ from __future__ import annotations
 from textual import on
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
+from textual.message import Message
 from textual.widgets import Button, Checkbox, Select, Static
 
 from termphong.scene import Light, Scene
@@ -19,7 +20,13 @@ PARTS = ("ambient", "diffuse", "specular")
 
 
 class LightEditor(Editor):
-    """The Lights section of the side panel."""
+    """The Lights section of the side panel. "Only this light" posts Solo: the view (not the
+    scene) then shows the picked light's share of the equation alone."""
+
+    class Solo(Message):
+        def __init__(self, index: int | None) -> None:
+            super().__init__()
+            self.index = index  # None: every light
 
     def __init__(self, scene: Scene, *, id: str | None = "light-editors") -> None:
         super().__init__(scene, id=id)
@@ -51,6 +58,7 @@ class LightEditor(Editor):
             for part in PARTS:
                 yield ColorEditor(label=part, id=f"light-{part}")
             yield Checkbox("show the lamp", compact=True, id="lamp")
+            yield Checkbox("view only this light", compact=True, id="solo")
         yield Static("No lights: only the background shows.", classes="note", id="no-lights")
 
     def _options(self) -> list[tuple[str, int]]:
@@ -78,6 +86,16 @@ class LightEditor(Editor):
             self.index = index
             with self.syncing():
                 self.show()
+            self._post_solo()
+
+    @on(Checkbox.Changed, "#solo")
+    def _solo_toggled(self, event: Checkbox.Changed) -> None:
+        event.stop()
+        self._post_solo()
+
+    def _post_solo(self) -> None:
+        solo = self.query_one("#solo", Checkbox).value and self.subject is not None
+        self.post_message(self.Solo(self.index if solo else None))
 
     @on(Button.Pressed, "#add-light")
     def _add(self, event: Button.Pressed) -> None:

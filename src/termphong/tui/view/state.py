@@ -46,6 +46,8 @@ class ViewState:
     presenter: str = HALFBLOCKS
     ao_only: bool = False  # show the ambient occlusion term alone, as grey
     motion: bool = False  # set by the render thread: drawn by the motion rule (coarser)
+    term: str | None = None  # one term of the equation alone (renderer/terms.py)
+    light: int | None = None  # only this light's share (an index into scene.lights)
 
     @property
     def pixels(self) -> tuple[int, int]:
@@ -55,7 +57,8 @@ class ViewState:
     def composition(self) -> Composition:
         """The frame this state asks for, as the renderer's compose draws it."""
         return Composition(self.scene, self.shaders, self.pixels, self.pixel_aspect,
-                           self.clock.playing, self.ao_only, self.motion)
+                           self.clock.playing, self.ao_only, self.motion, self.term,
+                           self.light)
 
     @property
     def moving(self) -> bool:

@@ -81,6 +81,8 @@ class ShadedView(Widget, can_focus=True):
         self._scene: Scene | None = None
         self._shaders: tuple[ShadingModel, ...] = ()
         self._ao_only = False
+        self._term: str | None = None
+        self._light: int | None = None
         self._version = 0
         self._strips: list[Strip] = []
         self._repaint = True  # the screen shows no frame: the next one is sent whole
@@ -153,6 +155,26 @@ class ShadedView(Widget, can_focus=True):
         self._submit()
 
     @property
+    def term(self) -> str | None:
+        """One term of the equation shown alone ("ambient", "diffuse", "specular"), or None."""
+        return self._term
+
+    @term.setter
+    def term(self, value: str | None) -> None:
+        self._term = value
+        self._submit()
+
+    @property
+    def light(self) -> int | None:
+        """Only this light's share is shown (an index into the scene's lights), or None."""
+        return self._light
+
+    @light.setter
+    def light(self, value: int | None) -> None:
+        self._light = value
+        self._submit()
+
+    @property
     def hang_seconds(self) -> float:
         """How long a plugin call may run before it counts as hung (the warm-up's bound too)."""
         return self._threads.hangs.seconds
@@ -181,11 +203,18 @@ class ShadedView(Widget, can_focus=True):
             resolution = self._presenter.resolution(cells, self._cell_pixels()
                                                     or self.graphics.cell_pixels)
             state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
-                              self._version, resolution, self._presenter.name, self._ao_only)
+                              self._version, resolution, self._presenter.name, self._ao_only,
+                              term=self._term, light=self._shown_light())
         else:
             state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
-                              self._version, ao_only=self._ao_only)
+                              self._version, ao_only=self._ao_only, term=self._term,
+                              light=self._shown_light())
         self.render_thread.submit(state)
+
+    def _shown_light(self) -> int | None:
+        """The solo light, if the scene still has it (a removed light shows them all)."""
+        light = self._light
+        return light if light is not None and light < len(self._scene.lights) else None
 
     @property
     def presenter_label(self) -> str:
