@@ -63,14 +63,16 @@ def _vectors(p: np.ndarray, n: np.ndarray, eye: np.ndarray, light: np.ndarray) -
 
 
 def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
-                  model: ShadingModel, time: float = 0.0, converged: bool = False) -> dict:
+                  model: ShadingModel, time: float = 0.0, converged: bool = False,
+                  pixel_aspect: float = 1.0) -> dict:
     """The report of pixel (x, y) (from the top left) of `render(scene, width, height,
-    model, time)` as a JSON-ready dict (docs/cli.md's `inspect`); ValueError outside it."""
+    model, time)` as a JSON-ready dict (docs/cli.md's `inspect`); ValueError outside it.
+    `pixel_aspect`: a pixel's width / height on screen (the viewer's half-blocks)."""
     if not (0 <= x < width and 0 <= y < height):
         raise ValueError(f"pixel {x},{y} is outside the {width}x{height} frame "
                          f"(0..{width - 1}, 0..{height - 1})")
     ao = pipeline.scene_occlusion(scene)
-    setup = pipeline.prepare(scene, width, height, model, time)
+    setup = pipeline.prepare(scene, width, height, model, time, pixel_aspect)
     frame = pipeline.render_setup(setup, model, ao, converged)
     packed = pipeline.pack(setup.items)
     _, tri_id, bary = pipeline.rasterize(setup, packed)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import time
 from typing import Any
 
@@ -17,6 +18,7 @@ from textual.app import App, ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Static
+from textual.worker import Worker, WorkerState
 
 from termphong import occlusion
 from termphong.mesh import lod
@@ -34,6 +36,7 @@ from termphong.tui.lifecycle import Lifecycle
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, PresenterPicked, SceneEdited, ShaderPicked
 from termphong.tui.panel.light_editor import LightEditor
+from termphong.tui.probe import Pinned, inspect_state
 from termphong.tui.recovery import RecoverScreen, Recovery
 from termphong.tui.screen import (
     CompareBar,
@@ -59,6 +62,8 @@ class TermphongApp(App[int]):
     ENABLE_COMMAND_PALETTE = False  # its ctrl+p and footer space are better spent on the view
     TITLE = "termphong"
     _building_detail = False  # a mesh's detail chain was being built at the last status look
+    pinned: Pinned | None = None  # the probe's pixel (i, a click)
+    _probed: tuple = ()  # (version, time, pixel) the probe's numbers were last asked for
     BINDINGS = KEYS
 
     def __init__(self, scene: Scene, options: ViewerOptions | None = None, *,
@@ -210,6 +215,11 @@ class TermphongApp(App[int]):
         self._camera(fly(self.scene.camera, right, up, forward))
 
     def action_orbit(self, yaw: float, pitch: float) -> None:
+        if self.pinned is not None and self.view.frame is not None:  # the arrows move the probe
+            self.pinned = self.pinned.moved((yaw > 0) - (yaw < 0), (pitch < 0) - (pitch > 0),
+                                            self.view.frame.state.pixels)
+            self._inspect()
+            return
         self._camera(orbit(self.scene.camera, yaw, pitch))
 
     def action_zoom(self, steps: int) -> None:
@@ -275,6 +285,39 @@ class TermphongApp(App[int]):
         """The panel's "only this light": the view shows that light's share alone."""
         self.view.light = message.index
         self.update_status()
+
+    # the probe ---------------------------------------------------------------------------
+
+    def action_probe(self) -> None:
+        """i: pin the probe at the view's centre (the arrows then move it), or free it."""
+        frame = self.view.frame
+        if self.pinned is None and frame is not None:
+            w, h = frame.state.pixels
+            self.pinned = Pinned(w // 2, h // 2)
+        else:
+            self.pinned = None
+        self._inspect()
+
+    @on(ShadedView.Clicked)
+    def _clicked(self, message: ShadedView.Clicked) -> None:
+        self.pinned = Pinned(message.x, message.y)
+        self._inspect()
+
+    def _inspect(self) -> None:
+        """The numbers behind the pinned pixel of the frame shown, worked out off the UI."""
+        frame, pinned = self.view.frame, self.pinned
+        if pinned is None or frame is None:
+            self.panel.show_probe(None)
+            return
+        self._probed = (frame.state.version, frame.time, pinned)
+        self.run_worker(functools.partial(inspect_state, frame.state, frame.time, pinned),
+                        name="_probe", group="probe", thread=True, exclusive=True,
+                        exit_on_error=False)
+
+    def on_worker_state_changed(self, event: Worker.StateChanged) -> None:
+        worker = event.worker
+        if worker.group == "probe" and event.state == WorkerState.SUCCESS and self.pinned:
+            self.panel.show_probe(worker.result)
 
     def action_occlusion_only(self) -> None:
         """O: the ambient occlusion term alone, as grey (white: open), or the picture again."""
@@ -357,6 +400,10 @@ class TermphongApp(App[int]):
     def update_status(self) -> None:
         """Show the status bar what the app knows now (each entry repaints only on a change).
         It also notices a mesh's detail chain becoming ready: a still view is redrawn."""
+        frame = self.view.frame
+        if (self.pinned is not None and frame is not None
+                and self._probed[:2] != (frame.state.version, frame.time)):
+            self._inspect()  # the frame changed under the probe
         building = bool(lod.progress())
         if self._building_detail and not building:
             self._building_detail = False
@@ -374,4 +421,6 @@ class TermphongApp(App[int]):
         light = self.view.light
         if light is not None and light < len(self.scene.lights):
             term = f"{term or 'all terms'}, light {light + 1} only"
+        if self.pinned is not None:
+            term = ", ".join(filter(None, (term, f"probe {self.pinned.x},{self.pinned.y}")))
         return term

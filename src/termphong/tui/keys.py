@@ -43,6 +43,8 @@ KEYS = [
     Binding("f2,backslash", "toggle_panel", "Panel"),
     Binding("g", "graphics", "Pixels or half-blocks", show=False),
     Binding("o", "occlusion_method", "Ambient occlusion: next method", show=False),
+    Binding("i", "probe", "Probe: pin the numbers behind a pixel (arrows move it), or free it",
+            show=False),
     Binding("t", "terms", "The equation's terms alone: ambient, diffuse, specular, AO, all",
             show=False),
     Binding("O,shift+o", "occlusion_only", "Ambient occlusion term alone (grey)",
@@ -52,6 +54,7 @@ KEYS = [
 EXTRA_HELP = [  # bindings that live on the view, and the mouse
     ("tab", "Next shader (left half in compare mode)"),
     ("mouse drag", "Orbit the target"),
+    ("mouse click", "Pin the probe on that pixel"),
     ("mouse wheel", f"Zoom (field of view {FOV_RANGE[0]:g}-{FOV_RANGE[1]:g} degrees)"),
 ]
 

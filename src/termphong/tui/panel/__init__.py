@@ -28,6 +28,7 @@ from termphong.tui.panel.occlusion_settings import OcclusionSettings
 from termphong.tui.panel.scalars import SCALARS, position_limit
 from termphong.tui.panel.shader_list import ShaderList
 from termphong.tui.panel.view_settings import ViewSettings
+from termphong.tui.probe import ProbeReport
 
 __all__ = [
     "SCALARS",
@@ -130,6 +131,7 @@ class Panel(VerticalScroll, can_focus=False):
         self.light_editor = LightEditor(scene)
         self.view_settings = ViewSettings(scene, pixels=pixels)
         self.occlusion_settings = OcclusionSettings(scene)
+        self.probe_report = ProbeReport()
 
     @property
     def shader(self) -> str:
@@ -151,6 +153,12 @@ class Panel(VerticalScroll, can_focus=False):
         """Mark `name` as the shader in use (picked elsewhere) without posting ShaderPicked."""
         self.shader_list.current = name
 
+    def show_probe(self, report: dict | None) -> None:
+        """The numbers behind the pinned pixel (the section opens), or none (it closes)."""
+        self.probe_report.show(report)
+        if self.is_mounted:
+            self.query_one("#probe-section", Collapsible).collapsed = report is None
+
     def show_presenter(self, pixels: bool) -> None:
         """Mark pixels or half-blocks as in use (g) without posting PresenterPicked."""
         self.view_settings.show_presenter(pixels)
@@ -158,6 +166,8 @@ class Panel(VerticalScroll, can_focus=False):
     def compose(self) -> ComposeResult:
         with Collapsible(title="Shader", collapsed=False, id="shader-section"):
             yield self.shader_list
+        with Collapsible(title="Probe", collapsed=True, id="probe-section"):
+            yield self.probe_report
         with Collapsible(title="Object", collapsed=False, id="object-section"):
             yield self.material_editor
         with Collapsible(title=self._lights_title(), collapsed=False, id="lights-section"):

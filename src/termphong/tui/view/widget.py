@@ -58,6 +58,13 @@ class ShadedView(Widget, can_focus=True):
             super().__init__()
             self.steps = steps
 
+    class Clicked(Message):
+        """A click (no drag) on the view, at pixel (x, y) of the frame."""
+
+        def __init__(self, x: int, y: int) -> None:
+            super().__init__()
+            self.x, self.y = x, y
+
     class Ready(Message, bubble=False):
         """Posted by the render thread: the slot holds a frame."""
 
@@ -88,6 +95,7 @@ class ShadedView(Widget, can_focus=True):
         self._repaint = True  # the screen shows no frame: the next one is sent whole
         self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
+        self._dragged = False  # the button moved while down: a drag, not a click
         self.frame: Frame | None = None
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
@@ -352,6 +360,7 @@ class ShadedView(Widget, can_focus=True):
     def on_mouse_down(self, event: events.MouseDown) -> None:
         if event.button == 1:
             self._drag = (event.screen_x, event.screen_y)
+            self._dragged = False
             self.capture_mouse()
 
     def on_mouse_move(self, event: events.MouseMove) -> None:
@@ -360,12 +369,24 @@ class ShadedView(Widget, can_focus=True):
         dx, dy = event.screen_x - self._drag[0], event.screen_y - self._drag[1]
         if dx or dy:
             self._drag = (event.screen_x, event.screen_y)
+            self._dragged = True
             self.post_message(self.Orbit(dx, dy))
 
     def on_mouse_up(self, event: events.MouseUp) -> None:
         if self._drag is not None:
             self._drag = None
             self.release_mouse()
+            if not self._dragged:
+                self.post_message(self.Clicked(*self.pixel_at(event.x, event.y)))
+
+    def pixel_at(self, column: int, row: int) -> tuple[int, int]:
+        """The frame's pixel under cell (column, row): a half-block cell's upper pixel, or
+        the middle of the pixels a cell covers."""
+        w, h = self.frame.state.pixels if self.frame else (self.size.width, 2 * self.size.height)
+        cols, rows = max(self.size.width, 1), max(self.size.height, 1)
+        return (min(int((column + 0.5) * w / cols), w - 1),
+                min(int(row * h / rows) if not self._presenter.pixels
+                    else int((row + 0.5) * h / rows), h - 1))
 
     def on_mouse_scroll_up(self, event: events.MouseScrollUp) -> None:
         self.post_message(self.Zoom(-1))
