@@ -35,7 +35,7 @@ class Command:
 COMMANDS: dict[str, Command] = {
     "render": Command("Render a scene or mesh to PNG, NPY, GIF, APNG or WebP, no terminal",
                       "termphong.cli.main:cmd_render"),
-    "inspect": Command("Print the numbers behind one pixel (vectors, each light's terms) as JSON",
+    "inspect": Command("Print the numbers behind one pixel, as JSON",
                        "termphong.cli.inspect:cmd_inspect"),
     "scenes": Command("List the bundled scenes: name and title",
                       "termphong.cli.main:cmd_scenes"),
