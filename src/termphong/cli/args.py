@@ -80,6 +80,14 @@ def size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def pixel(text: str) -> tuple[int, int]:
+    try:
+        x, y = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y such as 320,240, not {text!r}") from None
+    return x, y
+
+
 def positive(kind):
     def parse(text: str):
         try:
@@ -243,6 +251,13 @@ def render_parser() -> argparse.ArgumentParser:
     p.add_argument("--light", type=int, metavar="I",
                    help="only light I's share (the scene's lights in file order, from 1, as "
                    "the viewer's panel numbers them)")
+    p.add_argument("--overlay", action="append", choices=("wireframe", "normals"), default=[],
+                   help="draw the triangles drawn (wireframe) or the vertex normals over the "
+                   "picture, as the viewer's f and n do; repeat for both (not with .npy)")
+    p.add_argument("--probe", type=pixel, metavar="X,Y",
+                   help="draw the equation's vectors (N, L, R or H, V) at pixel X,Y, as the "
+                   "viewer's probe does (not with .npy)")
+    p.add_argument("--cull", action="store_true", help="drop back faces (culling)")
     p.add_argument("--turntable", action="store_true",
                    help="orbit the camera one turn about its up axis through the target over "
                    "the --frames (frame i at i/N of a turn, so the loop is seamless); scene "

@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
-from termphong.cli.args import ArgumentParser, UsageError, finite, shader_for, size
-
-
-def pixel(text: str) -> tuple[int, int]:
-    try:
-        x, y = (int(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y such as 320,240, not {text!r}") from None
-    return x, y
+from termphong.cli.args import ArgumentParser, UsageError, finite, pixel, shader_for, size
 
 
 def inspect_parser() -> ArgumentParser:

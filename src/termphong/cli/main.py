@@ -163,6 +163,12 @@ def cmd_render(argv: list[str]) -> int:
     if args.frames and suffix == ".npy":
         raise UsageError("--frames writes a PNG sequence or an animation: give -o NAME.png, "
                          "NAME.gif, NAME.apng or NAME.webp")
+    if (args.overlay or args.probe) and suffix == ".npy":
+        raise UsageError("--overlay and --probe draw into the 8-bit picture: give -o NAME.png "
+                         "or an animation, not .npy")
+    if args.probe and not (0 <= args.probe[0] < args.size[0] and 0 <= args.probe[1] < args.size[1]):
+        raise UsageError(f"--probe {args.probe[0]},{args.probe[1]}: outside the "
+                         f"{args.size[0]}x{args.size[1]} frame")
     if args.frames and args.frames > MAX_FRAMES:
         raise UsageError(f"--frames: at most {MAX_FRAMES}")
     if args.turntable and not args.frames:
@@ -199,11 +205,15 @@ def cmd_render(argv: list[str]) -> int:
 
     from termphong.mesh import MeshError
     from termphong.occlusion import OcclusionFailed
+    from termphong.renderer.compose import Composition, overlaid
     from termphong.renderer.image import save_animation, save_image, to_rgb8
+    from termphong.renderer.overlay import Overlays
     from termphong.renderer.pipeline import render
     from termphong.scene.camera import turntable
     from termphong.shading.registry import ShaderError
 
+    overlays = Overlays(wireframe="wireframe" in args.overlay, normals="normals" in args.overlay,
+                        probe=args.probe)
     show_progress = bool(args.frames) and sys.stderr.isatty()
     # a converging method's rays take seconds a frame: say how far they are (one frame only)
     ao_progress = (_occlusion_progress if sys.stderr.isatty() and not args.frames
@@ -215,17 +225,21 @@ def cmd_render(argv: list[str]) -> int:
         image = _in_thread(lambda: render(placed, w, h, shader=shader,
                                           time=args.time + i / args.fps, occlusion=occlusion,
                                           converged=True, progress=ao_progress,
-                                          term=args.term, light=light))
+                                          term=args.term, light=light, cull=args.cull))
         if not np.isfinite(image).all():  # black in a PNG, NaN in an NPY: never written
             raise UsageError(f"shading plugin {shader.name!r} ({shader.distribution or '?'}) "
                              f"returned NaN or infinite colours (frame {i}: not written)")
         if show_progress:
             _progress(i + 1, count)
+        if overlays:
+            composition = Composition(placed, (shader,), (w, h), term=args.term, light=light,
+                                      overlays=overlays, cull=args.cull)
+            return overlaid(composition, to_rgb8(image, scene.gamma), args.time + i / args.fps)
         return image
 
     try:
         if animation:
-            save_animation((to_rgb8(frame(i), scene.gamma) for i in range(count)), out,
+            save_animation((_rgb8(frame(i), scene.gamma) for i in range(count)), out,
                            args.fps)
         else:
             for i in range(count):
@@ -243,6 +257,13 @@ def cmd_render(argv: list[str]) -> int:
         if show_progress:
             print(file=sys.stderr)
     return 0
+
+
+def _rgb8(frame, gamma: str):
+    """An animation's frame in 8 bits: to_rgb8's, unless overlays made it 8-bit already."""
+    from termphong.renderer.image import to_rgb8
+
+    return frame if frame.dtype.kind == "u" else to_rgb8(frame, gamma)
 
 
 def cmd_shaders(argv: list[str]) -> int:

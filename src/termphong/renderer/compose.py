@@ -14,8 +14,11 @@ from typing import Protocol
 import numpy as np
 
 from termphong.occlusion import Occlusion, OcclusionFailed
-from termphong.renderer import pipeline, terms
+from termphong.renderer import overlay, pipeline, terms
+from termphong.renderer.culling import cull_back_faces
+from termphong.renderer.frame import FrameSetup
 from termphong.renderer.image import to_rgb8
+from termphong.renderer.overlay import Overlays
 from termphong.scene import Scene
 from termphong.scene.model import AmbientOcclusion
 from termphong.shading import ShadingModel
@@ -36,6 +39,8 @@ class Composition:
     motion: bool = False  # the view changes from frame to frame: mesh files drawn coarser
     term: str | None = None  # one term of the equation alone (renderer/terms.py); None: all
     light: int | None = None  # only this light's share; None: every light
+    overlays: Overlays = Overlays()  # wireframe, normals, the probe's vectors (overlay.py)
+    cull: bool = False  # back-face culling (culling.py)
 
     @cached_property
     def moving(self) -> bool:
@@ -78,7 +83,7 @@ def shown_gamma(composition: Composition) -> str:
 def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
                 pixel_aspect: float = 1.0, lod_wait: bool = True,
                 playing: bool = False, *, motion: bool = False,
-                term: str | None = None, light: int | None = None,
+                term: str | None = None, light: int | None = None, cull: bool = False,
                 ao: Occlusion | None = None, ao_only: bool = False,
                 converged: bool = False, progress: pipeline.Progress | None = None
                 ) -> tuple[np.ndarray, int]:
@@ -89,8 +94,8 @@ def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: f
     the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
     gives the AO term itself as a grey frame (all white without `ao`), to be shown linear;
     `term` and `light` one term of the equation, of one light (renderer/terms.py)."""
-    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
-                             motion)
+    setup = part_setup(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
+                       motion=motion, cull=cull)
     if (term is not None or light is not None) and not ao_only:
         setup = terms.only(setup, term, light)
     if not ao_only:
@@ -100,6 +105,40 @@ def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: f
     else:
         term = pipeline.occlusion_setup(setup, ao, converged, progress)
     return np.repeat(term[..., None], 3, axis=2), setup.triangles
+
+
+def part_setup(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
+               pixel_aspect: float = 1.0, lod_wait: bool = True, playing: bool = False, *,
+               motion: bool = False, cull: bool = False) -> FrameSetup:
+    """What one part draws (pipeline.prepare), its back faces culled when asked."""
+    setup = pipeline.prepare(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
+                             motion)
+    return cull_back_faces(setup) if cull else setup
+
+
+def overlaid(composition: Composition, rgb8: np.ndarray, t: float) -> np.ndarray:
+    """A one-shader composition's 8-bit frame (render()'s, to_rgb8'd) with its overlays."""
+    return _overlaid(composition, rgb8, 0, composition.shaders[0], composition.pixels[0], t)
+
+
+def _overlaid(c: Composition, rgb8: np.ndarray, index: int, model: ShadingModel, width: int,
+              t: float) -> np.ndarray:
+    """The part's 8-bit frame with the composition's overlays drawn in (a copy)."""
+    from termphong.renderer.inspection import inspect_pixel
+
+    _, height = c.pixels
+    setup = part_setup(c.scene, width, height, model, t, c.pixel_aspect, False, c.playing,
+                       motion=c.motion, cull=c.cull)
+    report = None
+    if c.overlays.probe is not None:
+        x, y = c.overlays.probe
+        offset = 0 if index == 0 else c.halves()[0][1] + 1
+        if 0 <= x - offset < width and 0 <= y < height:
+            report = inspect_pixel(c.scene, width, height, x - offset, y, model, t,
+                                   pixel_aspect=c.pixel_aspect)
+    rgb8 = rgb8.copy()
+    overlay.draw(rgb8, setup, c.overlays, report)
+    return rgb8
 
 
 class ShaderFailed(Exception):
@@ -136,7 +175,7 @@ def render_composition(composition: Composition, t: float,
     for index, (model, width) in enumerate(halves):
         part = partial(render_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
                        lod_wait=False, playing=c.playing, motion=c.motion, term=c.term,
-                       light=c.light, ao_only=c.ao_only)
+                       light=c.light, cull=c.cull, ao_only=c.ao_only)
         try:
             try:
                 frame, count = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,
@@ -150,6 +189,7 @@ def render_composition(composition: Composition, t: float,
             raise ShaderFailed(index, "it returned NaN or infinite colours")
         if index:
             parts.append(np.broadcast_to(DIVIDER, (height, 1, 3)))
-        parts.append(to_rgb8(frame, shown_gamma(c))[:, :width])
+        rgb8 = to_rgb8(frame, shown_gamma(c))[:, :width]
+        parts.append(_overlaid(c, rgb8, index, model, width, t) if c.overlays else rgb8)
         triangles = max(triangles, count)
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles

@@ -33,7 +33,8 @@ def to_rgb8(frame: np.ndarray, gamma: str = "linear") -> np.ndarray:
 
 
 def save_image(frame: np.ndarray, path: str | Path, gamma: str = "linear") -> Path:
-    """Write a frame as PNG (8-bit, display-encoded) or NPY (the raw float32 frame)."""
+    """Write a frame as PNG (8-bit, display-encoded) or NPY (the raw float32 frame); an
+    8-bit frame (to_rgb8's, with overlays drawn in) is written to a PNG as it is."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npy":
@@ -42,7 +43,8 @@ def save_image(frame: np.ndarray, path: str | Path, gamma: str = "linear") -> Pa
     if suffix == ".png":
         from PIL import Image
 
-        img = Image.fromarray(to_rgb8(frame, gamma), "RGB")
+        rgb8 = frame if frame.dtype == np.uint8 else to_rgb8(frame, gamma)
+        img = Image.fromarray(np.ascontiguousarray(rgb8), "RGB")
         return atomic_write(path, lambda f: img.save(f, format="PNG"))
     raise ValueError(f"{path}: the output must end in .png or .npy")
 

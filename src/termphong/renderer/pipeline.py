@@ -18,6 +18,7 @@ from termphong import mesh as meshes  # the package: `mesh` names a Mesh here
 from termphong.mesh import lod, textures
 from termphong.occlusion import Occlusion, OcclusionInput, get_method, occlude
 from termphong.renderer import kernels, raster, surfaces, terms
+from termphong.renderer.culling import cull_back_faces
 from termphong.renderer.frame import DrawItem, FrameSetup, Packed, Surface
 from termphong.renderer.tessellation import auto_segments, lod_level
 from termphong.scene import Scene, SceneObject, camera
@@ -547,18 +548,21 @@ def _model(scene: Scene, shader: str | ShadingModel | None) -> ShadingModel:
 def render(scene: Scene, width: int, height: int, shader: str | ShadingModel | None = None,
            time: float = 0.0, occlusion: Occlusion | None = None, converged: bool = False,
            progress: Progress | None = None, term: str | None = None,
-           light: int | None = None) -> np.ndarray:
+           light: int | None = None, cull: bool = False) -> np.ndarray:
     """The frame as float32 (height, width, 3), linear and unclamped; `shader` is a name or a
     ShadingModel, by default the scene's own. The scene's ambient occlusion applies (none with
     method "off"): `occlusion` (scene_occlusion) carries a view's state across calls, else each
     call starts afresh; `converged` refines a converging method to its goal. `term` and
-    `light` draw one term of the equation, of one light (renderer/terms.py)."""
+    `light` draw one term of the equation, of one light (renderer/terms.py); `cull` drops the
+    back faces (renderer/culling.py)."""
     if width < 1 or height < 1:
         raise ValueError(f"frame size must be at least 1x1, not {width}x{height}")
     model = _model(scene, shader)
     terms.check(term, light, len(scene.lights))
     ao = occlusion if occlusion is not None else scene_occlusion(scene)
     setup = prepare(scene, width, height, model, time)
+    if cull:
+        setup = cull_back_faces(setup)
     if term is not None or light is not None:
         setup = terms.only(setup, term, light)
     return render_setup(setup, model, ao, converged, progress)

@@ -303,9 +303,24 @@ class TermphongApp(App[int]):
         self.pinned = Pinned(message.x, message.y)
         self._inspect()
 
+    def action_overlay(self, name: str) -> None:
+        """f, n: the wireframe, the vertex normals, drawn over the picture or not."""
+        shown = self.view.overlays
+        self.view.overlays = dataclasses.replace(shown, **{name: not getattr(shown, name)})
+        self.update_status()
+
+    def action_cull(self) -> None:
+        """b: back-face culling on or off."""
+        self.view.cull = not self.view.cull
+        self.update_status()
+
     def _inspect(self) -> None:
-        """The numbers behind the pinned pixel of the frame shown, worked out off the UI."""
-        frame, pinned = self.view.frame, self.pinned
+        """The numbers behind the pinned pixel of the frame shown, worked out off the UI; its
+        vectors drawn at it."""
+        pinned = self.pinned
+        self.view.overlays = dataclasses.replace(
+            self.view.overlays, probe=None if pinned is None else (pinned.x, pinned.y))
+        frame = self.view.frame
         if pinned is None or frame is None:
             self.panel.show_probe(None)
             return
@@ -421,6 +436,8 @@ class TermphongApp(App[int]):
         light = self.view.light
         if light is not None and light < len(self.scene.lights):
             term = f"{term or 'all terms'}, light {light + 1} only"
-        if self.pinned is not None:
-            term = ", ".join(filter(None, (term, f"probe {self.pinned.x},{self.pinned.y}")))
-        return term
+        shown = self.view.overlays
+        extra = [f"probe {self.pinned.x},{self.pinned.y}" if self.pinned else "",
+                 "wireframe" if shown.wireframe else "", "normals" if shown.normals else "",
+                 "back faces culled" if self.view.cull else ""]
+        return ", ".join(filter(None, (term, *extra)))

@@ -12,6 +12,7 @@ from functools import cached_property
 from textual.strip import Strip
 
 from termphong.renderer.compose import Composition
+from termphong.renderer.overlay import Overlays
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.presenters import HALFBLOCKS
@@ -48,6 +49,8 @@ class ViewState:
     motion: bool = False  # set by the render thread: drawn by the motion rule (coarser)
     term: str | None = None  # one term of the equation alone (renderer/terms.py)
     light: int | None = None  # only this light's share (an index into scene.lights)
+    overlays: Overlays = Overlays()  # wireframe, normals, the probe's vectors
+    cull: bool = False  # back-face culling
 
     @property
     def pixels(self) -> tuple[int, int]:
@@ -58,7 +61,7 @@ class ViewState:
         """The frame this state asks for, as the renderer's compose draws it."""
         return Composition(self.scene, self.shaders, self.pixels, self.pixel_aspect,
                            self.clock.playing, self.ao_only, self.motion, self.term,
-                           self.light)
+                           self.light, self.overlays, self.cull)
 
     @property
     def moving(self) -> bool:

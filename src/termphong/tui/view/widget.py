@@ -18,6 +18,7 @@ from textual.strip import Strip
 from textual.widget import Widget
 
 from termphong.renderer import kernels
+from termphong.renderer.overlay import Overlays
 from termphong.scene import Scene
 from termphong.shading import ShadingModel
 from termphong.terminal.colors import dithered
@@ -90,6 +91,8 @@ class ShadedView(Widget, can_focus=True):
         self._ao_only = False
         self._term: str | None = None
         self._light: int | None = None
+        self._overlays = Overlays()
+        self._cull = False
         self._version = 0
         self._strips: list[Strip] = []
         self._repaint = True  # the screen shows no frame: the next one is sent whole
@@ -183,6 +186,27 @@ class ShadedView(Widget, can_focus=True):
         self._submit()
 
     @property
+    def overlays(self) -> Overlays:
+        """What is drawn over the picture: wireframe, vertex normals, the probe's vectors."""
+        return self._overlays
+
+    @overlays.setter
+    def overlays(self, value: Overlays) -> None:
+        if value != self._overlays:
+            self._overlays = value
+            self._submit()
+
+    @property
+    def cull(self) -> bool:
+        """Whether back faces are culled."""
+        return self._cull
+
+    @cull.setter
+    def cull(self, value: bool) -> None:
+        self._cull = value
+        self._submit()
+
+    @property
     def hang_seconds(self) -> float:
         """How long a plugin call may run before it counts as hung (the warm-up's bound too)."""
         return self._threads.hangs.seconds
@@ -212,11 +236,13 @@ class ShadedView(Widget, can_focus=True):
                                                     or self.graphics.cell_pixels)
             state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
                               self._version, resolution, self._presenter.name, self._ao_only,
-                              term=self._term, light=self._shown_light())
+                              term=self._term, light=self._shown_light(),
+                              overlays=self._overlays, cull=self._cull)
         else:
             state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
                               self._version, ao_only=self._ao_only, term=self._term,
-                              light=self._shown_light())
+                              light=self._shown_light(), overlays=self._overlays,
+                              cull=self._cull)
         self.render_thread.submit(state)
 
     def _shown_light(self) -> int | None:

@@ -1,0 +1,52 @@
+"""The overlays in the viewer, headless: f (wireframe), n (normals), b (culling) and the
+probe's arrows reach the screen as render_composition draws them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import termphong
+from termphong.renderer.compose import Composition, render_composition
+from termphong.renderer.overlay import Overlays
+from termphong.tui.live_occlusion import LiveOcclusion
+from test_occlusion_view import make_app, run_async, screen_pixels, settle, status
+
+
+@pytest.fixture(autouse=True)
+def _warm(warm_shaders):
+    return warm_shaders
+
+
+def _expected(app, **kw) -> np.ndarray:
+    state = app.view.frame.state
+    c = Composition(app.scene, state.shaders, state.pixels, state.pixel_aspect, **kw)
+    rgb8, _ = render_composition(c, app.view.frame.time, [LiveOcclusion()])
+    return rgb8
+
+
+@run_async
+async def test_f_n_b_and_the_probe_draw_over_the_view():
+    app = make_app(termphong.load_scene("seed"), show_panel=False)
+    async with app.run_test(size=(100, 40)) as pilot:
+        await settle(pilot, app)
+        plain = screen_pixels(app)
+        await pilot.press("f")
+        await settle(pilot, app)
+        wired = screen_pixels(app)
+        assert not np.array_equal(wired, plain)
+        np.testing.assert_array_equal(wired, _expected(app, overlays=Overlays(wireframe=True)))
+        assert "wireframe" in status(app)
+        await pilot.press("f", "n", "b")
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      _expected(app, overlays=Overlays(normals=True), cull=True))
+        assert "normals" in status(app) and "back faces culled" in status(app)
+        await pilot.press("n", "b", "i")
+        await settle(pilot, app)
+        probe = (app.pinned.x, app.pinned.y)
+        np.testing.assert_array_equal(screen_pixels(app),
+                                      _expected(app, overlays=Overlays(probe=probe)))
+        await pilot.press("i")
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app), plain)
