@@ -50,3 +50,37 @@ async def test_f_n_b_and_the_probe_draw_over_the_view():
         await pilot.press("i")
         await settle(pilot, app)
         np.testing.assert_array_equal(screen_pixels(app), plain)
+
+
+@run_async
+async def test_ctrl_drag_moves_the_light_about_the_target_and_r_puts_it_back():
+    from termphong.tui.slider import Slider
+
+    scene = termphong.load_scene("seed")
+    scene.lights[0].position = (3.0, 2.0, 4.0)  # the seed's light sits at the target
+    app = make_app(scene, show_panel=True)
+    async with app.run_test(size=(120, 40)) as pilot:
+        await settle(pilot, app)
+        light, target = app.scene.lights[0], np.array(app.scene.camera.target)
+        start = np.array(light.position)
+        camera = app.scene.camera
+        await pilot.mouse_down(app.view, offset=(20, 10), control=True)
+        await pilot.hover(app.view, offset=(30, 12))
+        await pilot.mouse_up(app.view, offset=(30, 12), control=True)
+        await pilot.pause()
+        moved = np.array(app.scene.lights[0].position)
+        assert not np.allclose(moved, start) and app.scene.camera == camera  # the light moved
+        assert np.linalg.norm(moved - target) == pytest.approx(np.linalg.norm(start - target))
+        sliders = [s for s in app.panel.light_editor.query(Slider) if "x" in (s.id or "")]
+        assert sliders and any(abs(s.value - moved[0]) < 0.05 for s in sliders)  # it follows
+        await settle(pilot, app)
+        np.testing.assert_array_equal(screen_pixels(app), _expected(app))
+        await pilot.press("escape", "l")  # a mode key does the same without ctrl
+        assert app.light_drag
+        await pilot.mouse_down(app.view, offset=(20, 10))
+        await pilot.hover(app.view, offset=(14, 10))
+        await pilot.mouse_up(app.view, offset=(14, 10))
+        await pilot.pause()
+        assert not np.allclose(app.scene.lights[0].position, moved)
+        await pilot.press("r")
+        assert np.allclose(app.scene.lights[0].position, start) and app.scene.camera == camera

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
 import time
 from typing import Any
 
@@ -18,25 +17,22 @@ from textual.app import App, ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Static
-from textual.worker import Worker, WorkerState
 
 from termphong import occlusion
 from termphong.mesh import lod
-from termphong.renderer.terms import TERMS
 from termphong.scene import Camera, Scene
 from termphong.scene.camera import fly, orbit, zoom
 from termphong.shading import ShadingModel
 from termphong.shading.registry import discover
 from termphong.terminal.link import LinkMeter
 from termphong.terminal.presenters import HALFBLOCKS
+from termphong.tui.equation import EquationActions
 from termphong.tui.export import Exports
 from termphong.tui.help import HelpScreen
 from termphong.tui.keys import KEYS, help_rows
 from termphong.tui.lifecycle import Lifecycle
 from termphong.tui.options import ViewerOptions
 from termphong.tui.panel import Panel, PresenterPicked, SceneEdited, ShaderPicked
-from termphong.tui.panel.light_editor import LightEditor
-from termphong.tui.probe import Pinned, inspect_state
 from termphong.tui.recovery import RecoverScreen, Recovery
 from termphong.tui.screen import (
     CompareBar,
@@ -55,15 +51,13 @@ from termphong.util.text import safe_text
 DRAG_DEGREES = (1.0, 2.0)  # degrees per cell dragged (x, y: cells are about twice as tall)
 
 
-class TermphongApp(App[int]):
+class TermphongApp(EquationActions, App[int]):
     """`termphong [SCENE]`: the live view, the side panel, compare mode and export."""
 
     CSS_PATH = "app.tcss"
     ENABLE_COMMAND_PALETTE = False  # its ctrl+p and footer space are better spent on the view
     TITLE = "termphong"
     _building_detail = False  # a mesh's detail chain was being built at the last status look
-    pinned: Pinned | None = None  # the probe's pixel (i, a click)
-    _probed: tuple = ()  # (version, time, pixel) the probe's numbers were last asked for
     BINDINGS = KEYS
 
     def __init__(self, scene: Scene, options: ViewerOptions | None = None, *,
@@ -85,6 +79,7 @@ class TermphongApp(App[int]):
         self.meter = options.meter or LinkMeter(options.fps)
         self.stats = Stats()
         self._initial_camera = copy.deepcopy(scene.camera)
+        self._moved_lights: dict[int, tuple[float, float, float]] = {}  # r puts them back
         self._show_panel = options.show_panel
         self._tty_fd = options.tty_fd
         self.lifecycle = Lifecycle(self, recovery=recovery, tty_fd=options.tty_fd,
@@ -227,14 +222,25 @@ class TermphongApp(App[int]):
 
     @on(ShadedView.Orbit)
     def _drag(self, message: ShadedView.Orbit) -> None:
+        yaw, pitch = -message.dx * DRAG_DEGREES[0], message.dy * DRAG_DEGREES[1]
+        if message.ctrl or self.light_drag:
+            self._move_light(-yaw, -pitch)  # the light follows the mouse
+            return
         # The scene follows the mouse, so the eye moves the other way.
-        self.action_orbit(-message.dx * DRAG_DEGREES[0], message.dy * DRAG_DEGREES[1])
+        self.action_orbit(yaw, pitch)
 
     @on(ShadedView.Zoom)
     def _wheel(self, message: ShadedView.Zoom) -> None:
         self.action_zoom(message.steps)
 
     def action_reset_view(self) -> None:
+        """r: the camera as it started, and the lights dragged put back."""
+        for index, position in self._moved_lights.items():
+            if index < len(self.scene.lights):
+                self.scene.lights[index].position = position
+        if self._moved_lights:
+            self._moved_lights = {}
+            self.panel.sync_from_scene(self.scene)
         self._camera(copy.deepcopy(self._initial_camera))
 
     def action_pause(self) -> None:
@@ -269,70 +275,6 @@ class TermphongApp(App[int]):
         self.scene.ambient_occlusion.method = names[(i + 1) % len(names)]
         self.panel.sync_from_scene(self.scene)
         self.scene_edited()
-
-    def action_terms(self) -> None:
-        """t: the next term of the equation alone (ambient, diffuse, specular; the occlusion
-        factor while AO is on), then the full colour again."""
-        steps = [None, *TERMS] + (["occlusion"]
-                                  if self.scene.ambient_occlusion.method != "off" else [])
-        now = "occlusion" if self.view.ao_only else self.view.term
-        shown = steps[(steps.index(now) + 1) % len(steps)] if now in steps else None
-        self.view.term = shown if shown in TERMS else None
-        self.view.ao_only = shown == "occlusion"
-        self.update_status()
-
-    def on_light_editor_solo(self, message: LightEditor.Solo) -> None:
-        """The panel's "only this light": the view shows that light's share alone."""
-        self.view.light = message.index
-        self.update_status()
-
-    # the probe ---------------------------------------------------------------------------
-
-    def action_probe(self) -> None:
-        """i: pin the probe at the view's centre (the arrows then move it), or free it."""
-        frame = self.view.frame
-        if self.pinned is None and frame is not None:
-            w, h = frame.state.pixels
-            self.pinned = Pinned(w // 2, h // 2)
-        else:
-            self.pinned = None
-        self._inspect()
-
-    @on(ShadedView.Clicked)
-    def _clicked(self, message: ShadedView.Clicked) -> None:
-        self.pinned = Pinned(message.x, message.y)
-        self._inspect()
-
-    def action_overlay(self, name: str) -> None:
-        """f, n: the wireframe, the vertex normals, drawn over the picture or not."""
-        shown = self.view.overlays
-        self.view.overlays = dataclasses.replace(shown, **{name: not getattr(shown, name)})
-        self.update_status()
-
-    def action_cull(self) -> None:
-        """b: back-face culling on or off."""
-        self.view.cull = not self.view.cull
-        self.update_status()
-
-    def _inspect(self) -> None:
-        """The numbers behind the pinned pixel of the frame shown, worked out off the UI; its
-        vectors drawn at it."""
-        pinned = self.pinned
-        self.view.overlays = dataclasses.replace(
-            self.view.overlays, probe=None if pinned is None else (pinned.x, pinned.y))
-        frame = self.view.frame
-        if pinned is None or frame is None:
-            self.panel.show_probe(None)
-            return
-        self._probed = (frame.state.version, frame.time, pinned)
-        self.run_worker(functools.partial(inspect_state, frame.state, frame.time, pinned),
-                        name="_probe", group="probe", thread=True, exclusive=True,
-                        exit_on_error=False)
-
-    def on_worker_state_changed(self, event: Worker.StateChanged) -> None:
-        worker = event.worker
-        if worker.group == "probe" and event.state == WorkerState.SUCCESS and self.pinned:
-            self.panel.show_probe(worker.result)
 
     def action_occlusion_only(self) -> None:
         """O: the ambient occlusion term alone, as grey (white: open), or the picture again."""
@@ -415,9 +357,7 @@ class TermphongApp(App[int]):
     def update_status(self) -> None:
         """Show the status bar what the app knows now (each entry repaints only on a change).
         It also notices a mesh's detail chain becoming ready: a still view is redrawn."""
-        frame = self.view.frame
-        if (self.pinned is not None and frame is not None
-                and self._probed[:2] != (frame.state.version, frame.time)):
+        if self.probe_is_stale():
             self._inspect()  # the frame changed under the probe
         building = bool(lod.progress())
         if self._building_detail and not building:
@@ -430,14 +370,3 @@ class TermphongApp(App[int]):
                          edited=self.dirty, presenter=self.view.presenter_label,
                          activity=self.view.activity, showing=self._showing())
 
-    def _showing(self) -> str:
-        """What the view shows if not the whole equation: "diffuse term, light 2"."""
-        term = f"{self.view.term} term" if self.view.term else ""
-        light = self.view.light
-        if light is not None and light < len(self.scene.lights):
-            term = f"{term or 'all terms'}, light {light + 1} only"
-        shown = self.view.overlays
-        extra = [f"probe {self.pinned.x},{self.pinned.y}" if self.pinned else "",
-                 "wireframe" if shown.wireframe else "", "normals" if shown.normals else "",
-                 "back faces culled" if self.view.cull else ""]
-        return ", ".join(filter(None, (term, *extra)))

@@ -48,6 +48,7 @@ KEYS = [
     Binding("f", "overlay('wireframe')", "Wireframe: the triangles drawn", show=False),
     Binding("n", "overlay('normals')", "Vertex normals", show=False),
     Binding("b", "cull", "Back-face culling", show=False),
+    Binding("l", "light_drag", "Mouse drag moves the panel's light (or ctrl+drag)", show=False),
     Binding("t", "terms", "The equation's terms alone: ambient, diffuse, specular, AO, all",
             show=False),
     Binding("O,shift+o", "occlusion_only", "Ambient occlusion term alone (grey)",
@@ -58,6 +59,7 @@ EXTRA_HELP = [  # bindings that live on the view, and the mouse
     ("tab", "Next shader (left half in compare mode)"),
     ("mouse drag", "Orbit the target"),
     ("mouse click", "Pin the probe on that pixel"),
+    ("ctrl+mouse drag", "Move the panel's light about the target, at its distance"),
     ("mouse wheel", f"Zoom (field of view {FOV_RANGE[0]:g}-{FOV_RANGE[1]:g} degrees)"),
 ]
 

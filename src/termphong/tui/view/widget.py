@@ -50,9 +50,11 @@ class ShadedView(Widget, can_focus=True):
             self.index, self.shader, self.error = index, shader, error
 
     class Orbit(Message):
-        def __init__(self, dx: float, dy: float) -> None:
+        """A drag by (dx, dy) cells; `ctrl`: with the control key held (moves a light)."""
+
+        def __init__(self, dx: float, dy: float, ctrl: bool = False) -> None:
             super().__init__()
-            self.dx, self.dy = dx, dy
+            self.dx, self.dy, self.ctrl = dx, dy, ctrl
 
     class Zoom(Message):
         def __init__(self, steps: int) -> None:
@@ -99,6 +101,7 @@ class ShadedView(Widget, can_focus=True):
         self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
         self._dragged = False  # the button moved while down: a drag, not a click
+        self._ctrl = False  # the drag began with ctrl held
         self.frame: Frame | None = None
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
 
@@ -387,6 +390,7 @@ class ShadedView(Widget, can_focus=True):
         if event.button == 1:
             self._drag = (event.screen_x, event.screen_y)
             self._dragged = False
+            self._ctrl = event.ctrl  # held at the press: the whole drag moves the light
             self.capture_mouse()
 
     def on_mouse_move(self, event: events.MouseMove) -> None:
@@ -396,7 +400,7 @@ class ShadedView(Widget, can_focus=True):
         if dx or dy:
             self._drag = (event.screen_x, event.screen_y)
             self._dragged = True
-            self.post_message(self.Orbit(dx, dy))
+            self.post_message(self.Orbit(dx, dy, self._ctrl or event.ctrl))
 
     def on_mouse_up(self, event: events.MouseUp) -> None:
         if self._drag is not None:
