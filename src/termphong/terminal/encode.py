@@ -321,13 +321,25 @@ class HalfBlockEncoder:
         self._codes = None
         self._strips = []
 
-    def encode(self, rgb8: np.ndarray) -> list[Strip]:
-        """Encode a frame; an odd number of pixel rows is padded with a black row at the bottom."""
+    @property
+    def settles(self) -> bool:
+        """Whether a settled frame (``encode(..., settled=True)``) is drawn differently: in 256
+        colours with dithering, where it is error-diffused (see quantize)."""
+        return self.dither and self.mode == "256"
+
+    def encode(self, rgb8: np.ndarray, settled: bool = False) -> list[Strip]:
+        """Encode a frame; an odd number of pixel rows is padded with a black row at the bottom.
+
+        ``settled``: the frame stays on screen (nothing moves, no edit for a while), so 256
+        colours may error-diffuse it: every area's mean colour kept, but a pattern that any
+        change moves everywhere (every row resent), which a moving view cannot afford.
+        """
         if rgb8.ndim != 3 or rgb8.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) uint8 frame, got shape {rgb8.shape}")
         if rgb8.shape[0] % 2:
             rgb8 = np.concatenate([rgb8, np.zeros_like(rgb8[:1])], axis=0)
-        codes = quantize(rgb8, self.mode, self.bits, self.dither)
+        diffuse = settled and self.settles
+        codes = quantize(rgb8, self.mode, self.bits, self.dither, diffuse)
         rows, width = codes.shape[0] // 2, codes.shape[1]
         prev = self._codes
         if prev is None or prev.shape != codes.shape:

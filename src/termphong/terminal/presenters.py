@@ -108,10 +108,16 @@ class Presenter:
                    ) -> tuple[int, int]:
         return cells[0], 2 * cells[1]
 
+    @property
+    def settles(self) -> bool:
+        """Whether a frame that stays is drawn better with ``encode(..., settled=True)`` (the
+        256 colours diffuse it): then it is owed once the view stops moving."""
+        return False
+
     def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
-               shown: tuple[int, int] | None = None) -> Encoded:
+               shown: tuple[int, int] | None = None, settled: bool = False) -> Encoded:
         """`rgb8` for a view of `cells`; `shown`: the size in pixels it covers, when it was
-        rendered smaller."""
+        rendered smaller; `settled`: the frame stays (nothing moves, no edit for a while)."""
         raise NotImplementedError
 
     def hide(self) -> str:
@@ -133,9 +139,13 @@ class HalfBlocks(Presenter):
 
         self._encoder = HalfBlockEncoder(mode, bits, dither=dither)
 
+    @property
+    def settles(self) -> bool:
+        return self._encoder.settles
+
     def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
-               shown: tuple[int, int] | None = None) -> Encoded:
-        strips = self._encoder.encode(rgb8)
+               shown: tuple[int, int] | None = None, settled: bool = False) -> Encoded:
+        strips = self._encoder.encode(rgb8, settled)
         return Encoded(strips, set(self._encoder.changed_rows))
 
 
@@ -161,7 +171,7 @@ class _PixelPresenter(Presenter):
         return max(1, cells[0] * cw), max(1, cells[1] * ch)
 
     def encode(self, rgb8: np.ndarray, cells: tuple[int, int],
-               shown: tuple[int, int] | None = None) -> Encoded:
+               shown: tuple[int, int] | None = None, settled: bool = False) -> Encoded:
         if (self._last is not None and cells == self._last_cells
                 and self._last.shape == rgb8.shape and np.array_equal(self._last, rgb8)):
             self.link_seconds = 0.0

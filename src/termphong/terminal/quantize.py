@@ -3,7 +3,9 @@
 Every function turns an 8-bit RGB frame (H, W, 3) into one uint32 colour code per pixel. The
 indexed modes dither between the four palette entries around a colour, so a small area keeps its
 mean colour (a teal that a nearest match turns grey stays teal); the dither is ordered, so a
-still picture quantises identically every frame (no flicker).
+still picture quantises identically every frame (no flicker) and a pixel's code depends on that
+pixel alone (a change redraws only the rows it touches). A 256-colour frame that stays may be
+diffused instead (``diffuse``): every area's mean kept where the ordered pattern misses it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from .colors import VIEW_MODES as MODES
 # since module globals would be frozen into the cached machine code.
 NEIGHBOUR = 12.0  # only entries this close (8-bit units) to one kept are dropped
 SLACK = 3.0  # 8-bit units a dither's mean may miss its colour by to save a colour (see below)
+CARRY = 64.0  # 8-bit units beyond 0..255 a diffused colour may reach (outside: error dropped)
 MONO_LEVELS = 5  # ' ', '░', '▒', '▓', '█'
 
 
@@ -301,6 +304,48 @@ def _tetra_kernel(rgb, thresholds, colors, codes, simplices, neighbors, inverse,
 
 
 @njit(cache=True, nogil=True)
+def _diffuse_kernel(rgb, colors, codes, carry, out):
+    """Floyd-Steinberg error diffusion (serpentine) to the nearest entry by RGB distance.
+
+    Where the palette is sparse (dark saturated colours lie 50-100 levels from every entry) an
+    ordered mix is noisy, and an area holding part of its pattern (at an object's edge) misses
+    its mean by up to 9 levels; carried error keeps every area's mean. The colour plus its error
+    is clamped ``carry`` beyond 0..255, not to it: a colour on the cube's face (no red) pays
+    back a nearest grey's red. Any change moves every later pixel's pattern: a frame that stays.
+    """
+    h, w, _ = rgb.shape
+    n = colors.shape[0]
+    err = np.zeros((2, w + 2, 3))  # this row's and the next row's carried error, 1-padded
+    c = np.empty(3)
+    for y in range(h):
+        cur = err[y & 1]
+        below = err[(y + 1) & 1]
+        below[:, :] = 0.0
+        d = 1 if (y & 1) == 0 else -1
+        for i in range(w):
+            x = i if d == 1 else w - 1 - i
+            for k in range(3):
+                c[k] = min(max(rgb[y, x, k] + cur[x + 1, k], -carry), 255.0 + carry)
+            best = 0
+            near = 1e30
+            for j in range(n):
+                dist = 0.0
+                for k in range(3):
+                    t = c[k] - colors[j, k]
+                    dist += t * t
+                if dist < near:
+                    near = dist
+                    best = j
+            out[y, x] = codes[best]
+            for k in range(3):
+                e = c[k] - colors[best, k]
+                cur[x + 1 + d, k] += e * (7.0 / 16.0)
+                below[x + 1 - d, k] += e * (3.0 / 16.0)
+                below[x + 1, k] += e * (5.0 / 16.0)
+                below[x + 1 + d, k] += e * (1.0 / 16.0)
+
+
+@njit(cache=True, nogil=True)
 def _mono_kernel(rgb, levels, thresholds, out):
     h, w, _ = rgb.shape
     top = levels - 1
@@ -311,7 +356,8 @@ def _mono_kernel(rgb, levels, thresholds, out):
             out[y, x] = min(q, top)
 
 
-def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True) -> np.ndarray:
+def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True,
+             diffuse: bool = False) -> np.ndarray:
     """Quantise an (H, W, 3) uint8 frame to (H, W) uint32 colour codes for ``mode``: packed
     0xRRGGBB (``truecolor``, each channel cut to ``bits`` and re-expanded to 0..255), an xterm
     palette index (``256``: the cube and the greys, 16..255; ``16``: 0..15) or a luminance
@@ -319,6 +365,10 @@ def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True) ->
 
     ``bits`` (4..8) applies to truecolor only. ``dither=False`` rounds to the nearest level
     instead (fewer colour changes along a row, so fewer bytes, but visible banding).
+    ``diffuse=True`` error-diffuses 256 colours instead of the ordered dither, for a frame that
+    stays: closer means (issue 22's dark scene: 93.7% -> 100% of its 4x4-cell blocks within
+    6/255), but 2.5-5x the bytes a frame if the view moves. The other modes ignore it (in 16
+    colours diffused means are worse: 48-83% of the blocks against 74-97%).
     """
     rgb8 = _check(rgb8)
     out = np.empty(rgb8.shape[:2], dtype=np.uint32)
@@ -329,6 +379,9 @@ def quantize(rgb8: np.ndarray, mode: str, bits: int = 8, dither: bool = True) ->
         _truecolor_kernel(rgb8, int(bits), thresholds, out)
     elif mode in ("256", "16"):
         t = tetrahedra(mode)
+        if diffuse and dither and mode == "256":
+            _diffuse_kernel(rgb8, t.colors, t.codes, CARRY, out)
+            return out
         _tetra_kernel(rgb8, thresholds, t.colors, t.codes, t.simplices, t.neighbors, t.inverse,
                       t.start, SLACK, NEIGHBOUR, out)
     elif mode == "mono":
