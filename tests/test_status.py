@@ -1,16 +1,18 @@
 """The viewer's status bar: what each entry says, the link entry on an injected clock, a
-narrow terminal's cut (where one label of the whole line ends), and no repaint while the
-line is unchanged."""
+narrow terminal's fit (by priority, no word cut; `?` in full), and no repaint while the line is
+unchanged."""
 
 from __future__ import annotations
 
+from rich.cells import cell_len
 from textual.app import App
 from textual.widgets import Static
 
 import termphong
 from termphong.shading.registry import get_shader
 from termphong.terminal.link import LinkMeter
-from termphong.tui.status import StatusBar
+from termphong.tui.help import HelpScreen
+from termphong.tui.status import ENTRIES, SEPARATOR, StatusBar, fit, heads
 from termphong.tui.view import Clock, Frame, ViewState
 from test_app import run_async
 
@@ -58,49 +60,122 @@ def test_the_link_is_behind_only_while_frames_waited_for_it():
 
 
 class Both(App):
-    """The status bar and, above it, the single label it used to be."""
+    """The status bar, and above it a plain label of its whole line."""
 
     CSS = CSS
+    BINDINGS = [("question_mark", "help")]
 
     def __init__(self, facts: dict) -> None:
         super().__init__()
         self.facts = facts
-        self.bar = StatusBar(LinkMeter(60.0), fps_cap=60.0, fps_reason="",
-                             colours="256 colours: 日本語 TERM", id="status")
+        self.status = StatusBar(LinkMeter(60.0), fps_cap=60.0, fps_reason="SSH session",
+                                colours="256 colours: 日本語 TERM", id="status")
 
     def compose(self):
         yield Static(id="one", markup=False)
-        yield self.bar
+        yield self.status
 
     def on_mount(self) -> None:
-        self.bar.show(**self.facts)
-        self.query_one("#one", Static).update(self.bar.text)
+        self.status.show(**self.facts)
+        self.query_one("#one", Static).update(self.status.text)
+
+    def action_help(self) -> None:
+        self.push_screen(HelpScreen([("q", "Quit")]))
 
 
 def rows(app: App) -> list[str]:
     return ["".join(s.text for s in strip) for strip in app.screen._compositor.render_strips()]
 
 
+KITTY = dict(shaders="[i]blinn | phong", paused=False, fps=59.6,
+             frame=frame(ao_status="AO raytraced 128/256 spp", file_triangles=99999),
+             edited=True, presenter="kitty 1296x774: the terminal answers kitty's query",
+             activity="moving")
+LONG_NAME = dict(shaders="averyveryverylongshadernamewithoutanyspaceinit", paused=True, fps=0.0,
+                 frame=None, edited=False, presenter="x")
+
+
+def entry_forms(bar: StatusBar) -> list[tuple[int, set[str]]]:
+    """(priority, every form it may show) of each entry present, left to right."""
+    return [(e.priority, {t, *e.shorter(t)}) for e, t in zip(ENTRIES, bar._texts, strict=True)
+            if t is not None]
+
+
 @run_async
-async def test_a_narrow_terminal_cuts_the_line_as_one_label_of_it_would():
-    cases = [
-        dict(shaders="[i]blinn | phong", paused=False, fps=59.6, frame=frame(ao_status="AO "
-             "raytraced 128/256 spp", file_triangles=99999), edited=True,
-             presenter="half-blocks 80x44: SSH session, so no pixels"),
-        dict(shaders="averyveryverylongshadernamewithoutanyspaceinit", paused=True, fps=0.0,
-             frame=None, edited=False, presenter="x"),
-    ]
-    for facts in cases:
-        for width in (12, 17, 23, 31, 40, 47, 58, 64, 77, 80, 95, 120, 160, 200):
+async def test_the_bar_fits_its_width_by_priority_without_cutting_a_word():
+    """Issue 22: kitty's bar read "kitty 1296x774: the". At every width the line fits; each
+    entry shown is whole or one of its shorter forms (cut at a reason, never in a word); an
+    entry more important than one shown is missing only where it had no room; the shader and
+    the frame rate are always there."""
+    for facts in (KITTY, LONG_NAME):
+        for width in (40, 47, 60, 64, 80, 95, 120, 160, 260):
             app = Both(facts)
             async with app.run_test(size=(width, 3)) as pilot:
                 await pilot.pause()
-                one, bar = rows(app)[:2]
-                assert bar == one, (width, one, bar)
-                await pilot.resize_terminal(width + 9, 3)  # and again at the new width
+                bar = app.status
+                line = rows(app)[1]
+                assert line.rstrip() == f" {bar.shown}", (width, line)
+                assert cell_len(bar.shown) <= width - 2  # padding 0 1
+                if facts is LONG_NAME and width < 50:
+                    continue  # one name wider than the bar: the only word ever cut
+                forms = entry_forms(bar)
+                kept = []
+                for part in bar.shown.split(SEPARATOR):  # in order, each an entry's form
+                    while part not in forms[0][1]:
+                        forms.pop(0)
+                    kept.append(forms.pop(0)[0])
+                for priority, options in entry_forms(bar):  # a missing entry: no room for it
+                    if priority not in kept and priority < max(kept):
+                        least = min(map(cell_len, options))
+                        assert cell_len(bar.shown) + len(SEPARATOR) + least > width - 2
+                assert {0, 1} <= set(kept) or facts is LONG_NAME  # shader and rate, always
+                if facts is KITTY:
+                    assert bar.shown.startswith("[i]blinn | phong │ 60/60 fps")
+                if width >= 260:
+                    assert bar.shown == bar.text  # room for everything: nothing shortened
+                await pilot.resize_terminal(width + 9, 3)  # fitted again at the new width
                 await pilot.pause()
-                one, bar = rows(app)[:2]
-                assert bar == one, (width + 9, one, bar)
+                assert rows(app)[1].rstrip() == f" {bar.shown}"
+                assert cell_len(bar.shown) <= width + 7
+
+
+def test_fit_shortens_the_least_important_first_then_drops_it():
+    """Encode and render have no shorter form: they go first; kitty's reason, then its size,
+    then colours' reason; the room left goes back (kitty's name beside the frame rate)."""
+    texts = ["blinn", "60/60 fps: SSH session", None, "256 colours: COLORTERM not set",
+             None, None, "render 3.2 ms", "encode 1.0 ms", None,
+             "kitty 1296x774: the terminal answers kitty's query"]
+    full = fit(ENTRIES, texts, 500)
+    assert full == SEPARATOR.join(t for t in texts if t)
+    assert fit(ENTRIES, texts, len(full) - 1) == full.replace(
+        " │ encode 1.0 ms", "")  # encode has no shorter form: it goes first
+    head = "blinn │ 60/60 fps: SSH session │ 256 colours: COLORTERM not set"
+    assert fit(ENTRIES, texts, 80) == head + " │ kitty 1296x774"  # 80 cells: its reason goes
+    assert fit(ENTRIES, texts, 79) == head + " │ kitty"
+    assert fit(ENTRIES, texts, 70) == head
+    assert fit(ENTRIES, texts, 50) == "blinn │ 60/60 fps: SSH session │ 256 colours"
+    assert fit(ENTRIES, texts, 40) == "blinn │ 60/60 fps: SSH session │ kitty"  # room left
+    assert fit(ENTRIES, texts, 20) == "blinn │ 60/60 fps"
+    assert fit(ENTRIES, texts, 12) == "blinn"
+    assert fit(ENTRIES, ["averyverylongname", *[None] * 9], 8) == "averyve…"
+    assert heads("still (nothing moves: drawn once per change)") == ["still"]
+    assert heads("12 triangles (detail a: b.ply 50%)") == ["12 triangles"]
+
+
+@run_async
+async def test_help_shows_the_status_in_full():
+    """At 40 columns the bar drops kitty's reason and more; `?` lists every entry in full."""
+    app = Both(KITTY)
+    async with app.run_test(size=(40, 40)) as pilot:
+        await pilot.pause()
+        assert "the terminal answers" not in app.status.shown
+        await pilot.press("question_mark")
+        await pilot.pause()
+        shown = " ".join(" ".join(rows(app)).split())  # words in order, wrapped or not
+        assert "status bar, in full" in shown
+        for title, text in app.status.details():
+            assert f"{title} {text}" in shown, text
+        assert "Graphics kitty 1296x774: the terminal answers kitty's query" in shown
 
 
 @run_async
@@ -110,12 +185,12 @@ async def test_the_bar_repaints_only_when_its_text_changed():
     async with app.run_test(size=(120, 3)) as pilot:
         await pilot.pause()
         painted: list[str] = []
-        app.bar.update = painted.append
-        app.bar.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
+        app.status.update = painted.append
+        app.status.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
                      presenter="half-blocks")
         assert painted == ["blinn │ PAUSED │ 0 KB/s │ 256 colours: 日本語 TERM │ edited │ "
                            "half-blocks"]
         # the same again: an idle status line sends nothing
-        app.bar.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
+        app.status.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
                      presenter="half-blocks")
         assert len(painted) == 1

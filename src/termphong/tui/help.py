@@ -1,6 +1,7 @@
 """Modal screens: the `?` list of every binding, and the unsaved-edits question on quit. The
-list is read from the app's own key table (keys.py), so it cannot go stale, and it says how to
-get more colours where there is a known way (256 colours over SSH).
+list is read from the app's own key table (keys.py), so it cannot go stale; then the status bar
+in full (a narrow bar shortens its entries and drops the least important), and how to get more
+colours where there is a known way (256 colours over SSH).
 """
 
 from __future__ import annotations
@@ -50,6 +51,16 @@ class HelpScreen(ModalScreen[None]):
         with VerticalScroll(id="help"):
             yield Label("termphong: keys and mouse", classes="title")
             yield Static(table)
+            details = getattr(getattr(self.app, "status", None), "details", None)
+            if callable(details) and (entries := details()):
+                # the status bar in full: a narrow one drops reasons and entries
+                status = Table.grid(padding=(0, 2))
+                status.add_column(style="bold", no_wrap=True)
+                status.add_column()
+                for title, text in entries:
+                    status.add_row(Text(title), Text(text))
+                yield Label("status bar, in full", classes="title")
+                yield Static(status, id="status-details")
             hint = colour_hint(getattr(self.app, "color_mode", ""), os.environ)
             if hint:
                 yield Static(hint, id="colour-hint", markup=False)

@@ -1,14 +1,17 @@
 """The status bar: shader, fps and its cap, output rate, colour mode, then the last frame's
 costs, on one line. It is one label, repainted only when its text changes (every repaint
-costs bytes on a slow link); a narrow terminal loses the last entries first. (A label per
-entry, each of auto width, cost a layout per change: a frame more from key to picture.)
+costs bytes on a slow link). (A label per entry, each of auto width, cost a layout per change:
+a frame more from key to picture.) A line wider than the bar is fitted by priority (`fit`):
+the least important entry gives up its reason, then goes; no word is cut. `?` shows them all.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
+from rich.cells import cell_len
 from textual.widgets import Static
 
 from termphong.mesh import lod
@@ -19,9 +22,57 @@ from termphong.util.text import safe_text
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
 SEPARATOR = " │ "
-# The entries, left to right: the last are the first to be cut off in a narrow terminal.
-ENTRIES = ("shaders", "showing", "fps", "link", "colours", "occlusion", "edited", "render",
-           "encode", "triangles", "presenter")
+ELLIPSIS = "…"
+
+
+def heads(text: str) -> list[str]:
+    """Shorter forms of an entry, longest first: the text before each ": " or " (" outside
+    parentheses, from the last ("kitty 960x640: the terminal answers" -> "kitty 960x640")."""
+    cuts, depth = [], 0
+    for i, ch in enumerate(text):
+        if depth == 0 and (text.startswith(": ", i) or text.startswith(" (", i)) and i > 0:
+            cuts.append(i)
+        depth += (ch == "(") - (ch == ")")
+    return [text[:i] for i in reversed(cuts)]
+
+
+def heads_then_word(text: str) -> list[str]:
+    """`heads`, then the first word alone ("kitty 960x640" -> "kitty")."""
+    forms = heads(text)
+    word = text.split(" ", 1)[0]
+    return forms + [word] if word != (forms[-1] if forms else text) else forms
+
+
+def whole(text: str) -> list[str]:
+    """No shorter form: the entry is shown whole or not at all."""
+    return []
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One field of the bar: `priority` 0 is kept longest; `shorter` gives its shorter forms,
+    longest first, tried before the entry is dropped; `title` names it in `?`."""
+
+    name: str
+    title: str
+    priority: int
+    shorter: Callable[[str], list[str]] = heads
+
+
+# The entries, left to right. A new one is one line here (and its text in StatusBar.show).
+ENTRIES = (
+    Entry("shaders", "Shaders", 0, whole),
+    Entry("showing", "Showing", 1, whole),  # "diffuse term, light 2 only": not the picture
+    Entry("fps", "Frame rate", 2),
+    Entry("link", "Output", 4, whole),
+    Entry("colours", "Colours", 6),
+    Entry("occlusion", "Ambient occlusion", 7),
+    Entry("edited", "Scene", 3, whole),
+    Entry("render", "Render", 9, whole),
+    Entry("encode", "Encode", 10, whole),
+    Entry("triangles", "Triangles", 5),
+    Entry("presenter", "Graphics", 8, heads_then_word),
+)
 
 
 def triangles_text(frame: Frame) -> str:
@@ -34,6 +85,58 @@ def triangles_text(frame: Frame) -> str:
     if building:
         text += " (detail " + ", ".join(f"{name} {100 * f:.0f}%" for name, f in building) + ")"
     return text
+
+
+def _cut(text: str, width: int) -> str:
+    """`text` in `width` cells: whole words and an ellipsis (a first word that alone is too
+    wide is the one thing cut)."""
+    if cell_len(text) <= width:
+        return text
+    words = text.split(" ")
+    out = words[0]
+    for word in words[1:]:
+        if cell_len(f"{out} {word}{ELLIPSIS}") > width:
+            break
+        out = f"{out} {word}"
+    if cell_len(out + ELLIPSIS) <= width:
+        return out + ELLIPSIS
+    while out and cell_len(out + ELLIPSIS) > width:
+        out = out[:-1]
+    return out + ELLIPSIS if width > 0 else ""
+
+
+def fit(entries: Sequence[Entry], texts: Sequence[str | None], width: int) -> str:
+    """The line of `texts` (None: absent) in `width` cells, in the entries' order. While too
+    wide, the least important entry present takes its next shorter form, and once it has none
+    left is dropped; then what room is left goes back to the most important first (a dropped
+    entry's longest form that fits, a shortened entry's longer one). The last entry left is
+    cut at a word (`_cut`)."""
+    forms = {i: [t, *entries[i].shorter(t)] for i, t in enumerate(texts) if t is not None}
+    shown = {i: f[0] for i, f in forms.items()}
+
+    def fits() -> bool:
+        return cell_len(SEPARATOR.join(shown[i] for i in sorted(shown))) <= width
+
+    by_priority = sorted(forms, key=lambda i: entries[i].priority)
+    for i in reversed(by_priority):
+        for form in forms[i][1:]:
+            if fits():
+                break
+            shown[i] = form
+        if fits() or len(shown) == 1:
+            break
+        del shown[i]
+    for i in by_priority:  # the room left, to the most important first
+        now = shown.get(i)
+        for form in forms[i][: forms[i].index(now) if now is not None else None]:
+            shown[i] = form
+            if fits():
+                break
+            if now is None:
+                del shown[i]
+            else:
+                shown[i] = now
+    return _cut(SEPARATOR.join(shown[i] for i in sorted(shown)), width)
 
 
 class LinkRate:
@@ -70,6 +173,7 @@ class StatusBar(Static):
         self._cap, self._reason, self._colours = fps_cap, fps_reason, colours
         self._texts: list[str | None] = [None] * len(ENTRIES)  # None: the entry is absent
         self._gate = StatusGate()
+        self.shown = ""  # the line as fitted to the bar's width
 
     def show(self, *, shaders: str, paused: bool, fps: float, frame: Frame | None,
              edited: bool, presenter: str, activity: str = "still", showing: str = "") -> None:
@@ -82,7 +186,7 @@ class StatusBar(Static):
             rate = f"PAUSED, {moving}" if paused else moving
         else:
             rate = "PAUSED" if paused else "still (nothing moves: drawn once per change)"
-        texts: dict[str, str | None] = dict.fromkeys(ENTRIES)
+        texts: dict[str, str | None] = dict.fromkeys(e.name for e in ENTRIES)
         texts.update(shaders=shaders, showing=showing or None, fps=rate, link=self.link.text(),
                      colours=self._colours, presenter=presenter)  # "kitty 960x640: why"
         if frame is not None and frame.ao_status:
@@ -96,10 +200,24 @@ class StatusBar(Static):
                          triangles=triangles_text(frame))
         # mesh file names (detail) and reasons from the environment: escaped
         self._texts = [None if t is None else safe_text(t) for t in texts.values()]
-        if self._gate.changed(self.text):
-            self.update(self.text)
+        self._repaint()
+
+    def on_resize(self) -> None:
+        self._repaint()
+
+    def _repaint(self) -> None:
+        """Fit the line to the bar's width (not laid out yet: the whole line), and repaint
+        only if that changed it."""
+        width = self.size.width
+        self.shown = fit(ENTRIES, self._texts, width) if width > 0 else self.text
+        if self._gate.changed(self.shown):
+            self.update(self.shown)
 
     @property
     def text(self) -> str:
-        """The whole line (a narrow bar shows its first wrapped row)."""
+        """The whole line, every entry in full (the bar shows it fitted: `shown`)."""
         return SEPARATOR.join(t for t in self._texts if t is not None)
+
+    def details(self) -> list[tuple[str, str]]:
+        """(title, full text) of each entry present, for `?`: what a narrow bar shortened."""
+        return [(e.title, t) for e, t in zip(ENTRIES, self._texts, strict=True) if t is not None]
