@@ -21,6 +21,9 @@ import pytest
 
 import termphong
 from ptyterm import TermSession, spawn
+from scene_files import dark_scene
+from termphong.terminal.quantize import decode, quantize
+from test_quantize import kept
 from test_ssh_viewer import (
     FRAME_TIMEOUT,
     SEED,
@@ -80,6 +83,27 @@ def test_256_colours(seed):
         assert "256 colours: COLORTERM not set" in status_line(s)
         assert palette_only(s, _view_cells(s), "256")
         assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 8
+        _finish(s)
+
+
+def test_256_colours_still_view_settles_to_the_diffused_frame(seed, tmp_path: Path):
+    """Issue 22: a still view in 256 colours (the dark scene, 100x28 cells of view, where the
+    ordered dither kept 93.7% of the 4x4-cell block means) is drawn once more when edits stop,
+    error-diffused, exactly as quantize draws it: every block mean kept; then nothing is sent."""
+    path = dark_scene(tmp_path)
+    scene = termphong.load_scene(path)
+    rows = ROWS - 2  # status bar and footer
+    rgb8 = termphong.to_rgb8(termphong.render(scene, COLS, 2 * rows), scene.gamma)
+    want = decode(quantize(rgb8, "256", diffuse=True), "256")
+    assert kept(want, rgb8) >= 0.95 > kept(decode(quantize(rgb8, "256"), "256"), rgb8)
+    with spawn(viewer_argv(scene=path), COLS, ROWS, env=NO_COLOURS, term="xterm-256color") as s:
+        def settled(ss: TermSession) -> bool:
+            pixels = view_pixels(ss)
+            return pixels is not None and np.array_equal(pixels, want)
+
+        s.wait_for(settled, START_TIMEOUT, what="the diffused frame")
+        wait_quiet(s, 1.5, 3 * FRAME_TIMEOUT)  # no frame after it (the rate settles to 0 KB/s)
+        assert settled(s) and "still" in status_line(s)
         _finish(s)
 
 

@@ -133,18 +133,27 @@ def test_a_frame_held_for_the_link_and_replaced_still_sends_its_rows(scene):
         thread.stop()
 
 
-def test_a_paused_unchanged_state_renders_once(scene):
+@pytest.mark.parametrize("mode", ["truecolor", "256"])
+def test_a_paused_unchanged_state_renders_once(scene, mode):
+    """Once; in 256 colours once more when the edit is SETTLE s old, error-diffused (issue 22:
+    a frame that stays keeps its block means), and then never again."""
     count = []
     ready = threading.Event()
-    thread = RenderThread(lambda: (count.append(1), ready.set()), "256", 8, fps=1000.0)
+    thread = RenderThread(lambda: (count.append(1), ready.set()), mode, 8, fps=1000.0)
     thread.start()
     try:
         thread.submit(state(scene))
         assert ready.wait(30)
         ready.clear()
-        assert thread.take() is not None
-        assert not ready.wait(0.4)  # taken, nothing moves: no second frame (at fps 1000)
-        assert len(count) == 1 and thread.take() is None
+        first = thread.take()
+        assert first is not None and first.unsettled == (mode == "256")
+        if mode == "256":
+            assert ready.wait(30)  # the settled frame, every row of it anew
+            ready.clear()
+            settled = thread.take()
+            assert settled is not None and not settled.unsettled and settled.changed
+        assert not ready.wait(0.4 + thread.settle)  # taken, nothing moves: no more frames
+        assert len(count) == (2 if mode == "256" else 1) and thread.take() is None
     finally:
         thread.stop()
 

@@ -88,3 +88,4 @@ class Frame:
     ao_status: str = ""  # the status bar's AO entry: "AO raytraced 128/256 spp"
     ao_progress: tuple[int, int] | None = None  # (samples done, goal) of a converging method
     ao_error: str | None = None  # the AO plugin failed: why (the app tells it once)
+    unsettled: bool = False  # a still view drawn while edits came: its settled frame is owed

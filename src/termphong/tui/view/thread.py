@@ -164,7 +164,7 @@ class RenderThread(threading.Thread):
             if self._stopping:
                 break
             done, failed = state.version, frame.failure is not None
-            self._owed = frame.state.motion and not failed
+            self._owed = (frame.state.motion or frame.unsettled) and not failed
             with self._lock:
                 if self._slot is not None:  # never taken: its changed rows still need sending
                     _carry(self._slot, frame)
@@ -237,10 +237,12 @@ class RenderThread(threading.Thread):
         t1 = time.perf_counter()
         with self._lock:
             presenter = self._presenter
-        out = presenter.encode(rgb8, state.cells, shown)
+        settled = state.still and not self.in_motion  # the frame stays: 256 colours diffuse
+        out = presenter.encode(rgb8, state.cells, shown, settled=settled)
         t2 = time.perf_counter()
         return Frame(state, t, out.strips, out.changed, (t1 - t0) * 1e3, (t2 - t1) * 1e3,
                      triangles, self._file_triangles(state.scene), graphics=out.graphics,
+                     unsettled=state.still and presenter.settles and not settled,
                      ao_status=status(parts), ao_progress=ao_progress,
                      ao_error=next((o.error for o in parts if o.error), None))
 
