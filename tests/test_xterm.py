@@ -18,8 +18,11 @@ import numpy as np
 import pytest
 
 import termphong
+from scene_files import dark_scene
 from sshbox import SSHServer, ssh_server_fixture
 from termphong.scene import save_scene
+from termphong.terminal.quantize import decode, quantize
+from test_quantize import kept
 from xvfb import XDisplay, xdisplay_fixture
 
 SEED = termphong.scene.scenes_dir() / "seed.toml"
@@ -34,10 +37,10 @@ ssh_server = ssh_server_fixture()
 xdisplay = xdisplay_fixture("xterm")
 
 
-def _xterm(x: XDisplay, argv: list[str]) -> None:
+def _xterm(x: XDisplay, argv: list[str], cols: int = COLS, rows: int = ROWS) -> None:
     """xterm at the screen's top-left, no borders, UTF-8, TERM as OpenSSH users have it."""
     x.run(["xterm", *HOLD, "-fn", FONT, "-u8", "-tn", "xterm-256color", "-geometry",
-           f"{COLS}x{ROWS}+0+0", "-b", "0", "-bw", "0", "-e", *argv],
+           f"{cols}x{rows}+0+0", "-b", "0", "-bw", "0", "-e", *argv],
           env={"COLORTERM": None, "LANG": "C.UTF-8"})
 
 
@@ -48,11 +51,11 @@ def _remote(srv: SSHServer, argv: list[str]) -> list[str]:
     return srv.ssh_argv(["env", f"PYTHONPATH={path}", *argv])
 
 
-def _view(shot: np.ndarray, rows: int) -> np.ndarray:
+def _view(shot: np.ndarray, rows: int, cols: int = COLS) -> np.ndarray:
     """The half-block pixels of the top ``rows`` cell rows: the centre of each half cell."""
     w, h = CELL
     ys = np.repeat(np.arange(rows) * h, 2) + np.tile([h // 4, 3 * h // 4], rows)
-    xs = np.arange(COLS) * w + w // 2
+    xs = np.arange(cols) * w + w // 2
     return shot[ys][:, xs]
 
 
@@ -97,5 +100,25 @@ def test_viewer_in_xterm_over_ssh_equals_render(ssh_server, xdisplay, still_scen
 
     try:
         xdisplay.wait_for(matches, START_TIMEOUT, what="exactly the frame render() draws")
+    finally:
+        xdisplay.stop_children()
+
+
+def test_256_colours_in_xterm_over_ssh_settle_on_the_dark_scene(ssh_server, xdisplay, tmp_path):
+    """Issue 22, where it was measured: real xterm through sshd, 256 colours, the dark still
+    scene at 100x28 view cells (93.7% of its 4x4-cell blocks within 6/255 of the truecolor
+    picture, ordered). The view ends on exactly the settled (diffused) frame: >= 95%."""
+    cols, rows = 100, 28
+    path = dark_scene(tmp_path)
+    scene = termphong.load_scene(path)
+    rgb8 = termphong.to_rgb8(termphong.render(scene, cols, 2 * rows), scene.gamma)
+    want = decode(quantize(rgb8, "256", diffuse=True), "256")
+    _xterm(xdisplay, _remote(ssh_server, [sys.executable, "-m", "termphong", str(path),
+                                          "--colors", "256", "--exit-after", "60"]),
+           cols, rows + CHROME_ROWS)
+    try:
+        shot = xdisplay.wait_for(lambda s: np.array_equal(_view(s, rows, cols), want) and [s],
+                                 START_TIMEOUT, what="the settled 256-colour frame")
+        assert kept(_view(shot[0], rows, cols), rgb8) >= 0.95
     finally:
         xdisplay.stop_children()
