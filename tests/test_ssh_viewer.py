@@ -28,6 +28,7 @@ import termphong
 from ptyterm import COLOUR_NAMES, TermSession
 from sshbox import ssh_server_fixture
 from termphong.terminal.quantize import decode, quantize
+from test_quantize import kept
 
 SEED = termphong.scene.scenes_dir() / "seed.toml"
 CHROME_ROWS = 2  # the status bar and the footer below the view
@@ -162,11 +163,17 @@ def match(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def fit_time(pixels: np.ndarray, scene, shader: str, t_max: float,
-             mode: str = "truecolor") -> tuple[float, float]:
-    """The scene time in [0, t_max] whose render matches ``pixels`` best, and the match."""
+             mode: str = "truecolor", settled: bool = False) -> tuple[float, float]:
+    """The scene time in [0, t_max] whose render matches ``pixels`` best, and the match.
+
+    ``settled``: a paused 256-colour view, error-diffused once it settles (issue 22), whose
+    pattern follows every pixel before it: the match is the share of 4x4-cell blocks whose
+    mean is within 6/255 of the truecolor render's."""
     rows, cols = pixels.shape[0] // 2, pixels.shape[1]
 
     def score(t: float) -> float:
+        if settled:
+            return kept(pixels, expected_pixels(scene, cols, rows, shader, t))
         return match(expected_pixels(scene, cols, rows, shader, t, mode), pixels)
 
     step = 1 / 30
@@ -371,7 +378,8 @@ def test_truecolor_frame_matches_render_and_keys_work(ssh_server, seed):
 
 
 def test_256_colours_as_ssh_delivers(ssh_server, seed):
-    """TERM=xterm-256color and no COLORTERM (OpenSSH does not forward it): palette colours."""
+    """TERM=xterm-256color and no COLORTERM (OpenSSH does not forward it): palette colours,
+    paused and settled (error-diffused) keeping the scene's block means."""
     s = ssh_server.session(viewer_argv(), COLS, ROWS, env={}, term="xterm-256color")
     try:
         shown, t_max = start_paused(s)
@@ -379,8 +387,8 @@ def test_256_colours_as_ssh_delivers(ssh_server, seed):
         rows = ROWS - CHROME_ROWS
         cells = [(x, y) for y in range(rows) for x in range(COLS)]
         assert palette_only(s, cells, "256")
-        t, score = fit_time(shown, seed, "blinn", t_max, mode="256")
-        assert score > 0.99, f"best scene time {t:.4f} s matches only {score:.1%} of pixels"
+        t, score = fit_time(shown, seed, "blinn", t_max, mode="256", settled=True)
+        assert score > 0.95, f"best scene time {t:.4f} s keeps only {score:.1%} of block means"
         assert quit_viewer(s) == 0
         assert s.terminal_restored()
     finally:
