@@ -12,7 +12,7 @@ import termphong
 from termphong.shading.registry import get_shader
 from termphong.terminal.link import LinkMeter
 from termphong.tui.help import HelpScreen
-from termphong.tui.status import ENTRIES, SEPARATOR, StatusBar, fit, heads
+from termphong.tui.status import ENTRIES, SEPARATOR, StatusBar, clauses, fit, heads
 from termphong.tui.view import Clock, Frame, ViewState
 from test_app import run_async
 
@@ -90,9 +90,17 @@ def rows(app: App) -> list[str]:
 KITTY = dict(shaders="[i]blinn | phong", paused=False, fps=59.6,
              frame=frame(ao_status="AO raytraced 128/256 spp", file_triangles=99999),
              edited=True, presenter="kitty 1296x774: the terminal answers kitty's query",
-             activity="moving")
+             activity="moving", showing="diffuse term, light 2 only")
 LONG_NAME = dict(shaders="averyveryverylongshadernamewithoutanyspaceinit", paused=True, fps=0.0,
                  frame=None, edited=False, presenter="x")
+
+
+PRIORITY = {e.name: e.priority for e in ENTRIES}
+
+
+def by_name(**texts: str) -> list[str | None]:
+    """The bar's texts, entry by entry, from their names (None: absent)."""
+    return [texts.get(e.name) for e in ENTRIES]
 
 
 def entry_forms(bar: StatusBar) -> list[tuple[int, set[str]]]:
@@ -105,8 +113,8 @@ def entry_forms(bar: StatusBar) -> list[tuple[int, set[str]]]:
 async def test_the_bar_fits_its_width_by_priority_without_cutting_a_word():
     """Issue 22: kitty's bar read "kitty 1296x774: the". At every width the line fits; each
     entry shown is whole or one of its shorter forms (cut at a reason, never in a word); an
-    entry more important than one shown is missing only where it had no room; the shader and
-    the frame rate are always there."""
+    entry more important than one shown is missing only where it had no room; the shader,
+    what the view shows and the frame rate are there from 60 columns."""
     for facts in (KITTY, LONG_NAME):
         for width in (40, 47, 60, 64, 80, 95, 120, 160, 260):
             app = Both(facts)
@@ -128,9 +136,11 @@ async def test_the_bar_fits_its_width_by_priority_without_cutting_a_word():
                     if priority not in kept and priority < max(kept):
                         least = min(map(cell_len, options))
                         assert cell_len(bar.shown) + len(SEPARATOR) + least > width - 2
-                assert {0, 1} <= set(kept) or facts is LONG_NAME  # shader and rate, always
-                if facts is KITTY:
-                    assert bar.shown.startswith("[i]blinn | phong │ 60/60 fps")
+                if facts is KITTY and width >= 60:  # shader, what the view shows, rate
+                    assert {PRIORITY["shaders"], PRIORITY["showing"], PRIORITY["fps"]} <= set(kept)
+                if facts is KITTY and width >= 64:
+                    assert bar.shown.startswith("[i]blinn | phong │ diffuse term, light 2 only │ "
+                                                "60/60 fps")
                 if width >= 260:
                     assert bar.shown == bar.text  # room for everything: nothing shortened
                 await pilot.resize_terminal(width + 9, 3)  # fitted again at the new width
@@ -142,9 +152,10 @@ async def test_the_bar_fits_its_width_by_priority_without_cutting_a_word():
 def test_fit_shortens_the_least_important_first_then_drops_it():
     """Encode and render have no shorter form: they go first; kitty's reason, then its size,
     then colours' reason; the room left goes back (kitty's name beside the frame rate)."""
-    texts = ["blinn", "60/60 fps: SSH session", None, "256 colours: COLORTERM not set",
-             None, None, "render 3.2 ms", "encode 1.0 ms", None,
-             "kitty 1296x774: the terminal answers kitty's query"]
+    texts = by_name(shaders="blinn", fps="60/60 fps: SSH session",
+                    colours="256 colours: COLORTERM not set", render="render 3.2 ms",
+                    encode="encode 1.0 ms",
+                    presenter="kitty 1296x774: the terminal answers kitty's query")
     full = fit(ENTRIES, texts, 500)
     assert full == SEPARATOR.join(t for t in texts if t)
     assert fit(ENTRIES, texts, len(full) - 1) == full.replace(
@@ -157,9 +168,11 @@ def test_fit_shortens_the_least_important_first_then_drops_it():
     assert fit(ENTRIES, texts, 40) == "blinn │ 60/60 fps: SSH session │ kitty"  # room left
     assert fit(ENTRIES, texts, 20) == "blinn │ 60/60 fps"
     assert fit(ENTRIES, texts, 12) == "blinn"
-    assert fit(ENTRIES, ["averyverylongname", *[None] * 9], 8) == "averyve…"
+    assert fit(ENTRIES, by_name(shaders="averyverylongname"), 8) == "averyve…"
     assert heads("still (nothing moves: drawn once per change)") == ["still"]
     assert heads("12 triangles (detail a: b.ply 50%)") == ["12 triangles"]
+    assert clauses("diffuse term, light 2 only, probe 3,4") == ["diffuse term, light 2 only",
+                                                                "diffuse term"]
 
 
 @run_async

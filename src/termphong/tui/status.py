@@ -43,6 +43,13 @@ def heads_then_word(text: str) -> list[str]:
     return forms + [word] if word != (forms[-1] if forms else text) else forms
 
 
+def clauses(text: str) -> list[str]:
+    """The text before each ", ", from the last ("diffuse term, light 2 only" -> "diffuse
+    term")."""
+    parts = text.split(", ")
+    return [", ".join(parts[:k]) for k in range(len(parts) - 1, 0, -1)]
+
+
 def whole(text: str) -> list[str]:
     """No shorter form: the entry is shown whole or not at all."""
     return []
@@ -62,7 +69,7 @@ class Entry:
 # The entries, left to right. A new one is one line here (and its text in StatusBar.show).
 ENTRIES = (
     Entry("shaders", "Shaders", 0, whole),
-    Entry("showing", "Showing", 1, whole),  # "diffuse term, light 2 only": not the picture
+    Entry("showing", "Showing", 1, clauses),  # "diffuse term, light 2 only": not the picture
     Entry("fps", "Frame rate", 2),
     Entry("link", "Output", 4, whole),
     Entry("colours", "Colours", 6),
@@ -108,9 +115,9 @@ def _cut(text: str, width: int) -> str:
 def fit(entries: Sequence[Entry], texts: Sequence[str | None], width: int) -> str:
     """The line of `texts` (None: absent) in `width` cells, in the entries' order. While too
     wide, the least important entry present takes its next shorter form, and once it has none
-    left is dropped; then what room is left goes back to the most important first (a dropped
-    entry's longest form that fits, a shortened entry's longer one). The last entry left is
-    cut at a word (`_cut`)."""
+    left is dropped (priority is lexicographic: an entry's reason outranks every less important
+    entry); then the room left goes to the most important first, as the longest form that fits
+    of a shortened or dropped entry. The last entry left is cut at a word (`_cut`)."""
     forms = {i: [t, *entries[i].shorter(t)] for i, t in enumerate(texts) if t is not None}
     shown = {i: f[0] for i, f in forms.items()}
 
@@ -126,7 +133,7 @@ def fit(entries: Sequence[Entry], texts: Sequence[str | None], width: int) -> st
         if fits() or len(shown) == 1:
             break
         del shown[i]
-    for i in by_priority:  # the room left, to the most important first
+    for i in by_priority:  # the room left, to the most important first: its longest form
         now = shown.get(i)
         for form in forms[i][: forms[i].index(now) if now is not None else None]:
             shown[i] = form
