@@ -121,6 +121,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--runs", type=int, default=3, help="viewer runs of each (median)")
+    parser.add_argument("--only", choices=("key", "drag", "kitty", "release"),
+                        help="measure one case")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -128,13 +130,13 @@ def main() -> None:
                "SSH_CONNECTION": None}
         mesh = big_bunny(folder)
         open_seconds(mesh, {**os.environ, "TERMPHONG_CACHE_DIR": env["TERMPHONG_CACHE_DIR"]})
-        for how in ("key", "drag", "kitty"):
+        for how in [h for h in ("key", "drag", "kitty") if args.only in (None, h)]:
             runs = [held(mesh, args.seconds, env, how) for _ in range(args.runs)]
             fps = statistics.median(r["fps"] for r in runs)
             tri = statistics.median(r["triangles"] for r in runs)
             print(f"{how:>6} held: {fps:5.1f} fps (runs {', '.join(str(r['fps']) for r in runs)}),"
                   f" median {tri:,.0f} triangles drawn, {runs[0]['resolution']}")
-        for _ in range(args.runs):
+        for _ in range(args.runs if args.only in (None, "release") else 0):
             r = release(mesh, env)
             print(f"release: last frame {r['triangles_last']:,} triangles, its last burst "
                   f"{r['exact_after_s']} s after the last key; "

@@ -21,12 +21,10 @@ import numpy as np
 from termphong.renderer import pipeline
 from termphong.renderer.image import to_rgb8
 from termphong.renderer.surfaces import surface_point
-from termphong.renderer.terms import TERMS
+from termphong.renderer.terms import TERMS, term_material
 from termphong.scene import Scene
 from termphong.shading import ShadingModel, Stage
 from termphong.shading.lighting import EPS
-
-_MATERIAL = {"ambient": slice(0, 3), "diffuse": slice(3, 6), "specular": slice(6, 9)}
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -45,10 +43,8 @@ def _terms(model: ShadingModel, p, n, eye: np.ndarray, material: np.ndarray,
     v = tuple(_unit(eye - np.array(p)))
     out = {}
     for term in TERMS:
-        masked = np.zeros(10)
-        masked[_MATERIAL[term]] = material[_MATERIAL[term]]
-        masked[9] = material[9]
-        out[term] = np.array(model.illuminate(p, n, v, masked, light[None, :].copy()))
+        out[term] = np.array(model.illuminate(p, n, v, term_material(material, term),
+                                              light[None, :].copy()))
     return out
 
 

@@ -17,7 +17,8 @@ import numpy as np
 from termphong.renderer.frame import DrawItem, FrameSetup
 
 TERMS = ("ambient", "diffuse", "specular")
-_MATERIAL = {"ambient": slice(0, 3), "diffuse": slice(3, 6), "specular": slice(6, 9)}
+# Where each term's coefficients sit in the material (10,) and the light (12,) rows
+MATERIAL = {"ambient": slice(0, 3), "diffuse": slice(3, 6), "specular": slice(6, 9)}
 _LIGHT = {"ambient": slice(3, 6), "diffuse": slice(6, 9), "specular": slice(9, 12)}
 BLACK = (0.0, 0.0, 0.0)
 
@@ -36,10 +37,16 @@ def _item(item: DrawItem, term: str | None) -> DrawItem:
         return replace(item, unlit=BLACK)
     if term is None:
         return item
-    material = np.zeros_like(item.material)
-    material[_MATERIAL[term]] = item.material[_MATERIAL[term]]
-    material[9] = item.material[9]  # the exponent shapes the specular term
-    return replace(item, material=material)
+    return replace(item, material=term_material(item.material, term))
+
+
+def term_material(material: np.ndarray, term: str) -> np.ndarray:
+    """`material` with every coefficient but `term`'s zeroed (the exponent kept: it shapes
+    the specular term)."""
+    out = np.zeros_like(material)
+    out[MATERIAL[term]] = material[MATERIAL[term]]
+    out[9] = material[9]
+    return out
 
 
 def only(setup: FrameSetup, term: str | None = None, light: int | None = None) -> FrameSetup:
