@@ -567,7 +567,7 @@ def test_unwritable_directory_message(tmp_path: Path, monkeypatch: pytest.Monkey
 
 
 def test_failed_write_leaves_no_temp_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    (tmp_path / "x.toml").write_text("old")
+    (tmp_path / "x.toml").write_text('title = "old"')
 
     def broken_replace(src: str, dst: str) -> None:
         raise OSError(28, "No space left on device")
@@ -576,14 +576,14 @@ def test_failed_write_leaves_no_temp_file(tmp_path: Path, monkeypatch: pytest.Mo
     with pytest.raises(SceneError, match="cannot save: No space left on device"):
         save_scene(default_scene(), tmp_path / "x.toml")
     assert [p.name for p in tmp_path.iterdir()] == ["x.toml"]
-    assert (tmp_path / "x.toml").read_text() == "old"
+    assert (tmp_path / "x.toml").read_text() == 'title = "old"'
 
 
-def test_save_replaces_existing_file_entirely(tmp_path: Path) -> None:
+def test_save_over_a_longer_scene_leaves_nothing_of_what_went(tmp_path: Path) -> None:
     out = tmp_path / "x.toml"
-    out.write_text("# a long old file\n" + "x = 1\n" * 10_000)
+    out.write_text("# a long old file\n" + '[[objects]]\nmesh = "cube"  # one more\n' * 500)
     save_scene(Scene(title="new"), out)
-    assert "x = 1" not in out.read_text()
+    assert out.read_text() == '# a long old file\ntitle = "new"\n'
     assert load_scene(out) == Scene(title="new")
     assert [p.name for p in tmp_path.iterdir()] == ["x.toml"]
 

@@ -3,10 +3,11 @@
 The TOML format is a contract (termphong's docs/scene-format.md). One concern per module:
 `model` the dataclasses, `validate` the value checks, `schema` the section tables, `load`
 reading files and bundled names, `bundled` the shipped scenes, `framing` the default scene
-around a mesh, `toml_out` and `save` writing. Bad input raises `SceneError`, one line for the
-user: the file, the key path (or the TOML line and column), what was found and what is
-allowed, and the closest valid name where one exists. It may import util and mesh (a scene
-object names its mesh); it knows no shading model and no renderer.
+around a mesh, `save` writing (`toml_out` spells new text, `toml_edit` edits a file in place).
+Bad input raises `SceneError`, one line for the user: the file, the key path (or the TOML line
+and column), what was found and what is allowed, and the closest valid name where one exists.
+It may import util and mesh (a scene object names its mesh); it knows no shading model and no
+renderer.
 """
 
 from termphong.scene.bundled import (

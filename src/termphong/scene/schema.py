@@ -56,6 +56,7 @@ class _Key:
     # save when not empty), `apply(obj, value, where)` sets it once the rest is parsed.
     read: Callable[[Any], Any] | None = None
     apply: Callable[[Any, Any, str], None] | None = None
+    section: _Section | None = None  # a table's or an array of tables' own keys
 
 
 def _simple(parse: Callable[[Any, str], Any], **kw: Any) -> _Key:
@@ -128,7 +129,8 @@ def _join(where: str, key: str) -> str:
 
 def _table_key(section: _Section, always: bool = False) -> _Key:
     return _Key(lambda value, where, ctx: parse_table(value, where, section, ctx),
-                lambda value, ctx: dump_table(value, section, ctx), always=always)
+                lambda value, ctx: dump_table(value, section, ctx), always=always,
+                section=section)
 
 
 def _array_key(section: _Section, most: str, always: bool = False) -> _Key:
@@ -144,7 +146,7 @@ def _array_key(section: _Section, most: str, always: bool = False) -> _Key:
                 for i, item in enumerate(value)]
 
     return _Key(parse, lambda value, ctx: [dump_table(v, section, ctx) for v in value],
-                always=always)
+                always=always, section=section)
 
 
 def _finish_camera(cam: Camera, raw: dict[str, Any], where: str, ctx: Context) -> None:

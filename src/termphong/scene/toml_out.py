@@ -1,7 +1,8 @@
-"""A TOML emitter for this small format: floats by repr, so a save/load round trip is exact.
+"""How termphong spells the TOML it writes: floats by repr (the fewest digits that read back
+as the same float), so a save/load round trip is exact.
 
-tomllib only reads; the format is small enough (scalars, arrays, one level of tables, arrays
-of tables, inline tables below that) that a writer of our own is shorter than a dependency.
+A new scene file is written here whole (`toml_document`); saving over an existing file edits
+it through tomlkit (`toml_edit`), and every value that edit writes is spelled here too.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def toml_value(value: Any, lenient: bool = False) -> str:
     if isinstance(value, list | tuple):
         return "[" + ", ".join(toml_value(v, lenient) for v in value) + "]"
     if isinstance(value, dict):
-        body = ", ".join(f"{_toml_key(k)} = {toml_value(v, lenient)}" for k, v in value.items())
+        body = ", ".join(f"{toml_key(k)} = {toml_value(v, lenient)}" for k, v in value.items())
         return "{ " + body + " }" if body else "{}"
     if isinstance(value, datetime.date | datetime.time):  # TOML's own spelling: 1979-05-27
         return value.isoformat()
@@ -45,7 +46,7 @@ def toml_value(value: Any, lenient: bool = False) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-def _toml_key(key: str) -> str:
+def toml_key(key: str) -> str:
     return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
 
 
@@ -53,19 +54,22 @@ def _is_table_array(value: Any) -> bool:
     return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
 
 
+def toml_table(header: str, table: dict[str, Any]) -> list[str]:
+    """The lines of one table: its header (`[camera]`, `[[objects]]`), then its keys."""
+    return [header] + [f"{toml_key(k)} = {toml_value(v)}" for k, v in table.items()]
+
+
 def toml_document(doc: dict[str, Any]) -> str:
     """Top-level values, then [tables], then [[arrays of tables]]; deeper tables go inline."""
     lines = [HEADER]
     for key, value in doc.items():
         if not isinstance(value, dict) and not _is_table_array(value):
-            lines.append(f"{_toml_key(key)} = {toml_value(value)}")
+            lines.append(f"{toml_key(key)} = {toml_value(value)}")
     for key, value in doc.items():
         if isinstance(value, dict):
-            lines += ["", f"[{_toml_key(key)}]"]
-            lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in value.items()]
+            lines += ["", *toml_table(f"[{toml_key(key)}]", value)]
     for key, value in doc.items():
         if _is_table_array(value):
             for item in value:
-                lines += ["", f"[[{_toml_key(key)}]]"]
-                lines += [f"{_toml_key(k)} = {toml_value(v)}" for k, v in item.items()]
+                lines += ["", *toml_table(f"[[{toml_key(key)}]]", item)]
     return "\n".join(lines) + "\n"

@@ -50,6 +50,7 @@ class Recovery:
     def keep(self, scene: Scene) -> None:
         """Write `scene` to the recovery file, atomically; raises SceneError if it cannot."""
         self.path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        self.path.unlink(missing_ok=True)  # written whole, never an edit of an older one
         save_scene(scene, self.path)
 
     def load(self) -> Scene:
