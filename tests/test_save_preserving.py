@@ -26,6 +26,7 @@ from termphong.scene import (
 )
 from termphong.scene.materials import PRESETS
 from termphong.scene.toml_edit import TomlFile
+from termphong.scene.toml_out import HEADER
 
 ISSUE = """\
 # My lecture scene: keep the gold one on the left!
@@ -260,6 +261,16 @@ def test_an_added_light_follows_the_last_light(tmp_path: Path) -> None:
     assert after == HAND.replace("lamp = 0\n", "lamp = 0\n" + new, 1)
 
 
+def test_added_tables_keep_their_order_even_when_alike(tmp_path: Path) -> None:
+    text = '[[objects]]\nmesh = "cube"\n\n[[lights]]\nposition = [0, 0, 5]\n'
+    path = write(tmp_path, text)
+    scene = load_scene(path)
+    for x in (1.0, 1.0, 2.0):
+        scene.lights.append(Light(position=(x, 0.0, 0.0)))
+    new = "".join(f"\n[[lights]]\nposition = [{x}, 0.0, 0.0]\n" for x in (1.0, 1.0, 2.0))
+    assert saved(scene, path) == text + new
+
+
 def test_lights_where_the_file_has_none(tmp_path: Path) -> None:
     """The issue's example lights with the default light: a second one writes both, before
     the objects (where a new file has them)."""
@@ -360,6 +371,33 @@ def test_a_file_that_is_no_scene_now_is_left_alone(tmp_path: Path, text: str) ->
                                       "termphong loads, so it is left as it is")
     assert path.read_bytes() == text.encode("latin-1")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_an_edit_that_misses_saves_a_new_file_rather_than_another_scene(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import termphong.scene.save as save
+
+    path = write(tmp_path, HAND)
+    scene = load_scene(path)
+    scene.title = "edited"
+    monkeypatch.setattr(save, "edit_toml", lambda text, *args: text)  # an edit that misses
+    save_scene(scene, path)
+    assert load_scene(path) == scene
+    assert path.read_text("utf-8").startswith(HEADER + "\ntitle = \"edited\"\n")
+
+
+def test_the_recovery_file_is_written_whole(tmp_path: Path) -> None:
+    """Over a recovery file that no longer loads (it stays for a look by hand when a restore
+    fails), kept edits are written: a recovery file is written whole, never edited."""
+    from termphong.tui.recovery import Recovery
+
+    scene = load_scene(write(tmp_path, HAND))
+    scene.title = "kept"
+    recovery = Recovery.of(scene, tmp_path / "recovery")
+    recovery.path.parent.mkdir()
+    recovery.path.write_text("not [toml")
+    recovery.keep(scene)
+    assert recovery.load() == scene
 
 
 # ---------------------------------------------------------------------------- random edits

@@ -62,11 +62,6 @@ def _dump_key(obj: Any, key: str, section: _Section, dumped: dict[str, Any],
     return None if spec.read is not None else spec.dump(getattr(obj, key), ctx)
 
 
-def _set_inline(array: Any, element: Any, plain: dict[str, Any]) -> None:
-    """One inline table of an array of them, rewritten as `plain`."""
-    set_element(array, next(i for i, item in enumerate(array) if item is element), plain)
-
-
 def _as_written(old: Any, value: Any) -> Any:
     """A mixed material's `t` left out where the file leaves it out and it keeps its default."""
     if isinstance(old, dict) and isinstance(value, dict) and "mix" in value and "t" not in old \
@@ -125,11 +120,16 @@ def _edit_array(toml: TomlFile, key: str, old: list[Any], new: list[Any], sectio
             after = toml.insert(key, now[j], after, order)
         else:
             element = after = elements[i]
+            if was[i] == now[j]:
+                continue
             if isinstance(element, Block):
                 _edit_table(element.table, old[i], new[j], section, ctx)
-            else:
+            else:  # an inline table, which an edit may replace by a new one
+                array = toml.top[key]
+                at = next(n for n, item in enumerate(array) if item is element)
                 _edit_table(element, old[i], new[j], section, ctx,
-                            functools.partial(_set_inline, toml.top[key], element))
+                            functools.partial(set_element, array, at))
+                after = array[at]
     if not new and SCENE.keys[key].always:
         set_value(toml.top, key, [])  # written even when empty: `lights = []`
 

@@ -10,34 +10,48 @@ from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import tomlkit
-from tomlkit.container import Container
+from tomlkit.container import Container, OutOfOrderTableProxy
 from tomlkit.items import AoT, Array, Comment, InlineTable, Item, Table
 
 from termphong.scene.toml_out import toml_key, toml_table, toml_value
 
 _LINE = re.compile(r"[^\n]*\n|[^\n]+\Z")
+_BARE_HEADER = re.compile(r"\s*\[\[?\s*([\w-]+(?:\s*\.\s*[\w-]+)*)\s*\]\]?\s*(?:#.*)?\n?",
+                          re.ASCII)
 _LONE_LF = re.compile(r"(?<!\r)\n")
 _BLANK_END = re.compile(r"\r?\n(?:[ \t]*\r?\n)+\Z")
 
 
-@dataclass
+@dataclass(eq=False)  # blocks are told apart by identity: two may hold the same text
 class Block:
-    """One header's text: `lead` (its comment), `doc` (header, keys and sub-tables) and `tail`
-    (the blank and comment lines after its last key, which belong to no key)."""
+    """One header's text: `lead` (its comment), `body` (header, keys and sub-tables, a tomlkit
+    document once it is edited) and `tail` (the blank and comment lines after its last key,
+    which belong to no key)."""
 
     lead: str
-    doc: tomlkit.TOMLDocument
+    body: str
     tail: str
     name: str | None  # the table's name; None for the keys before the first header
     aot: bool = False  # [[name]]
+    _doc: tomlkit.TOMLDocument | None = field(default=None, repr=False)
+
+    @property
+    def doc(self) -> tomlkit.TOMLDocument:
+        """The body as a tomlkit document, parsed when first asked for (most blocks of a big
+        file are never edited)."""
+        if self._doc is None:
+            self._doc = tomlkit.parse(self.body)
+        return self._doc
 
     def text(self) -> str:
+        if self._doc is None:
+            return self.lead + self.body + self.tail
         # Blank lines after the last key belong to the tail: a removed key leaves none.
-        doc = self.doc.as_string()
+        doc = self._doc.as_string()
         return self.lead + _BLANK_END.sub(lambda m: m[0][:m[0].index("\n") + 1], doc) + self.tail
 
     @property
@@ -111,6 +125,10 @@ class _Scanner:
 
 def _header(line: str) -> tuple[str, int]:
     """(table name, depth of the header's key path) of a header line."""
+    bare = _BARE_HEADER.fullmatch(line)
+    if bare is not None:  # bare keys only, the usual case: quick
+        parts = bare[1].split(".")
+        return parts[0].strip(), len(parts)
     raw: Any = tomllib.loads(line)
     name = next(iter(raw))
     depth, value = 1, raw[name]
@@ -154,7 +172,7 @@ class TomlFile:
                 end = next((n for n in range(start, 0, -1) if group[n - 1][0] == "comment"), 0)
             body = "".join(line for _, line in group[:end])
             tail = "".join(line for _, line in group[end:start])
-            self.blocks.append(Block(lead, tomlkit.parse(body), tail, name, aot))
+            self.blocks.append(Block(lead, body, tail, name, aot))
             lead = "".join(line for _, line in group[start:])
 
     def text(self) -> str:
@@ -169,12 +187,12 @@ class TomlFile:
 
     def table(self, name: str) -> Item | None:
         """The table `name` wherever the file defines it: a [name] block, or at the top
-        (an inline table or dotted keys)."""
+        (an inline table or dotted keys, which tomlkit gives as a proxy once there are two)."""
         for block in self.blocks:
             if block.name == name and not block.aot:
                 return block.table
         item = self.top.get(name)
-        return item if isinstance(item, Table | InlineTable) else None
+        return item if isinstance(item, Table | InlineTable | OutOfOrderTableProxy) else None
 
     def elements(self, name: str) -> list[Block | InlineTable] | None:
         """The tables of the array `name`: its [[name]] blocks, or the inline tables of an
@@ -216,7 +234,7 @@ class TomlFile:
         assert not isinstance(after, InlineTable)
         header = f"[[{name}]]" if aot else f"[{name}]"
         text = "\n".join(toml_table(header, plain)) + "\n"
-        new = Block("\n", tomlkit.parse(text), "", name, aot)
+        new = Block("\n", text, "", name, aot)
         if after is None:
             after = self._place(name, order)
         i = self.blocks.index(after)
@@ -281,7 +299,7 @@ def set_value(table: Any, key: str, plain: Any) -> None:
     if replacement is not None:
         table[key] = replacement
     new = table[key]
-    if isinstance(table, Table | tomlkit.TOMLDocument) and new.trivia.comment:
+    if not isinstance(table, InlineTable) and new.trivia.comment:  # a line of its own
         text = new.as_string()
         if "\n" not in text and "\n" not in before:
             ws = len(new.trivia.comment_ws) - (len(text) - len(before))
