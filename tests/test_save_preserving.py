@@ -513,3 +513,29 @@ async def _until(pilot, condition, timeout: float = 60.0) -> None:
     while not condition():
         assert time.monotonic() < end, "the condition never held"
         await pilot.pause(0.02)
+
+
+def test_the_viewer_leaves_a_file_broken_on_disk_alone(tmp_path: Path) -> None:
+    """ctrl+s over a file that stopped being a scene since it was loaded: nothing is written,
+    the viewer says why and keeps its edits unsaved."""
+    from termphong.tui.app import TermphongApp
+    from termphong.tui.options import ViewerOptions
+
+    path = write(tmp_path, ISSUE)
+    broken = ISSUE.replace('material = "gold"', 'material = "gold')  # a string left open
+
+    async def run() -> list[str]:
+        app = TermphongApp(load_scene(path), ViewerOptions(paused=True,
+                                                           color_reason="truecolor: test"))
+        async with app.run_test(size=(120, 60)) as pilot:
+            app.scene.background = (0.5, 0.1, 0.1)
+            app.scene_edited()
+            path.write_text(broken)
+            await pilot.press("ctrl+s")
+            await _until(pilot, lambda: bool(app._notifications))  # noqa: SLF001
+            assert app.dirty
+            return [str(n.message) for n in app._notifications]  # noqa: SLF001
+
+    messages = asyncio.run(run())
+    assert path.read_text() == broken
+    assert any(m.startswith(f"{path}: not saved: the file there is not a scene") for m in messages)

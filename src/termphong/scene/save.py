@@ -204,27 +204,34 @@ def save_scene(scene: Scene, path: str | Path) -> None:
     if p.is_dir():
         raise SceneError(f"{shown}: cannot save: is a directory")
     base = _base_text(p, shown)
-    text = None
-    if base is not None:
+    text = _edited(base, scene, parent, shown) if base is not None else None
+    if text is not None and _loaded(text, shown, parent) != scene:
+        text = None  # an edit that missed: a new file rather than another scene
+    if text is None:
         try:
-            text = edit_toml(base, scene, parent, shown)
-        except SceneError as e:
-            raise SceneError(f"{shown}: not saved: the file there is not a scene termphong "
-                             "loads, so it is left as it is (fix it or remove it, then save "
-                             f"again): {str(e).removeprefix(f'{shown}: ')}") from None
-        except _EDIT_FAILURES:
-            text = None  # a scene the edit cannot write (invalid: said below) or a bug of it
+            text = scene_to_toml(scene, parent)
+        except (TypeError, ValueError, AttributeError, KeyError) as e:
+            raise SceneError(f"{shown}: cannot save: the scene is not valid: {e}") from None
+        _loaded(text, shown, parent)
+    _write_atomic(p, text.encode("utf-8"), shown)
+
+
+def _edited(base: str, scene: Scene, parent: Path, shown: str) -> str | None:
+    """`base` edited to load as `scene`; None if the edit cannot write it (an invalid scene,
+    which the new file's check then names, or a defect of the edit)."""
     try:
-        fresh = scene_to_toml(scene, parent) if text is None else None
-    except (TypeError, ValueError, AttributeError, KeyError) as e:
-        raise SceneError(f"{shown}: cannot save: the scene is not valid: {e}") from None
+        return edit_toml(base, scene, parent, shown)
+    except SceneError as e:
+        raise _refused(shown, str(e).removeprefix(f"{shown}: ")) from None
+    except _EDIT_FAILURES:
+        return None
+
+
+def _loaded(text: str, shown: str, parent: Path) -> Scene:
     try:
-        saved = parse_text(text if fresh is None else fresh, shown, parent)
+        return parse_text(text, shown, parent)
     except SceneError as e:
         raise SceneError(f"cannot save, the scene is not valid: {e}") from None
-    if fresh is None and saved != scene:  # an edit that missed: never save another scene
-        fresh = scene_to_toml(scene, parent)
-    _write_atomic(p, (text if fresh is None else fresh).encode("utf-8"), shown)
 
 
 def _base_text(p: Path, shown: str) -> str | None:
@@ -232,13 +239,17 @@ def _base_text(p: Path, shown: str) -> str | None:
     regular file there (a device or FIFO the write then refuses)."""
     if not p.is_file():
         return None
-    data = _read_scene_bytes(p, shown)
     try:
-        return data.decode("utf-8")
+        return _read_scene_bytes(p, shown).decode("utf-8")
+    except SceneError as e:
+        raise _refused(shown, str(e).removeprefix(f"{shown}: ")) from None
     except UnicodeDecodeError:
-        raise SceneError(f"{shown}: not saved: the file there is not a scene termphong loads, "
-                         "so it is left as it is (fix it or remove it, then save again): it "
-                         "is not UTF-8 text") from None
+        raise _refused(shown, "it is not UTF-8 text") from None
+
+
+def _refused(shown: str, reason: str) -> SceneError:
+    return SceneError(f"{shown}: not saved: the file there is not a scene termphong loads, so "
+                      f"it is left as it is (fix it or remove it, then save again): {reason}")
 
 
 def _write_atomic(p: Path, data: bytes, shown: str) -> None:
