@@ -157,7 +157,11 @@ class Panel(VerticalScroll, can_focus=False):
         """The numbers behind the pinned pixel (the section opens), or none (it closes)."""
         self.probe_report.show(report)
         if self.is_mounted:
-            self.query_one("#probe-section", Collapsible).collapsed = report is None
+            section = self.query_one("#probe-section", Collapsible)
+            opened = section.collapsed and report is not None
+            section.collapsed = report is None
+            if opened:
+                self.call_after_refresh(section.scroll_visible, animate=False)
 
     def show_presenter(self, pixels: bool) -> None:
         """Mark pixels or half-blocks as in use (g) without posting PresenterPicked."""
@@ -166,8 +170,6 @@ class Panel(VerticalScroll, can_focus=False):
     def compose(self) -> ComposeResult:
         with Collapsible(title="Shader", collapsed=False, id="shader-section"):
             yield self.shader_list
-        with Collapsible(title="Probe", collapsed=True, id="probe-section"):
-            yield self.probe_report
         with Collapsible(title="Object", collapsed=False, id="object-section"):
             yield self.material_editor
         with Collapsible(title=self._lights_title(), collapsed=False, id="lights-section"):
@@ -176,6 +178,8 @@ class Panel(VerticalScroll, can_focus=False):
             yield self.view_settings
         with Collapsible(title="Ambient occlusion", collapsed=False, id="occlusion-section"):
             yield self.occlusion_settings
+        with Collapsible(title="Probe", collapsed=True, id="probe-section"):  # last: i opens it
+            yield self.probe_report
 
     def _lights_title(self) -> str:
         return f"Lights ({len(self.scene.lights)})"
