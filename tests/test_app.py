@@ -321,6 +321,7 @@ async def test_a_still_scene_is_drawn_once_per_change():
         frames = app.stats.frames
         await pilot.pause(0.5)  # 30 frame periods at the default 60 fps cap
         assert app.stats.frames == frames
+        app.update_status()  # as its timer does; "still" once no edit came for 0.3 s
         assert "still" in app.status.text
         await pilot.press("w")  # an edit draws exactly the new picture
         await settle(pilot, app)
