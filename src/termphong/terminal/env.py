@@ -43,15 +43,38 @@ def window_size(fd: int) -> tuple[int, int, int, int] | None:
     return rows, cols, xpix, ypix
 
 
-def cell_pixels_of_tty(fd: int | None) -> tuple[int, int] | None:
-    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none."""
-    size = None if fd is None else window_size(fd)
-    if size is None:
-        return None
-    rows, cols, xpix, ypix = size
-    if not (rows and cols and xpix >= cols and ypix >= rows):
-        return None
-    return xpix // cols, ypix // rows
+def _cell_length(count: int, pixels: int, reported: int | None) -> int | None:
+    """One axis of `fit_cell`: `count` cells over `pixels`, and the terminal's own answer."""
+    measured = pixels // count if count and pixels >= count else None
+    if reported is None or reported <= 0:
+        return measured
+    if measured is None:
+        return reported
+    if pixels == count * measured:  # the cell area exactly, as now (the font changed since)
+        return measured
+    if count * reported <= pixels:  # the rest is the terminal's border, counted in
+        return reported
+    return measured
+
+
+def fit_cell(size: tuple[int, int, int, int] | None,
+             reported: tuple[int, int] | None = None) -> tuple[int, int] | None:
+    """(width, height) of one cell in pixels, the size the terminal draws it at, from
+    TIOCGWINSZ's (rows, columns, xpix, ypix) and `reported`, the terminal's answer to
+    ``CSI 16 t`` at start-up. Some terminals count their border in the tty's pixels (xterm:
+    4 px more each way), so xpix // columns is too big once the border reaches a pixel per
+    cell; their own answer is exact then. Pixels that divide exactly win (the live size)."""
+    rows, cols, xpix, ypix = size or (0, 0, 0, 0)
+    rw, rh = reported or (None, None)
+    width, height = _cell_length(cols, xpix, rw), _cell_length(rows, ypix, rh)
+    return (width, height) if width and height else None
+
+
+def cell_pixels_of_tty(fd: int | None, reported: tuple[int, int] | None = None
+                       ) -> tuple[int, int] | None:
+    """(width, height) of one cell in pixels (`fit_cell`) from the tty's size and the
+    terminal's own answer; None if neither says."""
+    return fit_cell(None if fd is None else window_size(fd), reported)
 
 
 def pixel_aspect_of_tty(fd: int) -> float:

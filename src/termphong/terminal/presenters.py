@@ -39,6 +39,7 @@ class GraphicsChoice:
     medium: str = "direct"  # kitty: "direct" (inline, zlib) or "file" (t=t, same machine)
     cell_pixels: tuple[int, int] | None = None  # the probe's, where the tty reports none
     budget: float | None = None  # the link's bytes/s (run.py: the meter's), for link_seconds
+    reported_cell: tuple[int, int] | None = None  # its CSI 16 t answer, for env.fit_cell
 
     @property
     def label(self) -> str:
@@ -52,7 +53,8 @@ def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
     if requested not in GRAPHICS:
         raise ValueError(f"--graphics: expected one of {', '.join(GRAPHICS)}, found "
                          f"{requested!r}")
-    cell_pixels = cell_pixels or getattr(report, "cell_pixels", None)
+    reported = getattr(report, "cell_pixels", None)
+    cell_pixels = cell_pixels or reported
     if requested == HALFBLOCKS:
         return GraphicsChoice(HALFBLOCKS, "--graphics halfblocks")
     if requested != "auto":
@@ -67,7 +69,7 @@ def choose_graphics(requested: str, env: Mapping[str, str], report: Any = None,
         return GraphicsChoice(HALFBLOCKS, f"{why}, but the terminal reports no pixel size")
     local_kitty = env.get("TERM") == "xterm-kitty" or bool(env.get("KITTY_WINDOW_ID"))
     medium = "file" if name == KITTY and local_kitty and not is_ssh(env) else "direct"
-    return GraphicsChoice(name, why, medium, cell_pixels)
+    return GraphicsChoice(name, why, medium, cell_pixels, reported_cell=reported)
 
 
 def _detected(env: Mapping[str, str], report: Any) -> tuple[str | None, str]:

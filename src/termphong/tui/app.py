@@ -98,7 +98,8 @@ class TermphongApp(EquationActions, App[int]):
                                            not options.paused),
                                aspect=lambda: pixel_aspect(self.is_headless, self._tty_fd),
                                link_ready=self.meter.ready, graphics=options.graphics,
-                               cell_pixels=lambda: cell_pixels(self.is_headless, self._tty_fd))
+                               cell_pixels=lambda: cell_pixels(self.is_headless, self._tty_fd,
+                                                               options.graphics.reported_cell))
         self.panel = Panel(scene, self.models, shader=self.shaders[0], id="panel",
                            pixels=None if options.graphics.name == HALFBLOCKS
                            else options.graphics.label)

@@ -34,9 +34,11 @@ def pixel_aspect(headless: bool, tty_fd: int | None) -> float:
     return 1.0 if headless or tty_fd is None else pixel_aspect_of_tty(tty_fd)
 
 
-def cell_pixels(headless: bool, tty_fd: int | None) -> tuple[int, int] | None:
-    """A cell's size in pixels as the tty reports it (None: unknown, or headless)."""
-    return None if headless else cell_pixels_of_tty(tty_fd)
+def cell_pixels(headless: bool, tty_fd: int | None,
+                reported: tuple[int, int] | None = None) -> tuple[int, int] | None:
+    """A cell's size in pixels from the tty and the terminal's own answer `reported`
+    (terminal.env.fit_cell; None: unknown, or headless)."""
+    return None if headless else cell_pixels_of_tty(tty_fd, reported)
 
 
 def other_graphics(start: GraphicsChoice, now: GraphicsChoice,
