@@ -77,11 +77,19 @@ def xscreen():
     """An X display larger than the windows tried (1301x799 does not fit 1280x800)."""
     import xvfb
 
-    reason = xvfb.skip_reason("kitty", "xdotool")
+    reason = xvfb.skip_reason()
     if reason:
         pytest.skip(reason)
     with xvfb.XDisplay(1400, 900) as display:
         yield display
+
+
+def _require(*tools: str) -> None:
+    import xvfb
+
+    gone = [t for t in xvfb.missing(*tools) if t != "Xvfb"]
+    if gone:
+        pytest.skip(f"not installed: {', '.join(gone)}")
 
 
 def _cell_command(path: Path) -> str:
@@ -164,6 +172,7 @@ def _wait_match(x, match: Match, within: int = 2, goal: float = 0.99, border: in
 
 
 def _kitty(x, command: str, window: tuple[int, int], font: int) -> subprocess.Popen:
+    _require("kitty", "xdotool")
     return x.run(["kitty", "--config", "NONE", "-o", f"font_size={font}",
                   "-o", f"initial_window_width={window[0]}",
                   "-o", f"initial_window_height={window[1]}",
@@ -233,10 +242,7 @@ def test_xterm_with_a_wide_border_shows_sixel_at_the_cells_size(xscreen, still_s
     """xterm -b 20 counts 40 px of border in the tty's pixels: at 100x14 cells of 6x13 the tty
     says 640x222 (15 px a row). Sixel shares the cell-size decision: the picture is render()
     at 600x156 (12 rows of 13 px), not 600x180 running over the status bar."""
-    import shutil
-
-    if not shutil.which("xterm"):
-        pytest.skip("xterm is not installed")
+    _require("xterm")
     path, scene = still_seed
     size_file = tmp_path / "cells"
     proc = xscreen.run(["xterm", "-ti", "vt340", "-xrm", "XTerm*allowWindowOps: true",
