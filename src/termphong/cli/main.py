@@ -151,8 +151,8 @@ def _cleanly_on_signals(command):
 @_cleanly_on_signals
 def cmd_render(argv: list[str]) -> int:
     args = render_parser().parse_args(argv)
-    from termphong.renderer.image import ANIMATION_FORMATS, MAX_ANIMATION_BYTES
-    from termphong.util.files import NotRegularFile, regular_target
+    from termphong.renderer.image import ANIMATION_FORMATS, MAX_ANIMATION_BYTES, check_fps
+    from termphong.util.files import regular_target
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -174,6 +174,11 @@ def cmd_render(argv: list[str]) -> int:
     if args.turntable and not args.frames:
         raise UsageError("--turntable needs --frames N: the frames of one turn")
     count = args.frames or 1
+    if animation:
+        try:
+            check_fps(suffix, args.fps)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     w, h = args.size
     if animation and count * w * h * 3 > MAX_ANIMATION_BYTES:
         raise UsageError(f"--frames {count} at {w}x{h} is {count * w * h * 3 / 1e9:.1f} GB of "
@@ -190,8 +195,8 @@ def cmd_render(argv: list[str]) -> int:
         for i in range(count if args.frames and not animation else 1):
             regular_target(out.with_name(f"{out.stem}_{i:04d}{out.suffix}")
                            if args.frames and not animation else out)
-    except NotRegularFile as exc:
-        raise UsageError(f"{exc.filename}: cannot write: {exc.strerror}") from None
+    except OSError as exc:  # not a regular file, or a link loop
+        raise UsageError(f"{exc.filename or out}: cannot write: {exc.strerror or exc}") from None
     scene = _load(args.scene)
     shader = shader_for(args.shader, scene)
     light = None if args.light is None else args.light - 1  # the panel's numbers, from 1

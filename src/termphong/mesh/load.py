@@ -17,11 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from termphong.mesh import formats
-from termphong.mesh.model import FileMaterial, Mesh, MeshError, build, make
+from termphong.mesh.model import FileMaterial, Mesh, MeshError, build, check, make
 from termphong.mesh.store import Store, read, write
+from termphong.util import signals
+from termphong.util.files import NotRegularFile, kind_of, read_regular
 from termphong.util.limits import limit, override_hint
+from termphong.util.text import safe_text
 
 DISK_CACHE_BYTES = 8 * 2**20  # files this big keep their checked mesh in the content store
+TEXTURE_BUDGET = 4  # a file's textures together: at most this many MAX_TEXTURE_PIXELS
 MESH_STORE = Store("meshes", 4)  # bump the version when build() changes what it makes of a file
 
 
@@ -51,9 +55,11 @@ def load_file(path: str | Path, smooth: bool = True) -> Mesh:
 
 def warn(mesh: Mesh, shown: object) -> None:
     """Tell the user, one line each, what the file asked for and did not get (the mesh still
-    draws). Through logging: with no handler set up, Python prints the bare line to stderr."""
+    draws). Through logging: with no handler set up, Python prints the bare line to stderr.
+    A warning quotes names from the file (a texture, a material): escaped here, the edge."""
     for text in mesh.warnings:
-        logging.getLogger("termphong").warning("warning: %s: %s", shown, text)
+        logging.getLogger("termphong").warning("warning: %s: %s", safe_text(shown),
+                                               safe_text(text))
 
 
 @lru_cache(maxsize=16)
@@ -89,33 +95,48 @@ def _from_store(data: Mapping[str, np.ndarray], path: Path) -> Mesh:
     """The mesh `_to_store` kept, its textures checked again (a warning about one is dropped
     and made again if it still applies: the texture may have been fixed or broken since)."""
     extra = json.loads(str(data["extra"]))
-    checked = tuple(f"texture {m['texture']} of {m['name']}:"
+    checked = tuple(f"texture {m['texture']} of "
                     for m in extra["materials"] if m and m["texture"])
-    warnings = [w for w in extra["warnings"] if not w.startswith(checked or ("\0",))]
+    warnings = [str(w) for w in extra["warnings"] if not w.startswith(checked or ("\0",))]
     materials = _usable_textures(
         [_here(FileMaterial.from_json(m), path) if m else None for m in extra["materials"]],
         warnings, bool(extra.get("uvs")))
-    return make(data["positions"], data["normals"], data["faces"],
-                data["face_material"] if extra["materials"] else None,
-                materials, warnings, data["uvs"] if extra.get("uvs") else None,
-                data["colors"] if extra.get("colors") else None)
+    return check(make(data["positions"], data["normals"], data["faces"],
+                      data["face_material"] if extra["materials"] else None,
+                      materials, warnings, data["uvs"] if extra.get("uvs") else None,
+                      data["colors"] if extra.get("colors") else None))
 
 
 def _usable_textures(materials, warnings: list[str], has_uvs: bool) -> list:
     """`materials` with each texture checked (read and decoded now, so that its warning comes
-    with the file's other warnings); one that cannot be drawn is dropped with a warning."""
+    with the file's other warnings); one that cannot be drawn is dropped with one warning
+    for all the materials that use it. Each image is decoded once, and the file's images
+    together within TEXTURE_BUDGET times MAX_TEXTURE_PIXELS (a 4 KB glTF can name forty
+    4096x4096 images: 10 GB of texels)."""
     from termphong.mesh import textures
 
-    out = []
+    budget = TEXTURE_BUDGET * limit("MAX_TEXTURE_PIXELS")
+    used, reasons, users = 0, {}, {}
     for m in materials:
-        if m is not None and m.texture_path:
-            reason = "the mesh has no texture coordinates" if not has_uvs \
-                else textures.problem(m.texture_path)
-            if reason:
-                warnings.append(f"texture {m.texture} of {m.name}: {reason}: drawn without it")
-                m = dataclasses.replace(m, texture_path="")
-        out.append(m)
-    return out
+        if m is None or not m.texture_path or m.texture_path in reasons:
+            continue
+        reason = "the mesh has no texture coordinates" if not has_uvs else ""
+        count = 0 if reason else textures.pixels(m.texture_path)
+        if not reason and count <= limit("MAX_TEXTURE_PIXELS") and used + count > budget:
+            reason = (f"the file's textures together pass {budget} pixels "
+                      + override_hint("MAX_TEXTURE_PIXELS"))
+        reason = reason or textures.problem(m.texture_path)
+        used += 0 if reason else count
+        reasons[m.texture_path] = reason
+    for m in materials:
+        if m is not None and reasons.get(m.texture_path):
+            users.setdefault((m.texture, m.texture_path), []).append(m.name)
+    for (texture, path), names in users.items():
+        more = f" and {len(names) - 1} more materials" if len(names) > 1 else ""
+        warnings.append(f"texture {texture} of {names[0]}{more}: {reasons[path]}: "
+                        "drawn without it")
+    return [dataclasses.replace(m, texture_path="")
+            if m is not None and reasons.get(m.texture_path) else m for m in materials]
 
 
 def _here(material: FileMaterial, path: Path) -> FileMaterial:
@@ -138,6 +159,8 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise MeshError(path, f"cannot read mesh: {first}") from None
+    finally:
+        signals.check()  # a signal trimesh swallowed (it catches BaseException) ends us now
     raw.materials = _usable_textures(raw.materials, raw.warnings, raw.uvs is not None)
     count = len(raw.faces)
     if count > max_faces:
@@ -149,8 +172,9 @@ def _parse(path: Path, smooth: bool, max_bytes: int, max_faces: int) -> Mesh:
 def _read_bytes(path: Path, most: int) -> bytes:
     """The file's bytes, refusing one that grew past `most` since it was measured."""
     try:
-        with open(path, "rb") as f:
-            data = f.read(most + 1)
+        data = read_regular(path, most)
+    except NotRegularFile as exc:  # swapped for a FIFO since load_file's stat
+        raise MeshError(path, f"not a mesh file: it is {kind_of(exc.mode)}") from None
     except OSError as exc:
         raise MeshError(path, f"cannot read: {exc.strerror or exc}") from None
     if len(data) > most:

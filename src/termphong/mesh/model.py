@@ -103,6 +103,38 @@ def make(positions, normals, faces, face_material=None, materials=(), warnings=(
     return Mesh(p, n, f, fm, tuple(materials) if fm is not None else (), tuple(warnings), uv, col)
 
 
+def check(mesh: Mesh) -> Mesh:
+    """`mesh` if its arrays are what the kernels may index blindly (shapes, finite values,
+    face and material indices in range), else ValueError: for what comes back from the
+    content store, which anyone can write to (a face index past the end is a SIGSEGV)."""
+    n, m = len(mesh.positions), len(mesh.faces)
+
+    def shaped(a, rows: int, cols: int, what: str) -> None:
+        if a.shape != (rows, cols) or not np.isfinite(a).all():
+            raise ValueError(f"stored {what}: shape {a.shape} or values not finite")
+
+    shaped(mesh.positions, n, 3, "positions")
+    shaped(mesh.normals, n, 3, "normals")
+    if mesh.faces.ndim != 2 or mesh.faces.shape[1] != 3 or m == 0:
+        raise ValueError(f"stored faces: shape {mesh.faces.shape}")
+    if mesh.faces.min() < 0 or mesh.faces.max() >= n:
+        raise ValueError("stored faces refer to vertices that do not exist")
+    if float(np.abs(mesh.positions).max()) > MAX_MESH_COORD:
+        raise ValueError("stored positions out of range")
+    if mesh.face_material is not None:
+        fm = mesh.face_material
+        if fm.shape != (m,) or fm.min() < 0 or fm.max() >= len(mesh.materials):
+            raise ValueError("stored material indices out of range")
+    if mesh.uvs is not None:
+        shaped(mesh.uvs, n, 2, "texture coordinates")
+    if mesh.colors is not None:
+        shaped(mesh.colors, n, 3, "colours")
+    for material in mesh.materials:
+        if material is not None and not np.isfinite(material.as_array()).all():
+            raise ValueError(f"stored material {material.name}: values not finite")
+    return mesh
+
+
 def build(source: object, raw: RawMesh, smooth: bool = True) -> Mesh:
     """Validate `raw` (`source` names it in errors): reject NaN/inf vertices, drop degenerate
     triangles, fix normals (one per face, vertices unshared, unless `smooth`)."""

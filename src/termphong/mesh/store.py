@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
@@ -58,13 +59,16 @@ class Store:
 
 def read(entry: Path | None, parse: Callable[[Mapping[str, np.ndarray]], T]) -> T | None:
     """`parse` of the entry's arrays, or None when there is none or it is damaged (a missing
-    array, a bad value: what `parse` raises as KeyError, ValueError or TypeError)."""
+    array, a bad value: what `parse` raises as KeyError, ValueError or TypeError; an array
+    that is not of numbers or text, which numpy would cast with a warning)."""
     if entry is None:
         return None
     try:
         with np.load(entry) as data:
+            if any(data[name].dtype.kind not in "biufU" for name in data.files):
+                return None
             return parse(data)
-    except (OSError, KeyError, ValueError, TypeError):
+    except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile):
         return None
 
 

@@ -8,17 +8,22 @@ bottom row (OBJ's v = 0). A texture that cannot be used is a warning: the mesh d
 
 from __future__ import annotations
 
+import io
 import logging
 import os
+import re
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from termphong.util.files import read_regular
 from termphong.util.limits import limit, override_hint
 from termphong.util.text import safe_text
 
-_embedded: dict[str, object] = {}  # "FILE#index" -> a glTF's decoded PIL image
+_embedded: dict[str, bytes] = {}  # "FILE#image index" -> a glTF image's bytes (gltf.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,9 +38,26 @@ class TextureError(ValueError):
     """A texture that cannot be used; str() is the one line the warning shows."""
 
 
-def keep_embedded(key: str, image) -> None:
-    """Remember a glTF's decoded texture image under `key` (model.FileMaterial.texture_path)."""
-    _embedded[key] = image
+def keep_embedded(key: str, data: bytes) -> None:
+    """Remember a glTF image's bytes under `key` (model.FileMaterial.texture_path); decoded
+    once, when first asked for, however many materials use it."""
+    if _embedded.get(key) != data:
+        _embedded[key] = data
+        _from_embedded.cache_clear()  # the file was read again, and its image changed
+
+
+def pixels(path: str) -> int:
+    """The pixel count of the texture at `path` from its header alone (0 if it has none), so
+    a file's textures can be held to a total before any is decoded (load.py)."""
+    from PIL import Image
+
+    try:
+        data = _embedded[path] if path in _embedded else _bytes(path)
+        with _quiet(), Image.open(io.BytesIO(data)) as image:
+            w, h = image.size
+    except Exception:  # the decoder's turn to say what is wrong (problem)
+        return 0
+    return w * h
 
 
 def pyramid(rgb: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -95,6 +117,62 @@ def _open(path: str) -> Texture:
     return _load_cached(path, info.st_mtime_ns, info.st_size, limit("MAX_TEXTURE_PIXELS"))
 
 
+def _bytes(path: str) -> bytes:
+    """The file's bytes: a regular file only (never a FIFO: read_regular), within the limit."""
+    most = limit("MAX_MESH_BYTES")
+    data = read_regular(path, most)
+    if len(data) > most:
+        raise TextureError(f"the file is over the limit of {most} bytes "
+                           + override_hint("MAX_MESH_BYTES"))
+    return data
+
+
+@contextmanager
+def _quiet(tiff: bool = False):
+    """Pillow's own warnings (DecompressionBombWarning, "Corrupt EXIF data") kept off stderr:
+    termphong's warning says what is wrong. libtiff writes its complaints to fd 2 itself, so
+    for a TIFF that is pointed at /dev/null while it decodes."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if not tiff:
+            yield
+            return
+        saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(null)
+
+
+def _decode(name: str, data: bytes) -> Texture:
+    """The Texture of an image file's bytes; whatever Pillow raises for a broken one (a
+    corrupt DDS's NotImplementedError included) is a TextureError."""
+    from PIL import Image, UnidentifiedImageError
+
+    if not data:
+        raise TextureError("the file is empty")
+    try:
+        with _quiet(), Image.open(io.BytesIO(data)) as image:  # lazy: size before decoding
+            with _quiet(image.format == "TIFF"):
+                return from_image(name, image)
+    except TextureError:
+        raise
+    except Image.DecompressionBombError as exc:  # Pillow's own limit, checked as it opens
+        count = re.search(r"\((\d+) pixels\)", str(exc))
+        raise TextureError(f"{count[1] if count else 'too many'} pixels, over the limit of "
+                           f"{limit('MAX_TEXTURE_PIXELS')} "
+                           + override_hint("MAX_TEXTURE_PIXELS")) from None
+    except (UnidentifiedImageError, SyntaxError) as exc:
+        raise TextureError(f"not an image Pillow can read ({type(exc).__name__})") from None
+    except MemoryError:
+        raise TextureError("not enough memory to decode it") from None
+    except Exception as exc:  # Pillow's plugins raise many types for corrupt files
+        raise TextureError(f"cannot decode it: {_reason(exc)}") from None
+
+
 def _reason(exc: Exception) -> str:
     text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
     return (text.splitlines() or ["cannot read"])[0]
@@ -115,22 +193,16 @@ def _warn(shown: str, reason: str) -> None:
 
 @lru_cache(maxsize=16)
 def _from_embedded(key: str, most: int) -> Texture:
-    return from_image(key, _embedded[key])
+    return _decode(key, _embedded[key])
 
 
 @lru_cache(maxsize=16)
 def _load_cached(path: str, mtime_ns: int, size: int, most: int) -> Texture:
     """`_open`'s work; the arguments after `path` only key the cache."""
-    from PIL import Image, UnidentifiedImageError
-
     if size > limit("MAX_MESH_BYTES"):
         raise TextureError(f"the file is {size} bytes, over the limit of "
                            f"{limit('MAX_MESH_BYTES')} " + override_hint("MAX_MESH_BYTES"))
-    try:
-        with Image.open(path) as image:  # opens lazily: the size is known before decoding
-            return from_image(path, image)
-    except (UnidentifiedImageError, Image.DecompressionBombError, SyntaxError) as exc:
-        raise TextureError(f"not an image Pillow can read ({type(exc).__name__})") from None
+    return _decode(path, _bytes(path))
 
 
 @dataclass

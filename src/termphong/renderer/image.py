@@ -14,6 +14,24 @@ from termphong.util.files import atomic_write
 # palette, median cut, undithered); APNG and lossless WebP keep every pixel exact.
 ANIMATION_FORMATS = {".gif": "GIF", ".apng": "PNG", ".webp": "WEBP"}
 MAX_ANIMATION_BYTES = 2 * 10**9  # RGB frames held while an animation is written (Pillow's way)
+# The frame delays each format can store, in ms (GIF: 1 to 65535 hundredths of a second;
+# APNG: Pillow writes n/1000 s with a 16-bit n; WebP: a 24-bit count of ms), so `--fps` must
+# lie between 1000 / longest and 1000 / shortest.
+FRAME_DELAY_MS = {".gif": (10.0, 655350.0), ".apng": (1.0, 65535.0), ".webp": (1.0, 16777215.0)}
+
+
+def fps_range(suffix: str) -> tuple[float, float]:
+    """The (lowest, highest) frame rate an animation ending in `suffix` can store."""
+    shortest, longest = FRAME_DELAY_MS[suffix.lower()]
+    return 1000.0 / longest, 1000.0 / shortest
+
+
+def check_fps(suffix: str, fps: float) -> None:
+    """ValueError, naming the allowed range, when `fps` cannot be stored in that format."""
+    low, high = fps_range(suffix)
+    if not low <= fps <= high:
+        raise ValueError(f"--fps {fps:g}: {suffix.lower()[1:].upper()} animations store "
+                         f"{low:.4g} to {high:g} frames per second")
 
 
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:
@@ -59,8 +77,7 @@ def save_animation(frames: Iterable[np.ndarray], path: str | Path, fps: float,
     kind = ANIMATION_FORMATS.get(path.suffix.lower())
     if kind is None:
         raise ValueError(f"{path}: an animation must end in " + ", ".join(ANIMATION_FORMATS))
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, not {fps}")
+    check_fps(path.suffix, fps)
     from PIL import Image
 
     extra = {"lossless": True, "method": 4} if kind == "WEBP" else {}

@@ -43,15 +43,33 @@ def window_size(fd: int) -> tuple[int, int, int, int] | None:
     return rows, cols, xpix, ypix
 
 
+# The largest cell a screen shows (a 48 pt font on a 4K display), and the largest window side:
+# a terminal's answer beyond them (`CSI 6;60000;60000t`) would make frames of terabytes.
+MAX_CELL_PIXELS = (64, 128)
+MAX_WINDOW_PIXELS = 16384
+
+
+def plausible_cell(width: int, height: int, cells: tuple[int, int] | None = None
+                   ) -> tuple[int, int] | None:
+    """(width, height) of a cell if a real screen could show it, the window of `cells`
+    (columns, rows) included; None (the terminal reports no pixel size) otherwise."""
+    if not (1 <= width <= MAX_CELL_PIXELS[0] and 1 <= height <= MAX_CELL_PIXELS[1]):
+        return None
+    if cells is not None and max(cells[0] * width, cells[1] * height) > MAX_WINDOW_PIXELS:
+        return None
+    return width, height
+
+
 def cell_pixels_of_tty(fd: int | None) -> tuple[int, int] | None:
-    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none."""
+    """(width, height) of one cell in pixels from TIOCGWINSZ; None if the tty reports none
+    (or a size no screen has: plausible_cell)."""
     size = None if fd is None else window_size(fd)
     if size is None:
         return None
     rows, cols, xpix, ypix = size
     if not (rows and cols and xpix >= cols and ypix >= rows):
         return None
-    return xpix // cols, ypix // rows
+    return plausible_cell(xpix // cols, ypix // rows, (cols, rows))
 
 
 def pixel_aspect_of_tty(fd: int) -> float:

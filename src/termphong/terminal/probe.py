@@ -19,6 +19,8 @@ import tty
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from termphong.terminal.env import plausible_cell, window_size
+
 # Seconds for the first reply to all questions together. Every terminal answers DA1 at once, so
 # this is only ever waited out in full by something that is not a terminal (a bare pty, a pipe);
 # a real one over SSH needs a round trip, plus a busy machine's scheduling, well above 0.25 s.
@@ -40,6 +42,10 @@ GRAPHICS_QUERIES = (
 END = "\x1b[c"  # DA1: every terminal answers; the end of the replies
 QUERIES = COLOUR_QUERIES + GRAPHICS_QUERIES + END
 
+# The replies' patterns recognise every answer, well formed or not (typed_ahead takes them all
+# out of the keys). A terminal (or whatever answers in its place) may send anything, so
+# parse_replies reads numbers of at most 5 digits (one of 5000 is past int()'s limit) and hex
+# in whole pairs (an odd count is no valid answer): no answer can make parsing fail.
 _DA1 = re.compile(rb"\x1b\[\?([\d;]*)c")
 _DECRQSS = re.compile(rb"\x1bP([01])\$r([\d;:]*)m\x1b\\")
 _TCAP = re.compile(rb"\x1bP([01])\+r([0-9A-Fa-f]*)(?:=([0-9A-Fa-f]*))?\x1b\\")
@@ -78,7 +84,8 @@ def parse_replies(data: bytes) -> TerminalReport:
     A valid XTGETTCAP answer (``DCS 1 + r``) for ``RGB`` or ``Tc`` means direct colour.
     """
     da1 = _DA1.search(data)
-    attributes = tuple(int(p) for p in da1.group(1).split(b";") if p) if da1 else ()
+    attributes = tuple(int(p) for p in da1.group(1).split(b";")
+                       if 0 < len(p) <= 5) if da1 else ()
     truecolor: bool | None = None
     why = "no answer"
     sgr = _DECRQSS.search(data)
@@ -86,13 +93,14 @@ def parse_replies(data: bytes) -> TerminalReport:
         truecolor = sgr.group(1) == b"1" and _direct_colour_sgr(sgr.group(2).decode())
         why = "the terminal says so" if truecolor else "the terminal maps 24-bit colour"
     for valid, name, _value in _TCAP.findall(data):
-        if valid == b"1" and bytes.fromhex(name.decode()) in (b"RGB", b"Tc"):
+        if valid == b"1" and name.upper() in (b"524742", b"5463"):  # hex of RGB, Tc
             truecolor, why = True, "the terminal says so"
     kitty = _KITTY.search(data)
     cell = _CELL.search(data)
     cell_pixels = None
-    if cell and int(cell.group(1)) > 0 and int(cell.group(2)) > 0:
-        cell_pixels = (int(cell.group(2)), int(cell.group(1)))  # reply is height; width
+    if cell and len(cell.group(1)) <= 5 and len(cell.group(2)) <= 5:
+        # the reply is height; width. A cell no screen has is no answer (env.py)
+        cell_pixels = plausible_cell(int(cell.group(2)), int(cell.group(1)))
     return TerminalReport(
         truecolor=truecolor, why=why, answered=da1 is not None, attributes=attributes,
         kitty_graphics=None if kitty is None else kitty.group(1) == b"OK",
@@ -170,6 +178,11 @@ def probe_terminal(fd_in: int, fd_out: int, env: Mapping[str, str],
     queries = (COLOUR_QUERIES if colour else "") + (GRAPHICS_QUERIES if graphics else "") + END
     try:
         data = exchange(fd_in, fd_out, queries, timeout=timeout)
-        return dataclasses.replace(parse_replies(data), typed=typed_ahead(data))
-    except (OSError, termios.error):
+        report = dataclasses.replace(parse_replies(data), typed=typed_ahead(data))
+    except (OSError, termios.error, ValueError):  # ValueError: parse_replies should not
         return TerminalReport()
+    size = window_size(fd_out)
+    if report.cell_pixels is not None and size is not None and size[0] and size[1]:
+        cell = plausible_cell(*report.cell_pixels, (size[1], size[0]))  # the whole window
+        report = dataclasses.replace(report, cell_pixels=cell)
+    return report

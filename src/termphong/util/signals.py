@@ -31,9 +31,15 @@ class Terminated(BaseException):
         return 128 + self.signum
 
 
+# The exception each signal raised inside `raising()`, kept so that `check` can raise it again
+# when third-party code caught it (trimesh's loaders wrap reads in `except BaseException`).
+_arrived: list[BaseException] = []
+
+
 @contextmanager
 def raising(signals: tuple[int, ...] = TERMINATING) -> Iterator[None]:
-    """Raise Terminated in the main thread on any of `signals` while the block runs.
+    """Raise Terminated in the main thread on any of `signals` while the block runs (and
+    KeyboardInterrupt on SIGINT, as Python does, both remembered for `check`).
 
     The first signal raises; later ones are ignored until the block is left, so the clean-up
     it starts is not cut short. Outside the main thread (where Python cannot catch signals)
@@ -44,13 +50,26 @@ def raising(signals: tuple[int, ...] = TERMINATING) -> Iterator[None]:
         return
 
     def handler(signum: int, _frame: object) -> None:
-        for s in signals:
+        for s in caught:
             signal.signal(s, signal.SIG_IGN)
-        raise Terminated(signum)
+        error = KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+        _arrived.append(error)
+        raise error
 
-    previous = {s: signal.signal(s, handler) for s in signals}
+    interrupt = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    caught = (*signals, signal.SIGINT) if interrupt else signals
+    previous = {s: signal.signal(s, handler) for s in caught}
     try:
         yield
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
+        _arrived.clear()
+
+
+def check() -> None:
+    """Raise again the signal's exception that arrived in `raising()` if a library swallowed
+    it: called after each call into code that catches BaseException, so a signal ends the
+    process when that call returns instead of being lost."""
+    if _arrived:
+        raise _arrived[0]

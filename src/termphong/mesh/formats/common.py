@@ -4,6 +4,8 @@ metallic-roughness material as Phong (glTF files and the generic formats both ca
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from termphong.mesh.model import FileMaterial
@@ -19,10 +21,13 @@ def decode(data: bytes) -> str:
 
 
 def rgb(values, default) -> tuple[float, float, float]:
-    """Three values clamped to [0, 1], or `default` when there are not three numbers."""
+    """Three values clamped to [0, 1], or `default` when there are not three numbers (NaN
+    included: a reader refuses it by name first, this keeps it from reaching a frame)."""
     try:
         out = [min(max(float(x), 0.0), 1.0) for x in list(values)[:3]]
     except (TypeError, ValueError):
+        return default
+    if any(math.isnan(x) for x in out):
         return default
     return (out[0], out[1], out[2]) if len(out) == 3 else default
 
@@ -56,11 +61,9 @@ def warn_opacity(material: FileMaterial, key: str, warnings: list[str]) -> None:
                         "is not drawn: opaque")
 
 
-def pbr_material(tm, key: str = "") -> FileMaterial | None:
-    """A glTF metallic-roughness material as Phong (docs/scene-format.md states the rule):
-    kd = base * (1 - metallic), ks = 0.04 * (1 - metallic) + base * metallic,
-    ka = 0.2 * kd, exponent = 2 / alpha^2 - 2 with alpha = roughness^2 (1 to 10^4).
-    A baseColorTexture image (trimesh has it decoded) is kept under `key` (textures.py)."""
+def pbr_material(tm) -> FileMaterial | None:
+    """The metallic-roughness material trimesh found for `tm` (a PLY's, an untagged glTF
+    part's) as Phong, or None; non-finite factors are clamped like glTF's own (gltf.py)."""
     material = getattr(getattr(tm, "visual", None), "material", None)
     if material is None or not hasattr(material, "baseColorFactor"):
         return None
@@ -68,19 +71,25 @@ def pbr_material(tm, key: str = "") -> FileMaterial | None:
     base = np.array([1.0, 1.0, 1.0, 1.0]) if base is None else np.asarray(base, dtype=float)
     if base.max() > 1.0:  # trimesh may hand it over as 8-bit
         base = base / 255.0
-    metal = float(material.metallicFactor if material.metallicFactor is not None else 1.0)
-    rough = float(material.roughnessFactor if material.roughnessFactor is not None else 1.0)
+
+    def factor(value) -> float:
+        value = float(value if value is not None else 1.0)
+        return min(max(value, 0.0), 1.0) if not math.isnan(value) else 1.0
+
+    name = str(getattr(material, "name", "") or "material")
+    return pbr_phong(name, np.nan_to_num(base, nan=1.0), factor(material.metallicFactor),
+                     factor(material.roughnessFactor))
+
+
+def pbr_phong(name: str, base, metal: float, rough: float, texture: str = "",
+              texture_path: str = "") -> FileMaterial:
+    """glTF's metallic-roughness as Phong (docs/scene-format.md states the rule), from values
+    already in [0, 1]: kd = base * (1 - metallic), ks = 0.04 * (1 - metallic) + base *
+    metallic, ka = 0.2 * kd, exponent = 2 / alpha^2 - 2 with alpha = roughness^2 (1 to 10^4)."""
+    base = np.asarray(base, dtype=float)
     kd = base[:3] * (1.0 - metal)
     ks = 0.04 * (1.0 - metal) + base[:3] * metal
     alpha = max(rough, 1e-3) ** 2
     exponent = min(max(2.0 / alpha ** 2 - 2.0, 1.0), 1e4)
-    name = str(getattr(material, "name", "") or "material")
-    texture = texture_path = ""
-    image = getattr(material, "baseColorTexture", None)
-    if image is not None and key:
-        from termphong.mesh import textures
-
-        texture, texture_path = "baseColorTexture", key
-        textures.keep_embedded(key, image)
     return FileMaterial(name, rgb(0.2 * kd, ()), rgb(kd, ()), rgb(ks, ()), exponent,
                         float(base[3]) if len(base) > 3 else 1.0, texture, texture_path)

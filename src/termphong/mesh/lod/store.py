@@ -12,7 +12,7 @@ import numpy as np
 
 from termphong.mesh.load import load_file
 from termphong.mesh.lod.levels import Chain, Level, build
-from termphong.mesh.model import Mesh, make
+from termphong.mesh.model import Mesh, check, make
 from termphong.mesh.store import Store, read, write
 
 # bump the version when the chain or its error bound changes: old entries are then ignored
@@ -39,15 +39,19 @@ def to_arrays(chain: Chain) -> dict[str, np.ndarray]:
 
 
 def from_arrays(data: Mapping[str, np.ndarray], mesh: Mesh) -> Chain:
-    """The chain `to_arrays` kept, above the file's own `mesh` (whose materials it shares)."""
-    errors = data["errors"]
-    sphere = data["sphere"]
+    """The chain `to_arrays` kept, above the file's own `mesh` (whose materials it shares);
+    ValueError when an array is not what the kernels may index blindly (model.check)."""
+    errors = np.asarray(data["errors"], dtype=np.float64)
+    sphere = np.asarray(data["sphere"], dtype=np.float64)
+    if errors.ndim != 2 or errors.shape[1] != 3 or sphere.shape != (4,) \
+            or not (np.isfinite(errors).all() and np.isfinite(sphere).all()):
+        raise ValueError("stored errors or bounding sphere: bad shape or not finite")
     levels = [Level(mesh)]
     for i, e in enumerate(errors):
         fm = data[f"m{i}"] if mesh.face_material is not None else None
-        coarse = make(data[f"p{i}"], data[f"n{i}"], data[f"f{i}"], fm, mesh.materials,
-                      uvs=data[f"u{i}"] if mesh.uvs is not None else None,
-                      colors=data[f"c{i}"] if mesh.colors is not None else None)
+        coarse = check(make(data[f"p{i}"], data[f"n{i}"], data[f"f{i}"], fm, mesh.materials,
+                            uvs=data[f"u{i}"] if mesh.uvs is not None else None,
+                            colors=data[f"c{i}"] if mesh.colors is not None else None))
         levels.append(Level(coarse, *map(float, e)))
     return Chain(tuple(levels), sphere[:3].copy(), float(sphere[3]))
 
