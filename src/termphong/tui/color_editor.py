@@ -42,9 +42,15 @@ def parse_hex(text: str) -> RGB | None:
     return (r, g, b)
 
 
+def clamp(c: float) -> float:
+    """A channel in [0, 1]; NaN (which every comparison lets through) is 0. Loaders refuse
+    NaN colours by file and key: this keeps one that slips by from raising in `round`."""
+    return min(max(float(c), 0.0), 1.0) if c == c else 0.0
+
+
 def to_hex(rgb: RGB) -> str:
     """Format a colour as `#rrggbb`, clamping channels to [0, 1]."""
-    return "#" + "".join(f"{round(min(max(c, 0.0), 1.0) * 255):02x}" for c in rgb)
+    return "#" + "".join(f"{round(clamp(c) * 255):02x}" for c in rgb)
 
 
 class ColorEditor(Widget):
@@ -123,7 +129,7 @@ class ColorEditor(Widget):
 
     def validate_rgb(self, rgb: RGB) -> RGB:
         """Clamp channels to [0, 1] so the sliders can always show the colour."""
-        r, g, b = (min(max(float(c), 0.0), 1.0) for c in rgb)
+        r, g, b = (clamp(c) for c in rgb)
         return (r, g, b)
 
     def compose(self) -> ComposeResult:
