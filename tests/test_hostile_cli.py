@@ -35,12 +35,14 @@ def one_line(proc: subprocess.CompletedProcess) -> str:
 # --- 11: --fps per animation format ------------------------------------------------------
 
 
-@pytest.mark.parametrize("suffix", sorted(FRAME_DELAY_MS))
-@pytest.mark.parametrize("fps", ["0.001", "1e-6", "1e9", "1e300"])
+@pytest.mark.parametrize("suffix, fps", [
+    (".gif", "0.001"), (".gif", "0.0015"), (".gif", "101"), (".gif", "1e300"),
+    (".apng", "0.015"), (".apng", "1e-6"), (".apng", "1001"),
+    (".webp", "5e-5"), (".webp", "1e-6"), (".webp", "1e9"),
+])
 def test_an_fps_the_format_cannot_store_is_bad_input(tmp_path, suffix, fps):
     low, high = fps_range(suffix)
-    if low <= float(fps) <= high:
-        pytest.skip(f"{fps} fps is storable in {suffix}")
+    assert not low <= float(fps) <= high
     out = tmp_path / f"o{suffix}"
     err = one_line(run("render", SEED, "-o", str(out), "--frames", "2", "--fps", fps,
                        "--size", "16x12"))

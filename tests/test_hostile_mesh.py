@@ -174,8 +174,16 @@ def test_an_obj_naming_a_fifo_is_refused_without_opening_it(tmp_path, what):
 
 
 def test_a_texture_swapped_for_a_fifo_after_loading_is_refused(tmp_path):
+    """textures.py reads only regular files (the renderer asks it again each frame setup)."""
     os.mkfifo(tmp_path / "fifo.png")
-    assert "FIFO" in textures.problem(str(tmp_path / "fifo.png"))  # returns: never waits
+    code = ("import sys; from termphong.mesh import textures; "
+            "print(textures.problem(sys.argv[1]))")
+    try:  # in a child: a regression waits on the FIFO forever
+        done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "fifo.png")],
+                              capture_output=True, text=True, timeout=120)
+    except subprocess.TimeoutExpired:
+        pytest.fail("textures.py opened the FIFO and waited for a writer")
+    assert "it is a FIFO" in done.stdout and "not a regular file" in done.stdout, done
 
 
 # --- 4: the content store is checked -----------------------------------------------------

@@ -7,11 +7,13 @@ from __future__ import annotations
 import fcntl
 import os
 import struct
+import sys
 import termios
 import threading
 
 import pytest
 
+from ptyterm import TermSession
 from termphong.terminal.env import MAX_CELL_PIXELS, cell_pixels_of_tty
 from termphong.terminal.presenters import choose_graphics
 from termphong.terminal.probe import parse_replies, probe_terminal
@@ -107,3 +109,34 @@ def test_a_sane_terminal_keeps_its_pixel_presenter():
         os.close(slave)
     assert report.cell_pixels == (10, 20)
     assert choose_graphics("auto", {"TERM": "xterm-256color"}, report).name == "kitty"
+
+
+HOSTILE = (b"\x1b_Gi=31;OK\x1b\\\x1b[6;60000;60000t\x1bP1+r5\x1b\\\x1bP1$r" + b"3" * 5000
+           + b"m\x1b\\\x1b[?" + b"9" * 5000 + b"c")
+
+
+class HostileTerm(TermSession):
+    """A pty terminal that answers the start-up probe with HOSTILE (kitty graphics, a
+    60000-pixel cell, an odd-length hex string, a 5000-digit DA1) and nothing else."""
+
+    def _ingest(self, data: bytes) -> None:
+        with self._lock:
+            if b"\x1b[c" in data:
+                self.send(HOSTILE)
+                data = data.replace(b"\x1b[c", b"")
+        super()._ingest(data)
+
+
+def test_the_viewer_starts_and_draws_half_blocks_for_a_hostile_terminal():
+    from ptyterm import child_env
+    from test_ssh_viewer import START_TIMEOUT, quit_viewer
+
+    env = child_env({"COLORTERM": None, "TMUX": None, "STY": None, "KITTY_WINDOW_ID": None,
+                     "SSH_CONNECTION": None, "SSH_CLIENT": None, "SSH_TTY": None,
+                     "NO_COLOR": None, "TERM_PROGRAM": None})
+    argv = [sys.executable, "-m", "termphong", "seed"]
+    with HostileTerm(argv, 60, 16, env, answer_queries=False) as s:
+        s.wait_for(lambda t: any(c in t.text() for c in "▀▄"), START_TIMEOUT,
+                   what="a half-block frame")
+        assert quit_viewer(s) == 0, s.text()
+        assert b"\x1b_Ga=T" not in s.raw()  # no kitty frame of 60000-pixel cells
