@@ -322,3 +322,29 @@ def test_a_textured_gltf_still_draws_its_texture(tmp_path):
     textured = whites[..., 1] - reds[..., 1] > 0.1  # green where white, none where red
     assert textured.sum() > 20
     np.testing.assert_array_equal(reds[..., 0], whites[..., 0])
+
+
+def test_an_extension_material_keeps_trimeshs_reading(tmp_path):
+    """A material that is not metallic-roughness (KHR_materials_pbrSpecularGlossiness) is
+    read as trimesh converts it, under its own name."""
+    sg = {"name": "sg", "extensions": {"KHR_materials_pbrSpecularGlossiness": {
+        "diffuseFactor": [1, 0, 0, 1], "specularFactor": [0.2, 0.2, 0.2],
+        "glossinessFactor": 0.5}}}
+    path = gltf_with(tmp_path, [sg])
+    tree = json.loads(path.read_text())
+    tree["extensionsUsed"] = ["KHR_materials_pbrSpecularGlossiness"]
+    path.write_text(json.dumps(tree))
+    (m,) = load_file(path).materials
+    assert m.name == "sg" and m.diffuse[0] > 0.5 > 0.1 > m.diffuse[1] == m.diffuse[2]
+
+
+def test_the_viewer_on_an_mtl_with_nan_exits_2_before_the_terminal_is_touched(tmp_path):
+    from ptyterm import spawn
+
+    path = obj_with(tmp_path, "Kd nan 0 0", name="m")
+    with spawn([sys.executable, "-m", "termphong", str(path)], 80, 24) as s:
+        assert s.wait_exit(120) == 2
+        assert not s.entered_alt_screen
+        text = s.raw().decode("utf-8", "replace")
+    assert "m.mtl: material m: Kd nan 0 0: NaN where a number belongs" in text, text
+    assert "Traceback" not in text, text

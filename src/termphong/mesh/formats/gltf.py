@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import dataclasses
 import io
 import json
 import math
@@ -144,9 +145,12 @@ def _material(path: Path, header: dict, g, images: _Images) -> FileMaterial | No
         return pbr_material(g)
     index = int(name[len(_TAG):])
     entry = header["materials"][index]
+    shown = str(entry.get("name") or "material")
     where = f"materials[{index}].pbrMetallicRoughness"
     pbr = entry.get("pbrMetallicRoughness")
-    pbr = pbr if isinstance(pbr, dict) else {}
+    if not isinstance(pbr, dict):  # an extension's material (specular-glossiness): trimesh's
+        made = pbr_material(g)
+        return None if made is None else dataclasses.replace(made, name=shown)
     base = _numbers(path, pbr, "baseColorFactor", where, [1.0, 1.0, 1.0, 1.0])
     base = np.round(np.clip(base + [1.0] * (4 - len(base)), 0.0, 1.0)[:4] * 255.0) / 255.0
     metal = _numbers(path, pbr, "metallicFactor", where, [1.0])[0]
@@ -155,7 +159,6 @@ def _material(path: Path, header: dict, g, images: _Images) -> FileMaterial | No
     found = images.of(pbr.get("baseColorTexture"))
     if found is not None:
         texture, texture_path = found
-    shown = str(entry.get("name") or "material")
     return pbr_phong(shown, base, metal, rough, texture, texture_path)
 
 
