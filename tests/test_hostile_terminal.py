@@ -140,3 +140,10 @@ def test_the_viewer_starts_and_draws_half_blocks_for_a_hostile_terminal():
                    what="a half-block frame")
         assert quit_viewer(s) == 0, s.text()
         assert b"\x1b_Ga=T" not in s.raw()  # no kitty frame of 60000-pixel cells
+
+
+def test_a_malformed_answer_is_never_handed_on_as_typed_keys():
+    from termphong.terminal.probe import typed_ahead
+
+    assert typed_ahead(b"p" + HOSTILE + b"q") == b"pq"
+    assert typed_ahead(b"\x1b[6;" + b"1" * 9000 + b";2t" + DA1 + b" ") == b" "
