@@ -43,6 +43,23 @@ def window_size(fd: int) -> tuple[int, int, int, int] | None:
     return rows, cols, xpix, ypix
 
 
+# The largest cell a screen shows (a 48 pt font on a 4K display), and the largest window side:
+# a terminal's answer beyond them (`CSI 6;60000;60000t`) would make frames of terabytes.
+MAX_CELL_PIXELS = (64, 128)
+MAX_WINDOW_PIXELS = 16384
+
+
+def plausible_cell(width: int, height: int, cells: tuple[int, int] | None = None
+                   ) -> tuple[int, int] | None:
+    """(width, height) of a cell if a real screen could show it, the window of `cells`
+    (columns, rows) included; None (the terminal reports no pixel size) otherwise."""
+    if not (1 <= width <= MAX_CELL_PIXELS[0] and 1 <= height <= MAX_CELL_PIXELS[1]):
+        return None
+    if cells is not None and max(cells[0] * width, cells[1] * height) > MAX_WINDOW_PIXELS:
+        return None
+    return width, height
+
+
 def _cell_length(count: int, pixels: int, reported: int | None) -> int | None:
     """One axis of `fit_cell`: `count` cells over `pixels`, and the terminal's own answer."""
     measured = pixels // count if count and pixels >= count else None
@@ -63,11 +80,14 @@ def fit_cell(size: tuple[int, int, int, int] | None,
     TIOCGWINSZ's (rows, columns, xpix, ypix) and `reported`, the terminal's answer to
     ``CSI 16 t`` at start-up. Some terminals count their border in the tty's pixels (xterm:
     4 px more each way), so xpix // columns is too big once the border reaches a pixel per
-    cell; their own answer is exact then. Pixels that divide exactly win (the live size)."""
+    cell; their own answer is exact then. Pixels that divide exactly win (the live size). A
+    size no screen has (plausible_cell) is no answer."""
     rows, cols, xpix, ypix = size or (0, 0, 0, 0)
     rw, rh = reported or (None, None)
     width, height = _cell_length(cols, xpix, rw), _cell_length(rows, ypix, rh)
-    return (width, height) if width and height else None
+    if not (width and height):
+        return None
+    return plausible_cell(width, height, (cols, rows) if cols and rows else None)
 
 
 def cell_pixels_of_tty(fd: int | None, reported: tuple[int, int] | None = None
