@@ -44,6 +44,8 @@ def describe(report: dict[str, Any]) -> str:
             lines += [f" {term} {_triple(light[term])}" for term in TERMS]
         lines += [f"sum {term} {_triple(report[term])}" for term in TERMS]
         lines.append(f"occlusion {person(report['occlusion'])}")
+        reflected = "H" if report["shader"] == "blinn" else "R"
+        lines.append(f"N pink · L light · {reflected} yellow · V cyan")  # the arrows
         for i, (w, v) in enumerate(zip(report.get("weights", ()), report.get("vertices", ()),
                                        strict=True)):
             lines.append(f"vertex {i + 1} × {person(w)}: {_triple(v['colour'])}")
