@@ -37,6 +37,8 @@ COMMANDS: dict[str, Command] = {
                       "termphong.cli.main:cmd_render"),
     "inspect": Command("Print the numbers behind one pixel, as JSON",
                        "termphong.cli.inspect:cmd_inspect"),
+    "serve": Command("Serve the viewer to web browsers: a viewer of its own per tab",
+                     "termphong.cli.serve:cmd_serve"),
     "scenes": Command("List the bundled scenes: name and title",
                       "termphong.cli.main:cmd_scenes"),
     "shaders": Command("List the shading plugins and the ambient occlusion methods",

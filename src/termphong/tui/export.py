@@ -1,7 +1,7 @@
 """What `e`, shift+e and ctrl+s write: the view's state rendered again in a Textual thread
 worker, as two PNGs (view size and --export-size) or a turntable GIF, and the scene saved.
 Names never overwrite a file, nor each other while several exports run at once, and a
-failed export leaves nothing half written.
+failed export leaves nothing half written. In a browser tab the files are downloads instead.
 """
 
 from __future__ import annotations
@@ -22,8 +22,9 @@ from termphong import occlusion
 from termphong.renderer import pipeline
 from termphong.renderer.compose import export_size, render_part, shown_gamma
 from termphong.renderer.image import MAX_ANIMATION_BYTES, save_animation, save_image, to_rgb8
-from termphong.scene import MESH_EXTENSIONS, Scene, SceneError, save_scene
+from termphong.scene import MESH_EXTENSIONS, Scene, SceneError, save_scene, scene_to_toml
 from termphong.scene.camera import turntable
+from termphong.tui import browser
 from termphong.tui.options import ViewerOptions
 from termphong.tui.view import Frame, ViewState
 from termphong.util.text import safe_text
@@ -107,6 +108,19 @@ class Exports:
         self.turntable_size = options.turntable_size
         self.write_image, self.write_animation = write_image, write_animation
 
+    @property
+    def in_browser(self) -> bool:
+        """Where files go, decided here only: in a browser tab (textual-serve's web driver)
+        every file is a download, and nothing is written on this machine."""
+        return self._app.is_web
+
+    def _writers(self) -> tuple[Callable[..., None], Callable[..., None]]:
+        """(write_image, write_animation) for where files go (in_browser)."""
+        if self.in_browser:
+            return (functools.partial(browser.deliver_image, self._app),
+                    functools.partial(browser.deliver_animation, self._app))
+        return self.write_image, self.write_animation
+
     def _notify(self, message: str, **kwargs) -> None:
         """A notice; thread-safe, and unlike call_from_thread never waits on a closing app."""
         self._app.notify(message, **kwargs)
@@ -122,7 +136,7 @@ class Exports:
     def _export(self, frame: Frame) -> None:
         """Render the shown state again (left shader), at view size and at --export-size,
         with the scene's ambient occlusion refined to its goal (raytraced: the reference)."""
-        state = frame.state
+        state, (write_image, _) = frame.state, self._writers()
         with claimed(lambda taken: export_names(self.folder, self.size,
                                                 taken=taken)) as (small, large):
             written: list[Path] = []
@@ -130,15 +144,16 @@ class Exports:
                 images = [self._image(state, frame.time, w, h)
                           for w, h in (export_size(state.composition), self.size)]
                 for path, image in zip((small, large), images, strict=True):
-                    self.write_image(image, path, shown_gamma(state.composition))
+                    write_image(image, path, shown_gamma(state.composition))
                     written.append(path)
             except Exception as exc:  # a full disk or a bad folder must not end the session
-                for path in written:
+                for path in [] if self.in_browser else written:
                     path.unlink(missing_ok=True)
                 self._notify(f"export failed, nothing written: {safe_text(exc)}",
                              severity="error", markup=False)
                 return
-        self._notify(f"{safe_text(small)}\n{safe_text(large)}", title="exported", markup=False)
+        where = "sent to the browser" if self.in_browser else "exported"
+        self._notify(f"{safe_text(small)}\n{safe_text(large)}", title=where, markup=False)
 
     def _image(self, state: ViewState, t: float, width: int, height: int) -> np.ndarray:
         """One exported image of `state`, its AO converged; a converging method's progress
@@ -199,17 +214,20 @@ class Exports:
                     self._notify(f"frame {i + 1}/{n}", title="turntable", timeout=2)
 
         try:
-            self.write_animation(frames(), path, TURNTABLE_FPS)
+            self._writers()[1](frames(), path, TURNTABLE_FPS)
         except WorkerCancelled:
             return
         except Exception as exc:  # a full disk or a bad folder must not end the session
             self._notify(f"turntable failed: {safe_text(exc)}", severity="error", markup=False)
             return
-        self._notify(safe_text(path), title="exported", markup=False)
+        where = "sent to the browser" if self.in_browser else "exported"
+        self._notify(safe_text(path), title=where, markup=False)
 
     def save(self, scene: Scene, shader: str) -> bool:
         """Ctrl+s: `scene`, drawn with `shader`, to its file (save_target); True once saved,
         the scene then naming that file and shader."""
+        if self.in_browser:
+            return self._offer(scene, shader)
         target = save_target(scene, self.folder)
         try:
             save_scene(dataclasses.replace(scene, shader=shader), target)
@@ -220,4 +238,20 @@ class Exports:
         scene.path = target.resolve()
         scene.shader = shader
         self._notify(safe_text(target), title="saved", markup=False)
+        return True
+
+    def _offer(self, scene: Scene, shader: str) -> bool:
+        """Ctrl+s in a browser tab: the scene file as a download (named as the scene's file),
+        its mesh paths as the scene's file gives them; the server's file is left alone."""
+        saved = dataclasses.replace(scene, shader=shader)
+        base = scene.path.parent if scene.path is not None else self.folder
+        name = scene.path.with_suffix(".toml").name if scene.path is not None else "scene.toml"
+        try:
+            text = scene_to_toml(saved, base)
+        except (TypeError, ValueError, AttributeError, KeyError) as exc:
+            self._notify(safe_text(exc), title="not saved", severity="error", markup=False)
+            return False
+        browser.deliver_scene(self._app, text, name)
+        scene.shader = shader
+        self._notify(safe_text(name), title="sent to the browser", markup=False)
         return True

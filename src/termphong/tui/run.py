@@ -10,6 +10,7 @@ import dataclasses
 import json
 import os
 import sys
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ from termphong.terminal.link import (
     default_fps,
     default_quality,
 )
+from termphong.tui import browser
 from termphong.tui.options import ViewerOptions
 from termphong.util.text import safe_text
 
@@ -86,13 +88,15 @@ def run_viewer(args: Any) -> int:
     from termphong.terminal.probe import probe_terminal
 
     opt = vars(args)
+    web = browser.served(os.environ)  # a browser tab (termphong serve): no tty, no probe
     try:
         scene = load_scene(opt["scene"]) if opt.get("scene") else default_scene()
         export_size = _export_size(opt.get("export_size") or ViewerOptions.export_size)
-        fps, fps_reason = default_fps(os.environ, opt.get("fps"))
+        fps, fps_reason = (browser.fps if web else partial(default_fps, os.environ))(
+            opt.get("fps"))
         if not 0 < fps <= 1000:
             raise SceneError(f"--fps: expected a rate in (0, 1000], found {fps:g}")
-        requested, is_tty = opt.get("colors") or "auto", sys.stdout.isatty()
+        requested, is_tty = opt.get("colors") or "auto", web or sys.stdout.isatty()
         # One exchange with the terminal (before Textual takes stdin) answers both questions:
         # does it draw 24-bit colour, and which pixel protocol does it speak. A multiplexer
         # would eat the graphics escapes, so there only the colour question is asked (of tmux).
@@ -100,7 +104,7 @@ def run_viewer(args: Any) -> int:
         ask_colour = decided_without_asking(os.environ, requested, is_tty) is None
         ask_graphics = graphics_requested == "auto" and in_multiplexer(os.environ) is None
         report = None
-        if (ask_colour or ask_graphics) and sys.stdin.isatty():
+        if (ask_colour or ask_graphics) and sys.stdin.isatty() and not web:
             report = probe_terminal(sys.stdin.fileno(), sys.stdout.fileno(), os.environ,
                                     colour=ask_colour, graphics=ask_graphics)
         mode, reason = detect_color_mode(os.environ, requested, is_tty, report)
@@ -110,9 +114,9 @@ def run_viewer(args: Any) -> int:
     if mode == DUMB:
         return _error(NOT_A_TERMINAL.format(reason=reason, scene=opt.get("scene") or "SCENE"))
     try:
-        graphics = choose_graphics(graphics_requested, os.environ,
-                                   report if ask_graphics else None,
-                                   cell_pixels_of_tty(sys.stdout.fileno()))
+        graphics = browser.GRAPHICS if web else choose_graphics(
+            graphics_requested, os.environ, report if ask_graphics else None,
+            cell_pixels_of_tty(sys.stdout.fileno()))
     except ValueError as exc:
         return _error(str(exc))
     try:  # resolved here, once: the app and everything below it take the ShadingModel
@@ -131,10 +135,12 @@ def run_viewer(args: Any) -> int:
     if problem is not None:
         return _error(problem)
 
-    meter = LinkMeter(fps, budget=default_budget(os.environ, mode, graphics.name,
-                                                  opt.get("bandwidth")))
-    halfblocks_budget = default_budget(os.environ, mode, HALFBLOCKS, opt.get("bandwidth"))
-    driver = _metered_driver(meter, report.typed if report is not None else b"")
+    halfblocks_budget = (browser.budget(mode, opt.get("bandwidth")) if web else
+                         default_budget(os.environ, mode, HALFBLOCKS, opt.get("bandwidth")))
+    meter = LinkMeter(fps, budget=halfblocks_budget if web else default_budget(
+        os.environ, mode, graphics.name, opt.get("bandwidth")))
+    driver = (browser.metered_driver(meter) if web else
+              _metered_driver(meter, report.typed if report is not None else b""))
     graphics = dataclasses.replace(graphics, budget=meter.budget)
     options = ViewerOptions(
         shader=shader, color_mode=mode, color_reason=reason, bits=bits, fps=fps,
@@ -142,9 +148,11 @@ def run_viewer(args: Any) -> int:
         export_dir=Path(opt.get("export_dir") or "."), export_size=export_size,
         turntable_frames=opt.get("turntable_frames") or 60,
         turntable_size=opt.get("turntable_size"),
-        tty_fd=sys.stdout.fileno(), graphics=graphics, halfblocks_budget=halfblocks_budget,
-    )
-    app = TermphongApp(scene, options, recovery=Recovery.of(scene), driver_class=driver)
+        tty_fd=None if web else sys.stdout.fileno(), graphics=graphics,
+        halfblocks_budget=halfblocks_budget,
+    )  # a browser session keeps no recovery file: nothing is written on the server
+    app = TermphongApp(scene, options, recovery=None if web else Recovery.of(scene),
+                       driver_class=driver)
     status = app.run()
     if app.lifecycle.exit_note:
         try:
