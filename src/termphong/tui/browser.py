@@ -42,13 +42,50 @@ def budget(mode: str, requested: float | None) -> float | None:
 
 
 GRAPHICS = GraphicsChoice(HALFBLOCKS, "a browser (xterm.js) draws text cells only")
+#: Each screen write ends with a cursor position query, which xterm.js answers once it has
+#: parsed everything before it: the browser's own receipt, through every buffer on the way.
+ASK = "\x1b[6n"
+#: Writes the browser may have left unanswered before the view skips frames.
+IN_FLIGHT = 6
+
+
+class InFlight:
+    """The screen writes the browser has not answered yet. Past `limit` of them one held
+    character keeps the meter's `pending` above zero, so the view skips frames and says "link
+    behind", as when an SSH link's writes wait; the answers release it. A front end that never
+    answers is never held. Thread-safe."""
+
+    def __init__(self, meter: LinkMeter, limit: int = IN_FLIGHT) -> None:
+        self._meter, self._limit = meter, limit
+        self._lock = threading.Lock()
+        self.count = 0
+        self._holding = False
+        self._heard = False  # an answer came: this front end answers
+
+    def sent(self) -> None:
+        with self._lock:
+            self.count += 1
+            if self.count > self._limit and self._heard and not self._holding:
+                self._holding = True
+                self._meter.queued(1)
+
+    def answered(self) -> None:
+        with self._lock:
+            self.count = max(self.count - 1, 0)
+            self._heard = True
+            if self._holding and self.count <= self._limit:
+                self._holding = False
+                now = self._meter.clock()
+                self._meter.record(0, now, now, 1)
 
 
 def metered_driver(meter: LinkMeter) -> type:
     """Textual's WebDriver with its packets metered (the link meter sees the tab's link as it
-    sees an SSH one: bytes, and the time writes wait for the browser) and written whole under
-    one lock: Textual writes screen packets on the UI thread and download chunks on its input
-    thread, and two writers of more than PIPE_BUF bytes could interleave."""
+    sees an SSH one: bytes, the time writes wait, and writes the browser has not taken in, see
+    InFlight) and written whole under one lock: Textual writes screen packets on the UI
+    thread and download chunks on its input thread, and two writers of more than PIPE_BUF
+    bytes could interleave."""
+    from textual import events
     from textual.drivers.web_driver import WebDriver
 
     class MeteredWebDriver(WebDriver):
@@ -56,6 +93,13 @@ def metered_driver(meter: LinkMeter) -> type:
             super().__init__(*args, **kwargs)
             self._lock = threading.Lock()
             self._write = self._packet
+            self.in_flight = InFlight(meter)
+
+        def process_message(self, message: Any) -> None:
+            if isinstance(message, events.CursorPosition):  # an answer to ASK, not input
+                self.in_flight.answered()
+                return
+            super().process_message(message)
 
         def _packet(self, data: bytes, chars: int = 0) -> None:
             with self._lock:
@@ -66,8 +110,10 @@ def metered_driver(meter: LinkMeter) -> type:
                 meter.record(len(data), start, meter.clock(), chars)
 
         def write(self, data: str) -> None:
+            data += ASK
             meter.queued(len(data))
             payload = data.encode("utf-8")
+            self.in_flight.sent()
             self._packet(b"D%s%s" % (len(payload).to_bytes(4, "big"), payload), len(data))
 
     return MeteredWebDriver
