@@ -4,13 +4,16 @@ Debian's Chromium (headless, through Playwright) at 160x50 cells, one tab and th
 Two measures of each tab: in the page, animation frames (requestAnimationFrame) in which
 xterm.js was handed screen data, and the viewer's own stats line (--exit-after: frames the link
 meter let through, bytes per frame), which textual-serve prints when the viewer ends.
+`--client raw` replaces the browser with websocket clients that answer at once (what the
+server side alone can send, the browser's drawing left out).
 
-    python benchmarks/bench_serve.py [--seconds 15] [--tabs 1 4] [--scene seed]
+    python benchmarks/bench_serve.py [--seconds 15] [--tabs 1 4] [--scene seed] [--client raw]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -147,6 +150,56 @@ def measure(browser, url: str, tabs: int, seconds: float) -> tuple[list[dict], d
     return results, cores
 
 
+def measure_raw(url: str, tabs: int, seconds: float) -> tuple[list[dict], dict]:
+    """`tabs` websocket clients of 160x50 cells that take every message at once and answer
+    the viewer's receipt queries (tui/browser.ASK) as xterm.js would."""
+    import asyncio
+
+    import aiohttp
+
+    ws_url = url.replace("http:", "ws:") + f"ws?width={COLS}&height={ROWS}"
+    counts = [[0, 0] for _ in range(tabs)]  # messages, bytes
+
+    async def client(i: int, session, stop: asyncio.Event) -> None:
+        async with session.ws_connect(ws_url) as ws:
+            while not stop.is_set():
+                msg = await ws.receive()
+                if msg.type != aiohttp.WSMsgType.BINARY:
+                    if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED):
+                        return
+                    continue
+                counts[i][0] += 1
+                counts[i][1] += len(msg.data)
+                for _ in range(msg.data.count(b"\x1b[6n")):
+                    await ws.send_json(["stdin", "\x1b[1;1R"])
+
+    async def run() -> tuple[list, list, dict, float]:
+        stop = asyncio.Event()
+        async with aiohttp.ClientSession() as session:
+            tasks = [asyncio.create_task(client(i, session, stop)) for i in range(tabs)]
+            deadline = time.monotonic() + 240
+            while not all(c[0] > 100 for c in counts):  # every viewer is drawing
+                if time.monotonic() > deadline:
+                    raise SystemExit("the viewers did not start drawing within 240 s")
+                await asyncio.sleep(0.25)
+            await asyncio.sleep(WARM)
+            before, cpu0, t0 = [list(c) for c in counts], cpu_seconds(_kind), time.monotonic()
+            await asyncio.sleep(seconds)
+            after, cpu1, t1 = [list(c) for c in counts], cpu_seconds(_kind), time.monotonic()
+            stop.set()
+            for t in tasks:
+                t.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+        cores = {k: round((cpu1.get(k, 0.0) - cpu0.get(k, 0.0)) / (t1 - t0), 2) for k in cpu1}
+        return before, after, cores, t1 - t0
+
+    before, after, cores, dt = asyncio.run(run())
+    return [{"cells": f"{COLS}x{ROWS}", "fps": round((a[0] - b[0]) / dt, 1),
+             "messages_per_s": round((a[0] - b[0]) / dt, 1),
+             "kb_per_s": round((a[1] - b[1]) / dt / 1000, 1)}
+            for b, a in zip(before, after, strict=True)], cores
+
+
 def viewer_stats(log: Path) -> list[dict]:
     """The stats lines the viewers printed (through textual-serve) when they quit."""
     stats = []
@@ -162,16 +215,23 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=15.0)
     parser.add_argument("--tabs", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--scene", default="seed")
+    parser.add_argument("--client", choices=("chromium", "raw"), default="chromium")
     args = parser.parse_args()
-    from playwright.sync_api import sync_playwright
+    print(f"load average before: {os.getloadavg()[0]:.2f}, client: {args.client}", flush=True)
+    with contextlib.ExitStack() as stack:
+        tmp = stack.enter_context(tempfile.TemporaryDirectory())
+        browser = None
+        if args.client == "chromium":  # its sync API runs an event loop in this thread
+            from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p, tempfile.TemporaryDirectory() as tmp:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            p = stack.enter_context(sync_playwright())
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         for tabs in args.tabs:
             log = Path(tmp) / f"serve-{tabs}.log"
             proc, url = start_server(args.scene, tabs, log)
             try:
-                results, cores = measure(browser, url, tabs, args.seconds)
+                results, cores = (measure(browser, url, tabs, args.seconds) if browser else
+                                  measure_raw(url, tabs, args.seconds))
                 deadline = time.monotonic() + 120  # closed tabs end their viewers
                 while len(viewer_stats(log)) < tabs and time.monotonic() < deadline:
                     time.sleep(0.5)
@@ -187,8 +247,10 @@ def main() -> None:
                 print(f"tabs={tabs} viewer fps={s['fps']} frames={s['frames']} "
                       f"seconds={s['seconds']} bytes/frame={s['bytes_per_frame']} "
                       f"render_ms={s['render_ms']}", flush=True)
-            print(f"tabs={tabs} cores busy while counting: {cores}", flush=True)
-        browser.close()
+            print(f"tabs={tabs} cores busy while counting: {cores}; load average "
+                  f"{os.getloadavg()[0]:.2f}", flush=True)
+        if browser:
+            browser.close()
 
 
 if __name__ == "__main__":

@@ -201,8 +201,8 @@ class Tab:
         self.page.keyboard.press(key)
 
     def focus(self) -> None:
-        """xterm.js takes keys once the page was clicked (the view's corner: no drag)."""
-        self.page.mouse.click(self.x + 2, self.y + 2)
+        """xterm.js reads keys from its hidden textarea (a click on the page focuses it)."""
+        self.page.locator(".xterm-helper-textarea").focus()
 
     def download(self, count: int, timeout: float = WAIT) -> list[Path]:
         """The first `count` files delivered to this tab, saved on the client's side."""

@@ -1,0 +1,35 @@
+"""The browser's receipt paces a served viewer (tui/browser.InFlight): past the limit of screen
+writes xterm.js has not answered, the link meter holds frames, as an SSH link's waiting writes
+do; a front end that never answers is never held. A fake clock: no browser, no timing."""
+
+from __future__ import annotations
+
+from termphong.terminal.link import LinkMeter
+from termphong.tui.browser import InFlight, fps, served
+
+
+def test_unanswered_writes_hold_frames_until_the_browser_answers():
+    meter = LinkMeter(30.0, clock=lambda: 100.0)
+    flight = InFlight(meter, limit=2)
+    for _ in range(5):  # no answer yet: this front end may never answer, so nothing is held
+        flight.sent()
+    assert meter.ready() and meter.pending == 0
+    for _ in range(3):  # xterm.js answers: 2 left in flight
+        flight.answered()
+    assert meter.ready()
+    flight.sent()  # 3 in flight, past the limit: frames wait
+    assert not meter.ready() and meter.pending == 1
+    assert "link behind" in meter.status()
+    flight.sent()  # still one held character, not one per write
+    assert meter.pending == 1
+    flight.answered()
+    assert not meter.ready()  # 3 in flight: still past the limit
+    flight.answered()
+    assert meter.ready() and meter.pending == 0
+
+
+def test_a_browser_is_told_by_the_driver_textual_serve_names():
+    assert served({"TEXTUAL_DRIVER": "textual.drivers.web_driver:WebDriver"})
+    assert not served({}) and not served({"TEXTUAL_DRIVER": "x.linux_driver:LinuxDriver"})
+    assert fps(None) == (30.0, "30 fps cap: browser")
+    assert fps(12) == (12.0, "12 fps cap: --fps")
