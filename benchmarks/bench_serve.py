@@ -109,12 +109,13 @@ def _kind(cmd: str) -> str | None:
     return None
 
 
-def measure(browser, url: str, tabs: int, seconds: float) -> tuple[list[dict], dict]:
-    """Open `tabs` tabs at once; count each one's frames over `seconds` once all are warm."""
+def measure(browsers: list, url: str, tabs: int, seconds: float) -> tuple[list[dict], dict]:
+    """Open `tabs` tabs at once (round robin over `browsers`); count each one's frames over
+    `seconds` once all are warm."""
     pages = []
-    for _ in range(tabs):
-        context = browser.new_context(viewport={"width": COLS * CELL[0],
-                                                "height": ROWS * CELL[1]})
+    for i in range(tabs):
+        context = browsers[i % len(browsers)].new_context(
+            viewport={"width": COLS * CELL[0], "height": ROWS * CELL[1]})
         context.add_init_script(COUNTER)
         page = context.new_page()
         sizes: list[str] = []
@@ -216,21 +217,24 @@ def main() -> None:
     parser.add_argument("--tabs", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--scene", default="seed")
     parser.add_argument("--client", choices=("chromium", "raw"), default="chromium")
+    parser.add_argument("--browsers", type=int, default=1,
+                        help="Chromium instances the tabs are spread over (default 1)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f}, client: {args.client}", flush=True)
     with contextlib.ExitStack() as stack:
         tmp = stack.enter_context(tempfile.TemporaryDirectory())
-        browser = None
+        browsers = []
         if args.client == "chromium":  # its sync API runs an event loop in this thread
             from playwright.sync_api import sync_playwright
 
             p = stack.enter_context(sync_playwright())
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            browsers = [p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+                        for _ in range(args.browsers)]
         for tabs in args.tabs:
             log = Path(tmp) / f"serve-{tabs}.log"
             proc, url = start_server(args.scene, tabs, log)
             try:
-                results, cores = (measure(browser, url, tabs, args.seconds) if browser else
+                results, cores = (measure(browsers, url, tabs, args.seconds) if browsers else
                                   measure_raw(url, tabs, args.seconds))
                 deadline = time.monotonic() + 120  # closed tabs end their viewers
                 while len(viewer_stats(log)) < tabs and time.monotonic() < deadline:
@@ -249,7 +253,7 @@ def main() -> None:
                       f"render_ms={s['render_ms']}", flush=True)
             print(f"tabs={tabs} cores busy while counting: {cores}; load average "
                   f"{os.getloadavg()[0]:.2f}", flush=True)
-        if browser:
+        for browser in browsers:
             browser.close()
 
 

@@ -81,6 +81,13 @@ def children(pid: int) -> list[int]:
     return found
 
 
+def alive(pid: int) -> bool:
+    try:
+        return (Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]) != "Z"
+    except OSError:
+        return False
+
+
 def wait_for(check: Callable[[], object], timeout: float, what: str, poll=None):
     """`check()`'s first true value within `timeout` seconds; `poll(ms)` waits between tries
     (a page's wait_for_timeout lets Playwright deliver its events)."""
@@ -347,3 +354,34 @@ def test_loopback_and_the_viewer_command():
     assert not any(map(is_loopback, ["0.0.0.0", "192.168.1.5", "::", "example.org"]))
     command = viewer_command("/a b/scène's.toml")
     assert command.startswith("exec ") and "'/a b/scène'\"'\"'s.toml'" in command
+
+
+def test_ctrl_c_ends_the_server_and_its_viewers(browser, scene, tmp_path):
+    path, still = scene
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "termphong", "serve", str(path), "--port",
+                             str(port)], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}/"
+
+    def up() -> bool:
+        try:
+            return urllib.request.urlopen(url, timeout=5).status == 200
+        except OSError:
+            return False
+
+    try:
+        wait_for(up, WAIT, "the server to answer")
+        t = Tab(browser, url, tmp_path)
+        try:
+            t.wait_shows(picture(still, t.cols, t.view_rows), "the view", START)
+            (viewer,) = children(proc.pid)
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(WAIT) == 0
+            wait_for(lambda: not alive(viewer), WAIT, "the viewer to end with the server")
+        finally:
+            t.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -149,9 +149,14 @@ def viewer_server(command: str, host: str, port: int, max_sessions: int,
                                markup=False)
 
         async def on_shutdown(self, app: web.Application) -> None:
-            for service in list(self.sessions):
+            """Ctrl+C: end every viewer and close its tab's socket now (aiohttp would wait
+            for the sockets, a heartbeat or more)."""
+            services = list(self.sessions)
+            for service in services:
                 if service._process is not None and service._process.returncode is None:
                     service._process.kill()
+            await asyncio.gather(*(service.remote_close() for service in services),
+                                 return_exceptions=True)
 
         async def handle_websocket(self, request: web.Request) -> web.WebSocketResponse:
             websocket = web.WebSocketResponse(heartbeat=15)
