@@ -33,3 +33,47 @@ def test_a_browser_is_told_by_the_driver_textual_serve_names():
     assert not served({}) and not served({"TEXTUAL_DRIVER": "x.linux_driver:LinuxDriver"})
     assert fps(None) == (30.0, "30 fps cap: browser")
     assert fps(12) == (12.0, "12 fps cap: --fps")
+
+
+def test_a_viewer_that_ignores_the_closed_tab_is_killed(tmp_path):
+    """textual-serve asks a viewer to quit when its tab closes; one that never does (here a
+    `sleep` that reads nothing) is killed QUIT_GRACE later and reaped: no process is left."""
+    import asyncio
+    import subprocess
+    import sys
+
+    import pytest
+
+    pytest.importorskip("textual_serve")
+    import aiohttp
+
+    from test_serve import alive, children, free_port, wait_for
+
+    port = free_port()
+    code = ("from termphong.cli.serve import viewer_server; "
+            f"viewer_server('exec sleep 600', '127.0.0.1', {port}, 2).serve()")
+    server = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    async def open_and_close() -> int:
+        async with aiohttp.ClientSession() as session:
+            for _ in range(300):  # the server starting
+                try:
+                    ws = await session.ws_connect(f"http://127.0.0.1:{port}/ws")
+                    break
+                except aiohttp.ClientError:
+                    await asyncio.sleep(0.1)
+            else:
+                raise AssertionError("the server did not start")
+            (pid,) = await asyncio.to_thread(
+                wait_for, lambda: children(server.pid), 30, "the viewer process")
+            await ws.close()
+            return pid
+
+    try:
+        pid = asyncio.run(open_and_close())
+        wait_for(lambda: not alive(pid), 60, "the ignoring viewer to be killed")
+        assert children(server.pid) == []
+    finally:
+        server.kill()
+        server.wait()

@@ -115,15 +115,19 @@ def viewer_server(command: str, host: str, port: int, max_sessions: int,
             """Stop the viewer (textual-serve's quit message), and kill it if it is still
             there QUIT_GRACE later; then reap it."""
             process = self._process
-            try:
-                await asyncio.wait_for(self.stop(), QUIT_GRACE)
-            except Exception:  # noqa: BLE001 - it is killed below, whatever went wrong
-                pass
-            finally:
-                if process is not None and process.returncode is None:
-                    process.kill()
-                if process is not None:
+
+            async def leave() -> None:
+                await self.stop()
+                if process is not None:  # its output ended: let it exit, not kill it
                     await process.wait()
+
+            # not wait_for: textual-serve's reader swallows a cancel, and leave() would then
+            # wait on for a viewer that never exits
+            leaving = asyncio.ensure_future(leave())
+            await asyncio.wait({leaving}, timeout=QUIT_GRACE)
+            if process is not None and process.returncode is None:
+                process.kill()  # its output ends: textual-serve's reader and leave() finish
+            await asyncio.gather(leaving, return_exceptions=True)
 
     class ViewerServer(Server):
         def __init__(self) -> None:
