@@ -243,6 +243,23 @@ def test_the_page_shows_the_view_and_a_key_switches_the_shader(tab, scene):
     tab.wait_shows(want, f"the view in {first} after the key 1")
 
 
+def test_a_mouse_drag_orbits_the_camera(tab, scene):
+    from termphong.scene.camera import orbit
+    from termphong.tui.app import DRAG_DEGREES
+
+    _, still = scene
+    tab.wait_shows(picture(still, tab.cols, tab.view_rows), "the view", START)
+    cells = 12
+    w, h = tab.cell
+    x, y = tab.x + 20.5 * w, tab.y + 10.5 * h
+    tab.page.mouse.move(x, y)
+    tab.page.mouse.down()
+    tab.page.mouse.move(x + cells * w, y, steps=1)  # one move: one Orbit of 12 cells
+    tab.page.mouse.up()
+    turned = dataclasses.replace(still, camera=orbit(still.camera, -cells * DRAG_DEGREES[0], 0))
+    tab.wait_shows(picture(turned, tab.cols, tab.view_rows), "the view orbited by the drag")
+
+
 def test_the_panel_opens_beside_a_narrower_view(tab, scene):
     _, still = scene
     tab.wait_shows(picture(still, tab.cols, tab.view_rows), "the view", START)
