@@ -37,7 +37,8 @@ def test_a_browser_is_told_by_the_driver_textual_serve_names():
 
 def test_a_viewer_that_ignores_the_closed_tab_is_killed(tmp_path):
     """textual-serve asks a viewer to quit when its tab closes; one that never does (here a
-    `sleep` that reads nothing) is killed QUIT_GRACE later and reaped: no process is left."""
+    `sleep` that reads nothing) is killed QUIT_GRACE later and reaped: no process is left.
+    A websocket from another site's page is refused before any process starts."""
     import asyncio
     import subprocess
     import sys
@@ -65,6 +66,11 @@ def test_a_viewer_that_ignores_the_closed_tab_is_killed(tmp_path):
                     await asyncio.sleep(0.1)
             else:
                 raise AssertionError("the server did not start")
+            # another site's page may not drive a viewer (DNS rebinding): no process started
+            with pytest.raises(aiohttp.WSServerHandshakeError) as refused:
+                await session.ws_connect(f"http://127.0.0.1:{port}/ws",
+                                         origin="http://evil.example")
+            assert refused.value.status == 403
             (pid,) = await asyncio.to_thread(
                 wait_for, lambda: children(server.pid), 30, "the viewer process")
             await ws.close()

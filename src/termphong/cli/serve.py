@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import html
 import ipaddress
+import re
 import shlex
 import sys
 from typing import Any
+from urllib.parse import urlsplit
 
 from termphong.cli.args import ArgumentParser, UsageError, positive
 from termphong.util.text import safe_text
@@ -20,6 +23,7 @@ from termphong.util.text import safe_text
 DEFAULT_PORT = 8000
 DEFAULT_SESSIONS = 8
 QUIT_GRACE = 10.0  # seconds a viewer has to leave after its tab closed, before it is killed
+HOST = re.compile(r"[A-Za-z0-9.:\[\]-]{1,255}")  # a Host header fit to go into the page
 FULL = ("termphong: all {n} viewers of this server are in use (termphong serve "
         "--max-sessions {n}); try again once another tab is closed.")
 
@@ -93,7 +97,7 @@ def cmd_serve(argv: list[str]) -> int:
               f"{args.max_sessions} at once); there is no password", file=sys.stderr)
     path = str(scene.path) if scene is not None and scene.path is not None else None
     server = viewer_server(viewer_command(path), args.host, args.port, args.max_sessions,
-                           title=f"termphong: {scene.path.stem if path else 'seed'}")
+                           title=html.escape(f"termphong: {scene.path.stem if path else 'seed'}"))
     try:
         server.serve()
     except OSError as exc:
@@ -144,7 +148,8 @@ def viewer_server(command: str, host: str, port: int, max_sessions: int,
                 return web.Response(status=503, content_type="text/html",
                                     text=f"<!DOCTYPE html><title>termphong: full</title>"
                                     f"<p style='font: 18px sans-serif'>{text}</p>")
-            self.public_url = f"{request.scheme}://{request.host}"  # the address it used
+            if HOST.fullmatch(request.host):  # the address the browser used, not 0.0.0.0
+                self.public_url = f"{request.scheme}://{request.host}"
             return await super().handle_index(request)
 
         async def on_startup(self, app: web.Application) -> None:
@@ -163,6 +168,10 @@ def viewer_server(command: str, host: str, port: int, max_sessions: int,
                                  return_exceptions=True)
 
         async def handle_websocket(self, request: web.Request) -> web.WebSocketResponse:
+            origin = request.headers.get("Origin")
+            if origin is not None and urlsplit(origin).netloc != request.host:
+                # another site's page (DNS rebinding, say) driving a viewer: refused
+                raise web.HTTPForbidden(text="termphong serve: cross-origin websocket refused")
             websocket = web.WebSocketResponse(heartbeat=15)
             await websocket.prepare(request)
             if self.full():  # a tab that got its page before the others took every viewer
