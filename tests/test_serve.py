@@ -10,6 +10,7 @@ files arrive as downloads, and nothing is written on the server.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import io
 import os
 import shutil
@@ -305,6 +306,10 @@ def test_files_arrive_as_downloads_and_nothing_is_written_on_the_server(tab, sce
     got = termphong.load_scene(client_copy)
     got.path = still.path
     assert got == dataclasses.replace(still, shader=termphong.shaders()[0].name)
+    # the scene's own file, edited as a save over it would be: one line more, the shader's
+    diff = [d for d in difflib.ndiff(before.decode().splitlines(),
+                                     client_copy.read_text().splitlines()) if d[0] in "+-"]
+    assert diff == [f'+ shader = "{termphong.shaders()[0].name}"']
 
     assert path.read_bytes() == before  # the server's scene file is untouched
     assert list(server.cwd.iterdir()) == []  # no export, no scene written where it runs

@@ -241,13 +241,16 @@ class Exports:
         return True
 
     def _offer(self, scene: Scene, shader: str) -> bool:
-        """Ctrl+s in a browser tab: the scene file as a download (named as the scene's file),
-        its mesh paths as the scene's file gives them; the server's file is left alone."""
+        """Ctrl+s in a browser tab: the scene file as a download, named as the scene's file:
+        the scene's own TOML edited as a save over it would (its comments kept), else a new
+        file; the server's file is only read."""
         saved = dataclasses.replace(scene, shader=shader)
         base = scene.path.parent if scene.path is not None else self.folder
         name = scene.path.with_suffix(".toml").name if scene.path is not None else "scene.toml"
         try:
-            text = scene_to_toml(saved, base)
+            text = _edited_text(scene.path, saved)
+            if text is None:
+                text = scene_to_toml(saved, base)
         except (TypeError, ValueError, AttributeError, KeyError) as exc:
             self._notify(safe_text(exc), title="not saved", severity="error", markup=False)
             return False
@@ -255,3 +258,18 @@ class Exports:
         scene.shader = shader
         self._notify(safe_text(name), title="sent to the browser", markup=False)
         return True
+
+
+def _edited_text(path: Path | None, scene: Scene) -> str | None:
+    """The scene file at `path` edited to load as `scene` (what save_scene would write over
+    it), or None when there is none to edit, or the edit does not load as `scene`."""
+    from termphong.scene.load import parse_text
+    from termphong.scene.save import edit_toml
+
+    if path is None or path.suffix.lower() != ".toml":
+        return None
+    try:
+        text = edit_toml(path.read_text(encoding="utf-8"), scene, path.parent, str(path))
+        return text if parse_text(text, str(path), path.parent) == scene else None
+    except Exception:  # noqa: BLE001 - any failure of the edit: a new file instead
+        return None
