@@ -319,7 +319,7 @@ def test_the_viewer_on_a_hung_shader_goes_back_and_q_exits(plugins) -> None:
     with spawn([sys.executable, "-m", "termphong", "seed", "--shader", "hang"], 100, 30,
                env=env) as s:
         s.wait_for(lambda s: "it hung" in s.text(), timeout=180.0, what="the hung notice")
-        s.wait_for(lambda s: any("flat" in line and "render" in line
+        s.wait_for(lambda s: any(line.lstrip().startswith("flat │") and "fps" in line
                                  for line in s.screen_text()), timeout=60.0, what="a flat frame")
         s.send("q")
         assert s.wait_exit(30.0) == 0
