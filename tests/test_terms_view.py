@@ -90,3 +90,25 @@ async def test_the_panel_restricts_the_view_to_one_light():
         assert await pilot.click(solo)
         await pilot.pause()
         assert app.view.light is None
+
+
+@run_async
+async def test_e_exports_the_term_the_view_shows(tmp_path):
+    from PIL import Image
+
+    from test_occlusion_view import wait_for
+
+    app = make_app(termphong.load_scene("seed"), show_panel=False, export_dir=tmp_path,
+                   export_size=(48, 30))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot, app)
+        await pilot.press("t", "t")  # diffuse
+        await settle(pilot, app)
+        t = app.view.frame.time
+        await pilot.press("e")
+        await wait_for(pilot, lambda: len(list(tmp_path.glob("*.png"))) >= 2, "no export")
+        await app.workers.wait_for_complete()
+        large = next(p for p in tmp_path.glob("termphong-*.png") if "48x30" in p.name)
+        want = termphong.render(app.scene, 48, 30, time=t, term="diffuse", converged=True)
+        np.testing.assert_array_equal(np.asarray(Image.open(large).convert("RGB")),
+                                      termphong.to_rgb8(want, app.scene.gamma))

@@ -169,7 +169,8 @@ class Exports:
                              timeout=2)
 
         return render_part(state.scene, width, height, state.shaders[0], t, ao=ao,
-                           ao_only=state.ao_only, converged=True, progress=progress)[0]
+                           ao_only=state.ao_only, converged=True, progress=progress,
+                           term=state.term, light=state.light, cull=state.cull)[0]
 
     def turntable(self, frame: Frame | None) -> None:
         """Shift+e: one camera turn of the frame shown, as a looping GIF."""
@@ -208,7 +209,8 @@ class Exports:
                 scene = dataclasses.replace(state.scene,
                                             camera=turntable(state.scene.camera, i / n))
                 image, _ = render_part(scene, *size, state.shaders[0], frame.time + i * step,
-                                       ao=ao, ao_only=state.ao_only, converged=True)
+                                       ao=ao, ao_only=state.ao_only, converged=True,
+                                       term=state.term, light=state.light, cull=state.cull)
                 yield to_rgb8(image, shown_gamma(state.composition))
                 if (i + 1) % max(1, n // 4) == 0 and i + 1 < n:
                     self._notify(f"frame {i + 1}/{n}", title="turntable", timeout=2)
