@@ -195,8 +195,16 @@ def test_tmux_probe_numbers_arrows_and_wireframe(still_seed, tmp_path):
                                pixel_aspect=aspect)
         assert report["object"] is not None
         want = describe(report)
-        screen = wait_pane(tmux, lambda s: f"pixel {x},{y} " in s.text() and s,
-                           f"the panel's numbers for pixel {x},{y}")
+        def panel_shows(s):
+            if f"pixel {x},{y} " not in s.text():
+                return None
+            try:
+                check_panel(panel_rows(s, size[0], rows), want)
+            except AssertionError:
+                return None  # still scrolling or drawing: look again
+            return s
+
+        screen = wait_pane(tmux, panel_shows, f"the panel's numbers for pixel {x},{y}")
         check_panel(panel_rows(screen, size[0], rows), want)
         [probed] = wait_pane(tmux, shows(expected(scene, size, aspect, probe=(x, y))),
                              "the probe's arrows as render_composition draws them")

@@ -132,6 +132,7 @@ class Panel(VerticalScroll, can_focus=False):
         self.view_settings = ViewSettings(scene, pixels=pixels)
         self.occlusion_settings = OcclusionSettings(scene)
         self.probe_report = ProbeReport()
+        self._probed_pixel: tuple[int, int] | None = None
 
     @property
     def shader(self) -> str:
@@ -154,14 +155,16 @@ class Panel(VerticalScroll, can_focus=False):
         self.shader_list.current = name
 
     def show_probe(self, report: dict | None) -> None:
-        """The numbers behind the pinned pixel (the section opens), or none (it closes)."""
+        """The numbers behind the pinned pixel (the section opens, and scrolls into view when
+        the probe lands on a new pixel), or none (it closes)."""
         self.probe_report.show(report)
+        pixel = None if report is None else tuple(report["pixel"])
+        moved, self._probed_pixel = pixel != self._probed_pixel, pixel
         if self.is_mounted:
             section = self.query_one("#probe-section", Collapsible)
-            opened = section.collapsed and report is not None
             section.collapsed = report is None
-            if opened:
-                self.call_after_refresh(section.scroll_visible, animate=False)
+            if report is not None and moved:
+                self.call_after_refresh(section.scroll_visible, animate=False, top=True)
 
     def show_presenter(self, pixels: bool) -> None:
         """Mark pixels or half-blocks as in use (g) without posting PresenterPicked."""
