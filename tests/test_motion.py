@@ -126,3 +126,27 @@ def test_the_viewer_shows_the_rate_while_moving_then_refines_and_goes_quiet(bunn
         term.wait_for(lambda t: time.monotonic() - t.chunks()[-1][0] >= 1.0, timeout=30,
                       what="a second without output")
         assert len(term.raw()) - quiet < 4096  # the rate figure settling, never a frame
+
+
+def test_a_glide_spreads_each_press_over_glide_seconds_and_ends_on_their_sum():
+    from termphong.tui.glide import GLIDE, TICK, Glide
+
+    now = [100.0]
+    glide = Glide(clock=lambda: now[0])
+    steps = []
+    glide.add(5.0, 0.0)
+    steps.append(glide.step())  # at once: a first share
+    assert 0 < steps[0][0] < 5.0
+    for i in range(40):  # a key held: a press every 33 ms, a step every tick
+        now[0] += TICK
+        if i % 2 == 1 and i < 20:
+            glide.add(5.0, -1.0)
+        steps.append(glide.step())
+        if not glide.active:
+            break
+    assert not glide.active
+    assert sum(s[0] for s in steps) == pytest.approx(5.0 * 11)
+    assert sum(s[1] for s in steps) == pytest.approx(-10.0)
+    moving = [s for s in steps if s != (0.0, 0.0)]
+    assert len(moving) >= 20  # a frame a tick while the keys come, not one a press
+    assert now[0] - 100.0 <= 20 * TICK + GLIDE + TICK  # done GLIDE after the last press

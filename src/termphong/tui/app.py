@@ -16,6 +16,7 @@ from textual import on
 from textual.app import App, ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
+from textual.timer import Timer
 from textual.widgets import Footer, Static
 
 from termphong import occlusion
@@ -28,6 +29,7 @@ from termphong.terminal.link import LinkMeter
 from termphong.terminal.presenters import HALFBLOCKS
 from termphong.tui.equation import EquationActions
 from termphong.tui.export import Exports
+from termphong.tui.glide import TICK, Glide
 from termphong.tui.help import HelpScreen
 from termphong.tui.keys import KEYS, help_rows
 from termphong.tui.lifecycle import Lifecycle
@@ -80,6 +82,8 @@ class TermphongApp(EquationActions, App[int]):
         self.stats = Stats()
         self._initial_camera = copy.deepcopy(scene.camera)
         self._moved_lights: dict[int, tuple[float, float, float]] = {}  # r puts them back
+        self.glide = Glide()  # the orbit keys' turn still to make
+        self._glide_timer: Timer | None = None
         self._show_panel = options.show_panel
         self._tty_fd = options.tty_fd
         self.lifecycle = Lifecycle(self, recovery=recovery, tty_fd=options.tty_fd,
@@ -216,7 +220,20 @@ class TermphongApp(EquationActions, App[int]):
                                             self.view.frame.state.pixels)
             self._inspect()
             return
-        self._camera(orbit(self.scene.camera, yaw, pitch))
+        self.glide.add(yaw, pitch)
+        self._glide_step()
+        if self.glide.active and self._glide_timer is None:
+            self._glide_timer = self.set_interval(TICK, self._glide_step)
+
+    def _glide_step(self) -> None:
+        """One display tick of the orbit keys' turn (tui/glide.py)."""
+        yaw, pitch = self.glide.step()
+        if yaw or pitch:
+            self._camera(orbit(self.scene.camera, yaw, pitch))
+        if not self.glide.active and self._glide_timer is not None:
+            self._glide_timer.stop()
+            self._glide_timer = None
+        self.view.gliding = self.glide.active
 
     def action_zoom(self, steps: int) -> None:
         self._camera(zoom(self.scene.camera, steps))
@@ -236,6 +253,7 @@ class TermphongApp(EquationActions, App[int]):
 
     def action_reset_view(self) -> None:
         """r: the camera as it started, and the lights dragged put back."""
+        self.glide.stop()
         for index, position in self._moved_lights.items():
             if index < len(self.scene.lights):
                 self.scene.lights[index].position = position

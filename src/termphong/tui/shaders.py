@@ -5,12 +5,16 @@ panel or a scene are resolved here, at the edge; from here down only `ShadingMod
 
 from __future__ import annotations
 
+import time
+
 from textual.app import App
 
 from termphong.mesh import MeshError, load_file
 from termphong.scene import Scene, SceneError
 from termphong.shading import ShadingModel, expect_model
 from termphong.util.text import safe_text
+
+NOTICE_SECONDS = 8.0  # how long a failure notice shows
 
 # Compare mode opens on these, as the original demo's report compares them (docs/original-demo.md).
 COMPARE_DEFAULT = ("phong", "blinn")
@@ -29,6 +33,7 @@ class ShaderChoice:
         self.drawing = [left, self.partner(left)]
         self.compare = False
         self._good = list(self.drawing)  # the last models that drew a frame
+        self.told: tuple[str, float] = ("", 0.0)  # the mesh problem last told, and when
         self._failing: set[str] = set()  # shaders that failed since the last frame drawn
 
     @property
@@ -115,8 +120,11 @@ def shader_failed(app: App, choice: ShaderChoice, scene: Scene, index: int, shad
     models drawn changed (the view needs the scene again)."""
     problem = mesh_problem(scene)
     if problem is not None:  # no shader draws a broken file: keep this one, say which file
-        app.notify(safe_text(problem), title="mesh failed", severity="error", timeout=8,
-                   markup=False)
+        now = time.monotonic()
+        if choice.told[0] != problem or now - choice.told[1] > NOTICE_SECONDS:
+            app.notify(safe_text(problem), title="mesh failed", severity="error",
+                       timeout=NOTICE_SECONDS, markup=False)  # once while it shows: a drag
+            choice.told = (problem, now)  # or a glide draws many frames that fail alike
         return False
     back = choice.fall_back(index, shader)
     if back is None:

@@ -101,6 +101,7 @@ class ShadedView(Widget, can_focus=True):
         self._blank_style = mode != "mono"  # NO_COLOR: blank rows carry no colour either
         self._drag: tuple[int, int] | None = None
         self._dragged = False  # the button moved while down: a drag, not a click
+        self.gliding = False  # the app is still turning the camera (tui/glide.py)
         self._ctrl = False  # the drag began with ctrl held
         self.frame: Frame | None = None
         self.message = "loading shading kernels… (a first run compiles them: up to a minute)"
@@ -227,7 +228,7 @@ class ShadedView(Widget, can_focus=True):
     def idle(self) -> bool:
         """True while the render thread sleeps until an edit: the frame shown is final (a
         converging AO method has met its goal). Tests wait on it."""
-        return self.render_thread.waiting and self.up_to_date
+        return self.render_thread.waiting and self.up_to_date and not self.gliding
 
     def _submit(self) -> None:
         if self._scene is None or not self._shaders:
