@@ -150,3 +150,34 @@ def test_a_glide_spreads_each_press_over_glide_seconds_and_ends_on_their_sum():
     moving = [s for s in steps if s != (0.0, 0.0)]
     assert len(moving) >= 20  # a frame a tick while the keys come, not one a press
     assert now[0] - 100.0 <= 20 * TICK + GLIDE + TICK  # done GLIDE after the last press
+
+
+def test_edits_faster_than_the_cap_do_not_push_the_exact_frame_out(warm_shaders, bunny):
+    """At a 1 fps cap, 20 quick edits are each drawn at once; the exact frame after them
+    comes a period or so later, not 20 periods (the cadence once ran ahead of the clock)."""
+    ready = threading.Event()
+    thread = RenderThread(ready.set, "truecolor", 8, fps=1.0)
+    thread.settle = 0.05
+    thread.start()
+    shaders = (get_shader("blinn"),)
+    clock = Clock(0.0, time.monotonic(), False)
+    try:
+        for version in range(1, 21):
+            bunny.camera = termphong.scene.camera.orbit(bunny.camera, 1.0, 0.0)
+            ready.clear()
+            thread.submit(ViewState(copy.deepcopy(bunny), shaders, clock, (60, 20),
+                                    version=version))
+            assert ready.wait(60)
+            assert thread.take().state.motion
+        start = time.monotonic()
+        deadline = start + 10.0  # 20 periods would be 20 s
+        exact = None
+        while exact is None and time.monotonic() < deadline:
+            ready.wait(0.05)
+            ready.clear()
+            frame = thread.take()
+            if frame is not None and not frame.state.motion:
+                exact = frame
+    finally:
+        thread.stop()
+    assert exact is not None and exact.triangles == FULL

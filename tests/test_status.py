@@ -207,3 +207,18 @@ async def test_the_bar_repaints_only_when_its_text_changed():
         app.status.show(shaders="blinn", paused=True, fps=0.0, frame=None, edited=True,
                      presenter="half-blocks")
         assert len(painted) == 1
+
+
+def test_a_still_views_rate_reads_zero_once_only_status_repaints_went_out():
+    from termphong.terminal.link import LinkMeter
+    from termphong.tui.status import STATUS_PERIOD, LinkRate
+
+    now = [50.0]
+    meter = LinkMeter(60, clock=lambda: now[0])
+    rate = LinkRate(meter, clock=lambda: now[0])
+    meter.record(40_000, now[0] - 0.01, now[0])  # a frame
+    assert rate.text(still=True) == "40 KB/s"  # it just went out
+    now[0] += STATUS_PERIOD + 0.01
+    meter.record(300, now[0] - 0.001, now[0])  # a status repaint
+    assert rate.text(still=False) == "40 KB/s"  # moving: the window's average
+    assert rate.text(still=True) == "0 KB/s"  # still: nothing but repaints lately

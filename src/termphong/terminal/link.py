@@ -234,6 +234,13 @@ class LinkMeter:
             self._trim(now)
             return sum(n for _, n in self._events) / self.window
 
+    def bytes_since(self, start: float, now: float | None = None) -> int:
+        """Bytes written from `start` on (within the last `window` seconds)."""
+        now = self.clock() if now is None else now
+        with self._lock:
+            self._trim(now)
+            return sum(n for end, n in self._events if end >= start)
+
     def ready(self, now: float | None = None) -> bool:
         """Whether to start the next frame now; False counts one skipped frame."""
         now = self.clock() if now is None else now

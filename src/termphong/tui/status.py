@@ -21,6 +21,7 @@ from termphong.util.text import safe_text
 
 STATUS_PERIOD = 0.5  # seconds between status bar refreshes (each costs bytes only on a change)
 BEHIND = 0.25  # "link behind" once frames waited for the link this share of the time
+STATUS_BYTES = 2048  # at most a status repaint or two: no frame went out
 SEPARATOR = " │ "
 ELLIPSIS = "…"
 
@@ -156,14 +157,18 @@ class LinkRate:
         self._skips = (clock(), 0)  # (when, meter.skipped) at the last look
         self._behind = False
 
-    def text(self) -> str:
+    def text(self, still: bool = False) -> str:
+        """`still`: the view sends no frames; once the last half second carried nothing but
+        status repaints the rate reads 0 (the window's average would take two seconds more
+        to get there, each step of it one more repaint)."""
         now = self._clock()
         then, before = self._skips
         if now - then >= STATUS_PERIOD:
             waited = (self._meter.skipped - before) * LINK_POLL  # one poll per skip
             self._behind = waited > BEHIND * (now - then)
             self._skips = (now, self._meter.skipped)
-        rate = format_rate(self._meter.rate(now))
+        quiet = still and self._meter.bytes_since(now - STATUS_PERIOD, now) <= STATUS_BYTES
+        rate = format_rate(0.0 if quiet else self._meter.rate(now))
         return f"{rate} (link behind)" if self._behind else rate
 
 
@@ -194,7 +199,8 @@ class StatusBar(Static):
         else:
             rate = "PAUSED" if paused else "still (nothing moves: drawn once per change)"
         texts: dict[str, str | None] = dict.fromkeys(e.name for e in ENTRIES)
-        texts.update(shaders=shaders, showing=showing or None, fps=rate, link=self.link.text(),
+        link = self.link.text(still=activity == "still" or paused)
+        texts.update(shaders=shaders, showing=showing or None, fps=rate, link=link,
                      colours=self._colours, presenter=presenter)  # "kitty 960x640: why"
         if frame is not None and frame.ao_status:
             texts["occlusion"] = frame.ao_status + (" (term alone)" if frame.state.ao_only

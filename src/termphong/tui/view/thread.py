@@ -147,7 +147,9 @@ class RenderThread(threading.Thread):
                 self._settle_at = now + self.settle
             # A steady cadence (the cap is on frames begun): a frame that starts a little late
             # does not push every later one back, but a long stall is not made up in a burst.
-            due = max(due, now - self._period) + self._period
+            # An edit is drawn at once and starts the cadence again: edits faster than the cap
+            # (a glide, a drag) must not push the frame that follows them seconds out.
+            due = (now if fresh else max(due, now - self._period)) + self._period
             self._busy = state
             try:
                 frame = self._render(state)
