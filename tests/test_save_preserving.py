@@ -539,3 +539,17 @@ def test_the_viewer_leaves_a_file_broken_on_disk_alone(tmp_path: Path) -> None:
     messages = asyncio.run(run())
     assert path.read_text() == broken
     assert any(m.startswith(f"{path}: not saved: the file there is not a scene") for m in messages)
+
+
+def test_an_edit_that_no_longer_fits_writes_a_new_file(tmp_path):
+    """A sphere's `segments`, kept as written, does not fit the pyramid it became: the save
+    writes the scene anew (its values right) instead of refusing."""
+    from termphong.scene import load_scene, save_scene
+
+    path = tmp_path / "s.toml"
+    path.write_text('[[objects]]\nmesh = "sphere"\nsegments = [8, 12]\n')
+    scene = load_scene(path)
+    scene.objects[0].mesh = "pyramid"
+    scene.objects[0].segments = "auto"
+    save_scene(scene, path)
+    assert load_scene(path) == scene and "segments" not in path.read_text()

@@ -205,7 +205,7 @@ def save_scene(scene: Scene, path: str | Path) -> None:
         raise SceneError(f"{shown}: cannot save: is a directory")
     base = _base_text(p, shown)
     text = _edited(base, scene, parent, shown) if base is not None else None
-    if text is not None and _loaded(text, shown, parent) != scene:
+    if text is not None and not _loads_as(text, scene, shown, parent):
         text = None  # an edit that missed: a new file rather than another scene
     if text is None:
         try:
@@ -225,6 +225,15 @@ def _edited(base: str, scene: Scene, parent: Path, shown: str) -> str | None:
         raise _refused(shown, str(e).removeprefix(f"{shown}: ")) from None
     except _EDIT_FAILURES:
         return None
+
+
+def _loads_as(text: str, scene: Scene, shown: str, parent: Path) -> bool:
+    """Whether the edited text reads back as `scene`. A key the edit kept as the user wrote
+    it may no longer fit (`segments` once a sphere became a pyramid): then it does not."""
+    try:
+        return _loaded(text, shown, parent) == scene
+    except SceneError:
+        return False
 
 
 def _loaded(text: str, shown: str, parent: Path) -> Scene:
