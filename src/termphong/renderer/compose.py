@@ -59,6 +59,15 @@ class Composition:
                                               self.pixel_aspect)
                    for model, width in self.halves())
 
+    def part_at(self, x: int) -> tuple[int, ShadingModel, int, int]:
+        """The part under column `x` of the frame: (index, shader, its width, `x` within it);
+        the divider column counts as the right part's first."""
+        (left, lw), *right = self.halves()
+        if not right or x < lw:
+            return 0, left, lw, x
+        model, width = right[0]
+        return 1, model, width, max(x - lw - 1, 0)
+
     def halves(self) -> list[tuple[ShadingModel, int]]:
         """(shader, pixel width) of each part, left to right; compare leaves a divider column."""
         width = self.pixels[0]
@@ -94,17 +103,30 @@ def render_part(scene: Scene, width: int, height: int, model: ShadingModel, t: f
     the ambient term is occluded (refined to the method's goal when `converged`); `ao_only`
     gives the AO term itself as a grey frame (all white without `ao`), to be shown linear;
     `term` and `light` one term of the equation, of one light (renderer/terms.py)."""
+    frame, setup = _part(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
+                         motion=motion, term=term, light=light, cull=cull, ao=ao,
+                         ao_only=ao_only, converged=converged, progress=progress)
+    return frame, setup.triangles
+
+
+def _part(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
+          pixel_aspect: float, lod_wait: bool, playing: bool, *, motion: bool,
+          term: str | None, light: int | None, cull: bool, ao: Occlusion | None,
+          ao_only: bool, converged: bool = False, progress: pipeline.Progress | None = None
+          ) -> tuple[np.ndarray, FrameSetup]:
+    """render_part's frame, and the part's setup before any term was taken out of it (what
+    the overlays draw on)."""
     setup = part_setup(scene, width, height, model, t, pixel_aspect, lod_wait, playing,
                        motion=motion, cull=cull)
-    if (term is not None or light is not None) and not ao_only:
-        setup = terms.only(setup, term, light)
     if not ao_only:
-        return pipeline.render_setup(setup, model, ao, converged, progress), setup.triangles
+        drawn = terms.only(setup, term, light) if term is not None or light is not None \
+            else setup
+        return pipeline.render_setup(drawn, model, ao, converged, progress), setup
     if ao is None:
-        term = np.ones((height, width), np.float32)
+        occluded = np.ones((height, width), np.float32)
     else:
-        term = pipeline.occlusion_setup(setup, ao, converged, progress)
-    return np.repeat(term[..., None], 3, axis=2), setup.triangles
+        occluded = pipeline.occlusion_setup(setup, ao, converged, progress)
+    return np.repeat(occluded[..., None], 3, axis=2), setup
 
 
 def part_setup(scene: Scene, width: int, height: int, model: ShadingModel, t: float,
@@ -118,26 +140,24 @@ def part_setup(scene: Scene, width: int, height: int, model: ShadingModel, t: fl
 
 def overlaid(composition: Composition, rgb8: np.ndarray, t: float) -> np.ndarray:
     """A one-shader composition's 8-bit frame (render()'s, to_rgb8'd) with its overlays."""
-    return _overlaid(composition, rgb8, 0, composition.shaders[0], composition.pixels[0], t)
+    c = composition
+    setup = part_setup(c.scene, c.pixels[0], c.pixels[1], c.shaders[0], t, c.pixel_aspect,
+                       False, c.playing, motion=c.motion, cull=c.cull)
+    return _overlaid(c, rgb8, 0, c.shaders[0], setup)
 
 
-def _overlaid(c: Composition, rgb8: np.ndarray, index: int, model: ShadingModel, width: int,
-              t: float) -> np.ndarray:
-    """The part's 8-bit frame with the composition's overlays drawn in (a copy)."""
-    from termphong.renderer.inspection import inspect_pixel
-
-    _, height = c.pixels
-    setup = part_setup(c.scene, width, height, model, t, c.pixel_aspect, False, c.playing,
-                       motion=c.motion, cull=c.cull)
-    report = None
+def _overlaid(c: Composition, rgb8: np.ndarray, index: int, model: ShadingModel,
+              setup: FrameSetup) -> np.ndarray:
+    """Part `index`'s 8-bit frame of `setup` with the composition's overlays drawn in (a
+    copy); the probe's vectors only in the part it is pinned on."""
+    probe = None
     if c.overlays.probe is not None:
         x, y = c.overlays.probe
-        offset = 0 if index == 0 else c.halves()[0][1] + 1
-        if 0 <= x - offset < width and 0 <= y < height:
-            report = inspect_pixel(c.scene, width, height, x - offset, y, model, t,
-                                   pixel_aspect=c.pixel_aspect)
+        part, _, width, local = c.part_at(x)
+        if part == index and 0 <= local < width and 0 <= y < setup.height:
+            probe = (local, y)
     rgb8 = rgb8.copy()
-    overlay.draw(rgb8, setup, c.overlays, report)
+    overlay.draw(rgb8, setup, c.overlays, model, probe)
     return rgb8
 
 
@@ -173,16 +193,16 @@ def render_composition(composition: Composition, t: float,
     parts: list[np.ndarray] = []
     triangles = 0
     for index, (model, width) in enumerate(halves):
-        part = partial(render_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
-                       lod_wait=False, playing=c.playing, motion=c.motion, term=c.term,
-                       light=c.light, cull=c.cull, ao_only=c.ao_only)
+        part = partial(_part, c.scene, max(width, 1), height, model, t, c.pixel_aspect,
+                       False, c.playing, motion=c.motion, term=c.term, light=c.light,
+                       cull=c.cull, ao_only=c.ao_only)
         try:
             try:
-                frame, count = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,
+                frame, setup = part(ao=occlusions[index].pick(c.scene.ambient_occlusion,
                                                               c.still, cheap))
             except OcclusionFailed as exc:  # the AO plugin's fault: drawn without it
                 occlusions[index].failed(exc)
-                frame, count = part()
+                frame, setup = part(ao=None)
         except Exception as exc:  # a plugin may raise anything, even while compiling
             raise ShaderFailed(index, f"{type(exc).__name__}: {exc}") from exc
         if not np.isfinite(frame).all():
@@ -190,6 +210,6 @@ def render_composition(composition: Composition, t: float,
         if index:
             parts.append(np.broadcast_to(DIVIDER, (height, 1, 3)))
         rgb8 = to_rgb8(frame, shown_gamma(c))[:, :width]
-        parts.append(_overlaid(c, rgb8, index, model, width, t) if c.overlays else rgb8)
-        triangles = max(triangles, count)
+        parts.append(_overlaid(c, rgb8, index, model, setup) if c.overlays else rgb8)
+        triangles = max(triangles, setup.triangles)
     return np.ascontiguousarray(np.concatenate(parts, axis=1)), triangles

@@ -14,6 +14,7 @@ for the pixel stage to within what the rasterizer's 1/256-pixel snapping moves t
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -72,21 +73,33 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
     frame = pipeline.render_setup(setup, model, ao, converged)
     packed = pipeline.pack(setup.items)
     _, tri_id, bary = pipeline.rasterize(setup, packed)
-    linear = frame[y, x]
     report: dict[str, Any] = {
         "pixel": [x, y], "size": [width, height], "shader": model.name,
-        "stage": model.stage.value, "object": None, "face": None,
-        "linear": _vec(linear), "display": [int(c) for c in to_rgb8(frame, scene.gamma)[y, x]],
+        "stage": model.stage.value, "object": None, "face": None, "linear": _vec(frame[y, x]),
+        "display": [int(c) for c in to_rgb8(frame, scene.gamma)[y, x]],
     }
+    occlusion = 1.0 if ao is None or ao.term is None else float(ao.term[y, x])
+    report.update(explain(setup, packed, tri_id, bary, model, x, y, occlusion,
+                          albedo=lambda: _albedo(setup, model, packed, y, x)))
+    return report
+
+
+def explain(setup, packed, tri_id: np.ndarray, bary: np.ndarray, model: ShadingModel,
+            x: int, y: int, occlusion: float = 1.0,
+            albedo: Callable[[], np.ndarray] | None = None) -> dict[str, Any]:
+    """What the visibility buffer shows at pixel (x, y): `object` and `face`, and on a lit
+    surface P, N, V and each light's vectors and terms (the module says where), their sums,
+    flat's centroid or Gouraud's vertices and weights. `occlusion` is the AO term there;
+    `albedo()` the texture x vertex colour (1 without)."""
     t = int(tri_id[y, x])
     if t < 0:
-        return report
+        return {"object": None, "face": None}
     o = int(packed.face_obj[t])
     item = setup.items[o]
-    report["object"] = item.name
-    report["face"] = t - int(np.searchsorted(packed.face_obj, o))
+    out: dict[str, Any] = {"object": item.name,
+                           "face": t - int(np.searchsorted(packed.face_obj, o))}
     if item.unlit is not None:  # a lamp: its colour, no lighting
-        return report
+        return out
     b1, b2 = float(bary[y, x, 0]), float(bary[y, x, 1])
     weights = np.array([1.0 - b1 - b2, b1, b2])
     corners = packed.faces[t]
@@ -100,9 +113,8 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
     if model.stage == Stage.FACE:
         p = packed.positions[corners].sum(axis=0) / 3.0
         n = np.array(packed.face_normals[t])
-        report["centroid"] = _vec(p)
-    occlusion = 1.0 if ao is None or ao.term is None else float(ao.term[y, x])
-    albedo = _albedo(setup, model, packed, y, x)
+        out["centroid"] = _vec(p)
+    shade = np.ones(3) if albedo is None else albedo()
     per_light = []
     for i in range(len(lights)):
         if model.stage == Stage.VERTEX:
@@ -111,17 +123,17 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
             terms = {k: sum(w * a[k] for w, a in zip(weights, at, strict=True)) for k in TERMS}
         else:
             terms = _terms(model, p, n, eye, material, lights[i])
-        terms["ambient"] = terms["ambient"] * occlusion * albedo
-        terms["diffuse"] = terms["diffuse"] * albedo
+        terms["ambient"] = terms["ambient"] * occlusion * shade
+        terms["diffuse"] = terms["diffuse"] * shade
         per_light.append({**_vectors(p, n, eye, lights[i]),
                           **{k: _vec(terms[k]) for k in TERMS}})
-    report.update(position=_vec(p), normal=_vec(n), view=_vec(_unit(eye - p)),
-                  lights=per_light, occlusion=occlusion, albedo=_vec(albedo))
+    out.update(position=_vec(p), normal=_vec(n), view=_vec(_unit(eye - p)),
+               lights=per_light, occlusion=occlusion, albedo=_vec(shade))
     for k in TERMS:
-        report[k] = _vec(sum((np.array(li[k]) for li in per_light), np.zeros(3)))
+        out[k] = _vec(sum((np.array(li[k]) for li in per_light), np.zeros(3)))
     if model.stage == Stage.VERTEX:
-        report["weights"] = _vec(weights)
-        report["vertices"] = [
+        out["weights"] = _vec(weights)
+        out["vertices"] = [
             {"index": int(c), "position": _vec(packed.positions[c]),
              "normal": _vec(packed.normals[c]),
              "colour": _vec(model.illuminate(tuple(map(float, packed.positions[c])),
@@ -129,7 +141,7 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
                                              tuple(_unit(eye - packed.positions[c])),
                                              material, lights))}
             for c in corners]
-    return report
+    return out
 
 
 def _exact(setup, x: int, y: int, corners: np.ndarray,

@@ -15,6 +15,8 @@ import numpy as np
 
 from termphong.renderer import pipeline
 from termphong.renderer.frame import FrameSetup
+from termphong.renderer.inspection import explain
+from termphong.shading import ShadingModel
 
 WIRE = np.array([255, 255, 255], np.uint8)
 WIRE_MIX = 0.5  # the wireframe is blended over the picture: the shading stays readable
@@ -108,14 +110,15 @@ def vertex_normals(rgb8: np.ndarray, setup: FrameSetup, tri_id: np.ndarray, pack
         line(rgb8, a[i], b[i], NORMALS)
 
 
-def vectors(rgb8: np.ndarray, setup: FrameSetup, report: dict) -> list[tuple[str, tuple]]:
-    """The probe's N, each L (in its light's colour), R (Phong's) or H (Blinn's) and V as
-    arrows from P; returns the legend: (name, colour) of each arrow drawn."""
+def vectors(rgb8: np.ndarray, setup: FrameSetup, report: dict,
+            half: bool) -> list[tuple[str, tuple]]:
+    """The probe's N, each L (in its light's colour), R (Phong's) or H (`half`: Blinn's) and V
+    as arrows from P (`report`: inspection.explain's); returns the legend: (name, colour) of
+    each arrow drawn."""
     if "position" not in report:
         return []
     p = np.array(report["position"])
     reach = ARROW * scene_size(setup)
-    half = report["shader"] == "blinn"
     named = [("N", np.array(report["normal"]), ARROWS["N"])]
     for i, light in enumerate(report["lights"]):
         colour = tuple(int(round(255 * min(max(c, 0.0), 1.0)))
@@ -134,16 +137,20 @@ def vectors(rgb8: np.ndarray, setup: FrameSetup, report: dict) -> list[tuple[str
     return legend
 
 
-def draw(rgb8: np.ndarray, setup: FrameSetup, overlays: Overlays,
-         report: dict | None = None) -> list[tuple[str, tuple]]:
-    """Every overlay asked for, into `rgb8` (the part's 8-bit frame of `setup`); the legend
-    of the probe's arrows."""
-    if not (overlays.wireframe or overlays.normals) and report is None:
+def draw(rgb8: np.ndarray, setup: FrameSetup, overlays: Overlays, model: ShadingModel,
+         probe: tuple[int, int] | None = None) -> list[tuple[str, tuple]]:
+    """Every overlay asked for, into `rgb8` (the part's 8-bit frame of `setup`, which `model`
+    drew), the vectors at `probe` (the part's own pixel) if given, from one visibility buffer;
+    the legend of the probe's arrows."""
+    if not (overlays.wireframe or overlays.normals) and probe is None:
         return []
     packed = pipeline.pack(setup.items)
-    _, tri_id, _ = pipeline.rasterize(setup, packed)
+    _, tri_id, bary = pipeline.rasterize(setup, packed)
     if overlays.wireframe:
         wireframe(rgb8, tri_id)
     if overlays.normals:
         vertex_normals(rgb8, setup, tri_id, packed)
-    return vectors(rgb8, setup, report) if report is not None else []
+    if probe is None:
+        return []
+    report = explain(setup, packed, tri_id, bary, model, *probe)
+    return vectors(rgb8, setup, report, half=model.name == "blinn")

@@ -84,13 +84,7 @@ def inspect_state(state: Any, time: float, pinned: Pinned) -> dict[str, Any]:
     from termphong.renderer.inspection import inspect_pixel
 
     composition = state.composition
-    x = pinned.x
-    model = composition.shaders[0]
-    width = composition.pixels[0]
-    if len(composition.shaders) == 2:
-        (left, lw), (right, rw) = composition.halves()
-        model, width = (left, lw) if x < lw else (right, rw)
-        x = x if x < lw else max(x - lw - 1, 0)
+    _, model, width, x = composition.part_at(pinned.x)
     report = inspect_pixel(composition.scene, max(width, 1), composition.pixels[1],
                            min(x, width - 1), pinned.y, model, time,
                            pixel_aspect=composition.pixel_aspect)
