@@ -236,17 +236,14 @@ class ShadedView(Widget, can_focus=True):
         self._version += 1
         cells = (self.size.width, self.size.height)
         if self._presenter.pixels:  # real pixels are square
-            resolution = self._presenter.resolution(cells, self._cell_pixels()
-                                                    or self.graphics.cell_pixels)
-            state = ViewState(self._scene, self._shaders, self._clock, cells, 1.0,
-                              self._version, resolution, self._presenter.name, self._ao_only,
-                              term=self._term, light=self._shown_light(),
-                              overlays=self._overlays, cull=self._cull)
+            aspect, resolution = 1.0, self._presenter.resolution(
+                cells, self._cell_pixels() or self.graphics.cell_pixels)
         else:
-            state = ViewState(self._scene, self._shaders, self._clock, cells, self._aspect(),
-                              self._version, ao_only=self._ao_only, term=self._term,
-                              light=self._shown_light(), overlays=self._overlays,
-                              cull=self._cull)
+            aspect, resolution = self._aspect(), None
+        state = ViewState(self._scene, self._shaders, self._clock, cells, aspect,
+                          self._version, resolution, self._presenter.name,
+                          ao_only=self._ao_only, term=self._term, light=self._shown_light(),
+                          overlays=self._overlays, cull=self._cull)
         self.render_thread.submit(state)
 
     def _shown_light(self) -> int | None:
