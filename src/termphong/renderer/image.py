@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -78,20 +79,22 @@ def save_animation(frames: Iterable[np.ndarray], path: str | Path, fps: float,
     if kind is None:
         raise ValueError(f"{path}: an animation must end in " + ", ".join(ANIMATION_FORMATS))
     check_fps(path.suffix, fps)
+    return atomic_write(path, lambda f: write_animation(f, frames, kind, fps, loop, path))
+
+
+def write_animation(f: BinaryIO, frames: Iterable[np.ndarray], kind: str, fps: float,
+                    loop: int = 0, name: str | Path = "the animation") -> None:
+    """Encode uint8 frames as one animation of Pillow format `kind` ("GIF", "PNG" for APNG,
+    "WEBP") into the open file `f` (a file being written atomically, or memory)."""
     from PIL import Image
 
     extra = {"lossless": True, "method": 4} if kind == "WEBP" else {}
-
-    def write(f) -> None:
-        images = (Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8), "RGB")
-                  for a in frames)
-        first = next(images, None)
-        if first is None:
-            raise ValueError(f"{path}: no frames to write")
-        # Pillow's GIF writer reads append_images once, keeping each frame as 1-byte palette
-        # indices; its APNG writer reads them twice and WebP's makes a list: give those a list.
-        rest = images if kind == "GIF" else list(images)
-        first.save(f, format=kind, save_all=True, append_images=rest,
-                   duration=1000.0 / fps, loop=loop, **extra)
-
-    return atomic_write(path, write)
+    images = (Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8), "RGB") for a in frames)
+    first = next(images, None)
+    if first is None:
+        raise ValueError(f"{name}: no frames to write")
+    # Pillow's GIF writer reads append_images once, keeping each frame as 1-byte palette
+    # indices; its APNG writer reads them twice and WebP's makes a list: give those a list.
+    rest = images if kind == "GIF" else list(images)
+    first.save(f, format=kind, save_all=True, append_images=rest, duration=1000.0 / fps,
+               loop=loop, **extra)

@@ -132,13 +132,10 @@ def deliver_image(app: App, image: np.ndarray, path: Path, gamma: str) -> None:
 
 def deliver_animation(app: App, frames: Iterable[np.ndarray], path: Path, fps: float) -> None:
     """A turntable GIF (uint8 frames) to the browser as a download named `path.name`."""
-    import numpy as np
-    from PIL import Image
+    from termphong.renderer.image import write_animation
 
-    images = (Image.fromarray(np.ascontiguousarray(a, dtype=np.uint8), "RGB") for a in frames)
-    data = io.BytesIO()  # as renderer.image.save_animation writes a GIF, in memory
-    next(images).save(data, format="GIF", save_all=True, append_images=images,
-                      duration=1000.0 / fps, loop=0)
+    data = io.BytesIO()  # the GIF save_animation writes, in memory
+    write_animation(data, frames, "GIF", fps, name=path.name)
     app.deliver_binary(data, save_filename=path.name, mime_type="image/gif")
 
 
