@@ -17,7 +17,6 @@ Run: python benchmarks/bench_lod.py [--seconds 10] [--runs 3]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import subprocess
@@ -31,6 +30,8 @@ import trimesh
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+from bench_viewer import _stats_line  # noqa: E402
+
 import termphong  # noqa: E402
 from ptyterm import DrainSession, child_env  # noqa: E402
 
@@ -63,14 +64,6 @@ def open_seconds(path: Path, env: dict) -> tuple[float, float, int]:
     out = subprocess.run([sys.executable, "-c", OPEN, str(path)], env=env, check=True,
                          capture_output=True, text=True).stdout.split()
     return float(out[0]), float(out[1]), int(out[2])
-
-
-def _stats_line(raw: bytes) -> dict:
-    for line in reversed(raw.decode("utf-8", "replace").splitlines()):
-        start = line.find('{"frames"')
-        if start >= 0:
-            return json.loads(line[start:line.rindex("}") + 1])
-    raise RuntimeError("the viewer printed no stats line")
 
 
 def viewer(scene: Path, seconds: float, env: dict) -> dict:

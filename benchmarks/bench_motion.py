@@ -27,8 +27,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lod import _stats_line, big_bunny, open_seconds  # noqa: E402
+from bench_lod import big_bunny, open_seconds  # noqa: E402
 from bench_pixels import KittyDrain  # noqa: E402
+from bench_viewer import _stats_line  # noqa: E402
 
 from ptyterm import DrainSession, child_env  # noqa: E402
 
