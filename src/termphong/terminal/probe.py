@@ -66,7 +66,6 @@ class TerminalReport:
     cell_pixels: tuple[int, int] | None = None  # (width, height) of one cell
     typed: bytes = b""  # what came back that is no answer: keys typed during the probe
 
-
     @property
     def sixel(self) -> bool:
         return 4 in self.attributes
