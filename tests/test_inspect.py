@@ -148,3 +148,21 @@ def test_the_command_prints_one_json_object_and_refuses_a_pixel_outside(tmp_path
     off = subprocess.run([*run, "--pixel", f"{W},0"], capture_output=True, text=True)
     assert off.returncode == 2 and "outside the 96x72 frame" in off.stderr
     assert off.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("name", ["spot", "ao"])
+def test_a_textured_or_occluded_pixel_is_the_frames_own_and_its_terms_add_up(name):
+    """The albedo comes from the frame's own pass (spot's texture), the AO factor from its
+    occlusion (the ao scene): the numbers still add up to `linear`, which is render()'s."""
+    scene = termphong.load_scene(name)
+    for shader in ("gouraud", "blinn"):
+        model = get_shader(shader)
+        frame = termphong.render(scene, W, H, shader=shader, time=T)
+        for x, y in _object_pixels(scene, model, 8):
+            report = inspect_pixel(scene, W, H, x, y, model, T)
+            assert np.array_equal(np.float32(report["linear"]), frame[y, x])
+            total = sum(np.array(report[k]) for k in ("ambient", "diffuse", "specular"))
+            tolerance = 1e-3 if report["stage"] == "pixel" else 2e-6
+            np.testing.assert_allclose(total, report["linear"], atol=tolerance)
+    if name == "spot":
+        assert report["albedo"] != [1.0, 1.0, 1.0]

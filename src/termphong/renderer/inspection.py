@@ -14,7 +14,6 @@ for the pixel stage to within what the rasterizer's 1/256-pixel snapping moves t
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -70,8 +69,10 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
                          f"(0..{width - 1}, 0..{height - 1})")
     ao = pipeline.scene_occlusion(scene)
     setup = pipeline.prepare(scene, width, height, model, time, pixel_aspect)
-    frame = pipeline.render_setup(setup, model, ao, converged)
     packed = pipeline.pack(setup.items)
+    textured = packed.surface is not None  # the frame's own pass records its albedo too
+    albedo = np.ones((height, width, 3), np.float32) if textured else None
+    frame = pipeline.render_setup(setup, model, ao, converged, albedo=albedo)
     _, tri_id, bary = pipeline.rasterize(setup, packed)
     report: dict[str, Any] = {
         "pixel": [x, y], "size": [width, height], "shader": model.name,
@@ -80,17 +81,17 @@ def inspect_pixel(scene: Scene, width: int, height: int, x: int, y: int,
     }
     occlusion = 1.0 if ao is None or ao.term is None else float(ao.term[y, x])
     report.update(explain(setup, packed, tri_id, bary, model, x, y, occlusion,
-                          albedo=lambda: _albedo(setup, model, packed, y, x)))
+                          None if albedo is None else albedo[y, x].astype(np.float64)))
     return report
 
 
 def explain(setup, packed, tri_id: np.ndarray, bary: np.ndarray, model: ShadingModel,
             x: int, y: int, occlusion: float = 1.0,
-            albedo: Callable[[], np.ndarray] | None = None) -> dict[str, Any]:
+            albedo: np.ndarray | None = None) -> dict[str, Any]:
     """What the visibility buffer shows at pixel (x, y): `object` and `face`, and on a lit
     surface P, N, V and each light's vectors and terms (the module says where), their sums,
-    flat's centroid or Gouraud's vertices and weights. `occlusion` is the AO term there;
-    `albedo()` the texture x vertex colour (1 without)."""
+    flat's centroid or Gouraud's vertices and weights. `occlusion` is the AO term there,
+    `albedo` the texture x vertex colour (None: 1)."""
     t = int(tri_id[y, x])
     if t < 0:
         return {"object": None, "face": None}
@@ -114,7 +115,7 @@ def explain(setup, packed, tri_id: np.ndarray, bary: np.ndarray, model: ShadingM
         p = packed.positions[corners].sum(axis=0) / 3.0
         n = np.array(packed.face_normals[t])
         out["centroid"] = _vec(p)
-    shade = np.ones(3) if albedo is None else albedo()
+    shade = np.ones(3) if albedo is None else albedo
     per_light = []
     for i in range(len(lights)):
         if model.stage == Stage.VERTEX:
@@ -162,15 +163,6 @@ def _exact(setup, x: int, y: int, corners: np.ndarray,
         return snapped
     s = origin - a
     return float(s @ p) / det, float(direction @ np.cross(s, e1)) / det
-
-
-def _albedo(setup, model: ShadingModel, packed, y: int, x: int) -> np.ndarray:
-    """Texture x vertex colour at the pixel (1 where the frame has neither)."""
-    if packed.surface is None:
-        return np.ones(3)
-    albedo = np.ones((setup.height, setup.width, 3), np.float32)
-    pipeline.render_setup(setup, model, None, albedo=albedo)
-    return albedo[y, x].astype(np.float64)
 
 
 def person(value: float) -> str:
