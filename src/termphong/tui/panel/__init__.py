@@ -133,6 +133,8 @@ class Panel(VerticalScroll, can_focus=False):
         self.occlusion_settings = OcclusionSettings(scene)
         self.probe_report = ProbeReport()
         self._probed_pixel: tuple[int, int] | None = None
+        self._probe_section = Collapsible(title="Probe", collapsed=False, id="probe-section")
+        self._probe_section.display = False  # i or a click shows it
 
     @property
     def shader(self) -> str:
@@ -155,22 +157,23 @@ class Panel(VerticalScroll, can_focus=False):
         self.shader_list.current = name
 
     def show_probe(self, report: dict | None) -> None:
-        """The numbers behind the pinned pixel (the section opens, and scrolls into view when
-        the probe lands on a new pixel), or none (it closes)."""
+        """The numbers behind the pinned pixel, in a section at the top that shows only while a
+        probe is pinned (scrolled into view when it lands on a new pixel), or none."""
         self.probe_report.show(report)
         pixel = None if report is None else tuple(report["pixel"])
         moved, self._probed_pixel = pixel != self._probed_pixel, pixel
-        if self.is_mounted:
-            section = self.query_one("#probe-section", Collapsible)
-            section.collapsed = report is None
-            if report is not None and moved:
-                self.call_after_refresh(section.scroll_visible, animate=False, top=True)
+        section = self._probe_section  # kept, not queried: a report may come as the app closes
+        section.display = report is not None  # no probe: no room taken from the editors
+        if report is not None and moved and self.is_mounted:
+            self.call_after_refresh(section.scroll_visible, animate=False, top=True)
 
     def show_presenter(self, pixels: bool) -> None:
         """Mark pixels or half-blocks as in use (g) without posting PresenterPicked."""
         self.view_settings.show_presenter(pixels)
 
     def compose(self) -> ComposeResult:
+        with self._probe_section:
+            yield self.probe_report
         with Collapsible(title="Shader", collapsed=False, id="shader-section"):
             yield self.shader_list
         with Collapsible(title="Object", collapsed=False, id="object-section"):
@@ -181,8 +184,6 @@ class Panel(VerticalScroll, can_focus=False):
             yield self.view_settings
         with Collapsible(title="Ambient occlusion", collapsed=False, id="occlusion-section"):
             yield self.occlusion_settings
-        with Collapsible(title="Probe", collapsed=True, id="probe-section"):  # last: i opens it
-            yield self.probe_report
 
     def _lights_title(self) -> str:
         return f"Lights ({len(self.scene.lights)})"
